@@ -1,0 +1,308 @@
+"""G-buffers: the in-memory form, reading EXR/.npz files, and procedural ones.
+
+In memory a G-buffer is a set of (H, W, ...) float32 arrays in one space (world or view):
+P (position), N (normal; zero on background), optional albedo (kd per pixel), specular (ks per
+pixel), matid (int32 material index), and alpha (coverage, 0 on background, 1 on hits).
+
+Background rule (applied once, on load): a pixel is background where alpha is 0, or the depth is
+>= 1e9 (renderers' finite sentinel, e.g. Blender's 1e10) or not finite, or N is zero or not finite,
+or P is not finite. Background pixels get N = 0 and alpha = 0, which is all the kernels look at.
+Pixels with a NaN in any pass are counted (`nan_pixels`) and become background.
+
+Canonical EXR channels (picked by name, never by index): P.X P.Y P.Z, or Z (depth, rebuilt with the
+camera), N.X N.Y N.Z, optional albedo.R/G/B, specular.R/G/B, matid, A. Half or float.
+.npz: arrays P or depth, N, albedo, specular, matid, mask (non-zero = surface).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .scene import Camera, GBufferSpec, Material, SceneError
+
+DEPTH_SENTINEL = 1e9  # depth at or beyond this is background
+
+
+class GBufferError(ValueError):
+    """Bad G-buffer input: names the file and the pass."""
+
+
+@dataclass
+class GBuffer:
+    position: np.ndarray                 # (H, W, 3) float32, `space`
+    normal: np.ndarray                   # (H, W, 3) float32, `space`, zero on background
+    alpha: np.ndarray                    # (H, W) float32 coverage
+    space: str = "world"                 # "world" | "view": the space of position and normal
+    albedo: np.ndarray | None = None     # (H, W, 3) kd per pixel
+    specular: np.ndarray | None = None   # (H, W, 3) ks per pixel
+    matid: np.ndarray | None = None      # (H, W) int32
+    materials: tuple | None = None       # a procedural G-buffer's own material table
+    source: str = "<memory>"
+    nan_pixels: int = 0
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.normal.shape[:2]
+
+    @property
+    def hit(self) -> np.ndarray:
+        return self.alpha > 0
+
+
+def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, specular=None, matid=None,
+             materials=None, source="<memory>", meta=None) -> GBuffer:
+    """Apply the background rule and return a GBuffer of float32/int32 arrays."""
+    position = np.asarray(position, dtype=np.float32)
+    normal = np.asarray(normal, dtype=np.float32)
+    h, w = normal.shape[:2]
+    for name, arr, tail in (("position", position, (3,)), ("normal", normal, (3,)), ("albedo", albedo, (3,)),
+                            ("specular", specular, (3,)), ("matid", matid, ()), ("alpha", alpha, ()),
+                            ("depth", depth, ())):
+        if arr is not None and np.shape(arr) != (h, w) + tail:
+            raise GBufferError(f"{source}: pass {name} has shape {np.shape(arr)}, expected {(h, w) + tail}: "
+                               "all passes must have the same size")
+    bad = ~np.isfinite(position).all(-1) | ~np.isfinite(normal).all(-1)
+    for extra in (albedo, specular):
+        if extra is not None:
+            bad |= ~np.isfinite(extra).all(-1)
+    if matid is not None:
+        bad |= ~np.isfinite(matid)
+    if alpha is not None:
+        bad |= ~np.isfinite(alpha)
+    nan_pixels = int(bad.sum())
+    if depth is not None:
+        depth = np.asarray(depth)
+        bad |= ~np.isfinite(depth) | (depth >= DEPTH_SENTINEL)
+    cover = np.ones((h, w), np.float32) if alpha is None else np.nan_to_num(np.asarray(alpha, np.float32))
+    bad |= ~(cover > 0) | ~(np.einsum("...i,...i->...", np.nan_to_num(normal), np.nan_to_num(normal)) > 0)
+    cover = np.where(bad, 0.0, np.clip(cover, 0.0, 1.0)).astype(np.float32)
+    normal = np.where(bad[..., None], 0.0, normal).astype(np.float32)
+    position = np.where(bad[..., None], 0.0, position).astype(np.float32)
+
+    def clean(a, dtype=np.float32):
+        return None if a is None else np.where(bad[..., None] if np.ndim(a) == 3 else bad, 0, np.nan_to_num(a)).astype(dtype)
+
+    return GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=clean(albedo),
+                   specular=clean(specular), matid=None if matid is None else clean(np.rint(np.nan_to_num(matid)), np.int32),
+                   materials=materials, source=str(source), nan_pixels=nan_pixels, meta=dict(meta or {}))
+
+
+def position_from_depth(depth: np.ndarray, camera: Camera, space: str, kind: str) -> np.ndarray:
+    """Rebuild P from a depth pass: planar depth t gives P_view = t * (x tan_x, y tan_y, -1); radial
+    depth is the distance along the unit ray. Returned in `space` (world uses the camera matrix)."""
+    h, w = depth.shape
+    rays = camera.view_rays(w, h)
+    if kind == "radial":
+        rays = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
+    d = np.where(np.isfinite(depth) & (depth < DEPTH_SENTINEL), depth, 0.0)
+    p_view = rays * d[..., None]
+    if space == "view":
+        return p_view
+    m = camera.world_from_camera()
+    return p_view @ m[:3, :3].T + m[:3, 3]
+
+
+# --- files ----------------------------------------------------------------------------------
+
+CANONICAL = {
+    "position": ("P.X", "P.Y", "P.Z"),
+    "normal": ("N.X", "N.Y", "N.Z"),
+    "albedo": ("albedo.R", "albedo.G", "albedo.B"),
+    "specular": ("specular.R", "specular.G", "specular.B"),
+    "depth": ("Z",),
+    "matid": ("matid",),
+    "alpha": ("A",),
+}
+
+
+def read_exr_channels(path: Path) -> dict[str, np.ndarray]:
+    """All channels of an image file as float32 (H, W) arrays keyed by channel name."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise GBufferError(f"{path}: cannot read as an image: {oiio.geterror() or 'unknown format'}")
+    try:
+        spec = inp.spec()
+        pixels = inp.read_image(0, 0, 0, spec.nchannels, "float")
+        if pixels is None:
+            raise GBufferError(f"{path}: cannot read pixels (truncated or corrupt?): {inp.geterror()}")
+    finally:
+        inp.close()
+    pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
+    return {name: pixels[..., k] for k, name in enumerate(spec.channelnames)}
+
+
+def _stack(channels: dict, names: tuple, path, what: str, required: bool):
+    if all(n in channels for n in names):
+        arrs = [channels[n] for n in names]
+        return arrs[0] if len(arrs) == 1 else np.stack(arrs, axis=-1)
+    if required:
+        raise GBufferError(f"{path}: no {what} pass: expected channels {', '.join(names)}; "
+                           f"the file has {', '.join(sorted(channels)) or 'none'}")
+    return None
+
+
+def load_passes(passes: dict, spec: GBufferSpec, camera: Camera, source) -> GBuffer:
+    """Build a GBuffer from named passes (position or depth, normal, optional ones)."""
+    normal = passes.get("normal")
+    if normal is None:
+        raise GBufferError(f"{source}: no normal pass (N) in the G-buffer")
+    position, depth = passes.get("position"), passes.get("depth")
+    if position is None:
+        if depth is None:
+            raise GBufferError(f"{source}: neither a position pass (P) nor a depth pass (Z)")
+        if np.shape(depth) != np.shape(normal)[:2]:
+            raise GBufferError(f"{source}: pass depth has shape {np.shape(depth)}, expected {np.shape(normal)[:2]}: "
+                               "all passes must have the same size")
+        position = position_from_depth(np.asarray(depth, np.float64), camera, spec.space, spec.depth)
+    return finalize(position, normal, space=spec.space, alpha=passes.get("alpha"), depth=depth,
+                    albedo=passes.get("albedo"), specular=passes.get("specular"), matid=passes.get("matid"),
+                    source=source)
+
+
+def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera) -> GBuffer:
+    """Read a G-buffer file (.exr or .npz) with canonical channel names."""
+    path = Path(path)
+    if not path.is_file():
+        raise GBufferError(f"{path}: G-buffer file not found")
+    if path.suffix.lower() == ".npz":
+        try:
+            data = np.load(path)
+        except Exception as exc:  # numpy raises several kinds for a bad archive
+            raise GBufferError(f"{path}: cannot read as .npz: {exc}") from None
+        passes = {k: data[k] for k in ("albedo", "specular", "matid") if k in data}
+        if "P" in data:
+            passes["position"] = data["P"]
+        if "depth" in data:
+            passes["depth"] = data["depth"]
+        if "N" in data:
+            passes["normal"] = data["N"]
+        if "mask" in data:
+            passes["alpha"] = (np.asarray(data["mask"]) != 0).astype(np.float32)
+        return load_passes(passes, spec, camera, path)
+    channels = read_exr_channels(path)
+    passes = {}
+    for what, names in CANONICAL.items():
+        arr = _stack(channels, names, path, what, required=False)
+        if arr is not None:
+            passes[what] = arr
+    return load_passes(passes, spec, camera, path)
+
+
+def write_gbuffer_exr(gb: GBuffer, path: str | Path) -> None:
+    """Write a G-buffer with canonical channel names (float32 EXR), atomically."""
+    from .images import write_channels
+
+    h, w = gb.shape
+    planes, names = [gb.position, gb.normal], list(CANONICAL["position"] + CANONICAL["normal"])
+    for what in ("albedo", "specular"):
+        if getattr(gb, what) is not None:
+            planes.append(getattr(gb, what))
+            names += CANONICAL[what]
+    if gb.matid is not None:
+        planes.append(gb.matid[..., None].astype(np.float32))
+        names += ["matid"]
+    planes.append(gb.alpha[..., None])
+    names += ["A"]
+    write_channels(path, np.concatenate(planes, axis=-1).astype(np.float32), names,
+                   attributes={"phongcl:space": gb.space})
+
+
+# --- procedural -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ProceduralLayout:
+    spheres: np.ndarray          # (n, 4) centre xyz, radius (world)
+    sphere_mat: np.ndarray       # (n,) int32
+    planes: np.ndarray           # (m, 4) unit normal, offset (n.P = offset)
+    plane_mat: np.ndarray        # (m,) int32
+    materials: tuple
+
+
+def procedural_layout(name: str, seed: int = 7) -> ProceduralLayout:
+    """Geometry and materials of a procedural G-buffer (world space, +Y up, ground at y = -1).
+
+    spheres: 24 spheres, radius 0.3..0.9, centres x in [-6, 6], z in [-14, -4], resting on the
+        ground; kd per sphere, ks 0.2..0.8, shininess one of 8, 32, 128, 256. Material 0 is the ground.
+    plane: the ground alone.
+    studio: a sphere (r = 1) on the floor before a wall at z = -10.
+    """
+    ground = Material(ka=(1.0, 1.0, 1.0), kd=(0.5, 0.5, 0.5), ks=(0.1, 0.1, 0.1), shininess=8.0)
+    floor = np.array([[0.0, 1.0, 0.0, -1.0]])
+    if name == "spheres":
+        rng = np.random.default_rng(seed)
+        n = 24
+        radius = rng.uniform(0.3, 0.9, n)
+        x = rng.uniform(-6.0, 6.0, n)
+        z = rng.uniform(-14.0, -4.0, n)
+        spheres = np.stack([x, -1.0 + radius, z, radius], axis=-1)
+        kd = rng.uniform(0.1, 0.9, (n, 3))
+        ks = rng.uniform(0.2, 0.8, n)
+        ns = rng.choice([8.0, 32.0, 128.0, 256.0], n)
+        mats = (ground,) + tuple(Material(ka=tuple(kd[k]), kd=tuple(kd[k]), ks=(ks[k],) * 3, shininess=float(ns[k]))
+                                 for k in range(n))
+        return ProceduralLayout(spheres, np.arange(1, n + 1, dtype=np.int32), floor, np.zeros(1, np.int32), mats)
+    if name == "plane":
+        return ProceduralLayout(np.zeros((0, 4)), np.zeros(0, np.int32), floor, np.zeros(1, np.int32), (ground,))
+    if name == "studio":
+        wall = np.array([[0.0, 0.0, 1.0, -10.0]])
+        mats = (ground, Material(kd=(0.7, 0.7, 0.7), ks=(0.05, 0.05, 0.05), shininess=8.0),
+                Material(kd=(0.7, 0.15, 0.1), ks=(0.6, 0.6, 0.6), shininess=64.0))
+        return ProceduralLayout(np.array([[0.0, 0.0, -6.0, 1.0]]), np.array([2], np.int32),
+                                np.concatenate([floor, wall]), np.array([0, 1], np.int32), mats)
+    raise GBufferError(f"unknown procedural G-buffer {name!r}: expected spheres, plane or studio")
+
+
+def procedural(name: str, width: int, height: int, camera: Camera | None = None, seed: int = 7,
+               device=None) -> GBuffer:
+    """Ray-cast a procedural G-buffer on the device (world space)."""
+    import pyopencl as cl
+
+    from .runtime import get_runtime
+
+    camera = camera or Camera()
+    layout = procedural_layout(name, seed)
+    rt = get_runtime(device)
+    prog = rt.program("gbuffer.cl")
+    m = camera.world_from_camera().astype(np.float32)
+    tx, ty = camera.tan_half_fov(width, height)
+    n_pixels = width * height
+
+    def const(a, dtype):
+        a = np.ascontiguousarray(a, dtype=dtype)
+        return rt.buffer(a if a.size else np.zeros(4, dtype))
+
+    planes_buf = rt.empty(6 * n_pixels * 4)
+    matid_buf = rt.empty(n_pixels * 4)
+    prog.raycast(rt.queue, (width, height), None, m[0], m[1], m[2], np.float32(tx), np.float32(ty),
+                 np.int32(width), np.int32(height),
+                 const(layout.spheres, np.float32), const(layout.sphere_mat, np.int32), np.int32(len(layout.spheres)),
+                 const(layout.planes, np.float32), const(layout.plane_mat, np.int32), np.int32(len(layout.planes)),
+                 planes_buf, matid_buf)
+    planes = np.empty((6, height, width), np.float32)
+    matid = np.empty((height, width), np.int32)
+    cl.enqueue_copy(rt.queue, planes, planes_buf)
+    cl.enqueue_copy(rt.queue, matid, matid_buf)
+    rt.queue.finish()
+    position = np.moveaxis(planes[:3], 0, -1)
+    normal = np.moveaxis(planes[3:], 0, -1)
+    alpha = (np.abs(normal).sum(-1) > 0).astype(np.float32)
+    return replace(finalize(position, normal, space="world", alpha=alpha, matid=matid, source=f"procedural:{name}"),
+                   materials=layout.materials)
+
+
+def load_gbuffer(scene, *, size: tuple[int, int] | None = None, device=None) -> GBuffer:
+    """The G-buffer a scene names, procedural or from its file."""
+    spec = scene.gbuffer
+    if spec.procedural is not None:
+        w, h = size or (spec.width, spec.height)
+        return procedural(spec.procedural, w, h, scene.camera, spec.seed, device=device)
+    gb = read_gbuffer(scene.resolve(spec.path), spec, scene.camera)
+    if size is not None and tuple(size) != (gb.shape[1], gb.shape[0]):
+        raise GBufferError(f"{gb.source}: --size applies only to procedural G-buffers (file is "
+                           f"{gb.shape[1]}x{gb.shape[0]})")
+    return gb

@@ -1,0 +1,168 @@
+"""The NumPy reference of the lighting model: obvious, float64, written like the equations.
+
+It shares nothing with the kernel path but the scene and G-buffer inputs: it works in world space
+(a view-space G-buffer is moved to world with the camera matrix), reads lights from the Scene as
+written in the file, and loops over them in file order.
+
+Per pixel and RGB channel:
+    I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L, 0) + ks*S_l]
+    S_l = (N.H)^ns, H = normalize(L + V)           (Blinn)
+        = (V.R)^ns, R = 2(N.L)N - L                (Phong), both 0 where N.L <= 0, base clamped at 0
+    att_l = 1/(a0 + a1 d + a2 d^2) (1 for directional), 0 beyond the light's range
+    spot_l = 1 (point), edge(cos angle) * cos^a (spot), edge * flaps * cos^c (Warn)
+    then fog: C = f C + (1 - f) fog_color with f = exp(-k r), exp(-(k r)^2) or (end - r)/(end - start)
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .gbuffer import GBuffer, load_gbuffer
+from .scene import Material, Scene
+
+
+def _dot(a, b):
+    return np.sum(a * b, axis=-1)
+
+
+def _normalize(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def smooth_edge(edge0: float, edge1: float, x):
+    """3t^2 - 2t^3 of t = clamp((x - edge0)/(edge1 - edge0)); a hard step x >= edge0 where edge0 == edge1."""
+    if edge1 == edge0:
+        return (x >= edge0).astype(np.float64)
+    t = np.clip((x - edge0) / (edge1 - edge0), 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def flap_window(lo: float, hi: float, soft: float, q):
+    """1 inside [lo, hi], 0 outside, with smoothstep ramps `soft` wide inside each edge."""
+    if soft > 0:
+        a = np.clip((q - lo) / soft, 0.0, 1.0)
+        b = np.clip((hi - q) / soft, 0.0, 1.0)
+        return a * a * (3 - 2 * a) * b * b * (3 - 2 * b)
+    return ((q >= lo) & (q <= hi)).astype(np.float64)
+
+
+def cone_factor(light, L):
+    """Spot/Warn cone and falloff cos^a of the angle between -L and the light's axis."""
+    axis = _normalize(np.asarray(light.direction, np.float64))
+    cos_axis = _dot(-L, axis)
+    half_angle = light.cutoff if light.type == "spot" else light.cone
+    edge = smooth_edge(math.cos(math.radians(half_angle)), math.cos(math.radians(half_angle - light.softness)),
+                       cos_axis)
+    falloff = np.power(np.maximum(cos_axis, 0.0), light.exponent) if light.exponent > 0 else 1.0
+    return edge * falloff
+
+
+def warn_flaps(light, P):
+    """The flap box of a Warn light: frame z = axis, y = up made orthogonal to it, x = y cross z."""
+    z = _normalize(np.asarray(light.direction, np.float64))
+    up = np.asarray(light.up, np.float64)
+    y = _normalize(up - np.dot(up, z) * z)
+    x = np.cross(y, z)
+    q = P - np.asarray(light.position, np.float64)
+    s = light.flap_softness
+    return (flap_window(*light.flaps.x, s, q @ x) * flap_window(*light.flaps.y, s, q @ y)
+            * flap_window(*light.flaps.z, s, q @ z))
+
+
+def light_terms(scene: Scene, light, P, N, V):
+    """(colour-weighted diffuse, specular) of one light: att * spot * I_l * max(N.L,0), ... * S."""
+    if light.type == "directional":
+        L = np.broadcast_to(-_normalize(np.asarray(light.direction, np.float64)), P.shape)
+        factor = np.ones(P.shape[:-1])
+    else:
+        to_light = np.asarray(light.position, np.float64) - P
+        d = np.linalg.norm(to_light, axis=-1)
+        L = to_light / d[..., None]
+        a0, a1, a2 = light.attenuation
+        factor = 1.0 / (a0 + a1 * d + a2 * d * d)
+        factor = np.where(d > light.range, 0.0, factor)
+        if light.type in ("spot", "warn"):
+            factor = factor * cone_factor(light, L)
+        if light.type == "warn":
+            factor = factor * warn_flaps(light, P)
+    n_dot_l = _dot(N, L)
+    lit = n_dot_l > 0
+    if scene.shading.specular == "blinn":
+        H = _normalize(L + V)
+        base = _dot(N, H)
+    else:
+        R = 2.0 * n_dot_l[..., None] * N - L
+        base = _dot(V, R)
+    return factor, np.where(lit, n_dot_l, 0.0), lit, base
+
+
+def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, aovs: bool = False, size=None):
+    """Same contract as phongcl.shade: (H, W, 4) float32 linear RGBA; with aovs=True also the passes."""
+    if gbuffer is None:
+        gbuffer = load_gbuffer(scene, size=size, device=device)
+    from .shading import scene_materials  # the material table in force (validation of matid)
+
+    materials: tuple[Material, ...] = scene_materials(scene, gbuffer)
+    cam = scene.camera.world_from_camera()
+    P = gbuffer.position.astype(np.float64)
+    N = gbuffer.normal.astype(np.float64)
+    if gbuffer.space == "view":                         # move the G-buffer into world space
+        P = P @ cam[:3, :3].T + cam[:3, 3]
+        N = N @ cam[:3, :3].T
+    hit = gbuffer.hit
+    length = np.linalg.norm(N, axis=-1, keepdims=True)
+    N = np.divide(N, length, out=np.zeros_like(N), where=length > 0)
+
+    eye = cam[:3, 3]
+    camera_z = cam[:3, 2] / np.linalg.norm(cam[:3, 2])  # toward the viewer
+    if scene.shading.viewer == "local":
+        V = _normalize(np.where(hit[..., None], eye - P, camera_z))
+    else:
+        V = np.broadcast_to(camera_z, P.shape)
+
+    mat_index = gbuffer.matid if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int32)
+    table = lambda attr: np.array([getattr(m, attr) for m in materials], np.float64)[mat_index]  # noqa: E731
+    ka, kd, ks, emission = table("ka"), table("kd"), table("ks"), table("emission")
+    ns = table("shininess")
+    if gbuffer.albedo is not None:
+        kd = gbuffer.albedo.astype(np.float64)
+    if gbuffer.specular is not None:
+        ks = gbuffer.specular.astype(np.float64)
+
+    diffuse = np.zeros(P.shape)
+    specular = np.zeros(P.shape)
+    for light in scene.lights:
+        factor, n_dot_l, lit, base = light_terms(scene, light, P, N, V)
+        S = np.where(lit, np.power(np.maximum(base, 0.0), ns), 0.0)
+        I_l = np.asarray(light.color, np.float64) * light.intensity
+        diffuse += (factor * n_dot_l)[..., None] * I_l
+        specular += (factor * S)[..., None] * I_l
+
+    ambient_emission = emission + ka * np.asarray(scene.shading.ambient)
+    colour = ambient_emission + kd * diffuse + ks * specular
+
+    fog = scene.fog
+    if fog.mode != "none":
+        if fog.distance == "radial":
+            r = np.linalg.norm(P - eye, axis=-1)
+        else:
+            r = _dot(P - eye, -camera_z)
+        if fog.mode == "exp":
+            f = np.exp(-fog.density * r)
+        elif fog.mode == "exp2":
+            f = np.exp(-(fog.density * r) ** 2)
+        else:
+            f = np.clip((fog.end - r) / (fog.end - fog.start), 0.0, 1.0)
+        colour = f[..., None] * colour + (1.0 - f[..., None]) * np.asarray(fog.color)
+
+    out = np.zeros(gbuffer.shape + (4,), np.float64)
+    out[..., :3] = np.where(hit[..., None], colour, np.asarray(scene.shading.background))
+    out[..., 3] = hit
+    out = out.astype(np.float32)
+    if not aovs:
+        return out
+    keep = hit[..., None]
+    passes = {"ambient_emission": np.where(keep, ambient_emission, 0.0), "diffuse": np.where(keep, kd * diffuse, 0.0),
+              "specular": np.where(keep, ks * specular, 0.0)}
+    return out, {k: v.astype(np.float32) for k, v in passes.items()}

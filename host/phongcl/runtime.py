@@ -1,0 +1,199 @@
+"""OpenCL devices, contexts and the program cache.
+
+One `Runtime` per device: a context, an in-order queue with profiling enabled, and the programs
+built for it. Programs are built once per process and keyed by their full source text (headers
+inlined) and build options, so a changed kernel, header or option can never reuse a stale binary;
+across processes pyopencl's and PoCL's own caches key on the same text.
+
+Device choice: `device=` argument, else the PHONGCL_DEVICE environment variable, else the PoCL CPU
+device (from pip's pocl-binary-distribution), else the first device found. A device is named by its
+index in `list_devices()` or by a case-insensitive substring of "platform: device".
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pyopencl as cl
+
+ENV_DEVICE = "PHONGCL_DEVICE"
+
+
+class DeviceError(RuntimeError):
+    """No OpenCL device matches what was asked for."""
+
+
+class KernelBuildError(RuntimeError):
+    """An OpenCL program failed to build; the message carries the file name and the compiler log."""
+
+
+def kernel_dir() -> Path:
+    """The folder holding the .cl and .h sources (package data of phongcl.kernels)."""
+    return Path(str(resources.files("phongcl.kernels")))
+
+
+_INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]*"([^"]+)"[ \t]*$', re.MULTILINE)
+
+
+def load_source(name: str, _seen: frozenset = frozenset()) -> str:
+    """Source of kernels/NAME with every `#include "x.h"` inlined (recursively, once per chain).
+
+    Inlining here, rather than passing -I to the compiler, makes the program text the whole
+    truth: the caches key on it, so an edited header always triggers a rebuild.
+    """
+    path = kernel_dir() / name
+    if name in _seen:
+        raise KernelBuildError(f"{path}: circular #include of {name}")
+    text = path.read_text()
+
+    def expand(match: re.Match) -> str:
+        inner = match.group(1)
+        return f"/* ---- begin {inner} ---- */\n{load_source(inner, _seen | {name})}\n/* ---- end {inner} ---- */"
+
+    return _INCLUDE.sub(expand, text)
+
+
+@dataclass
+class DeviceInfo:
+    index: int
+    platform: str
+    name: str
+    version: str
+    compute_units: int
+    device_type: str
+    global_mem_bytes: int
+    device: cl.Device = field(repr=False)
+
+    @property
+    def label(self) -> str:
+        return f"{self.platform}: {self.name}"
+
+
+def list_devices() -> list[DeviceInfo]:
+    """Every OpenCL device of every platform, in a stable order (platform, then device)."""
+    out: list[DeviceInfo] = []
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error:
+        return out
+    for platform in platforms:
+        try:
+            devices = platform.get_devices()
+        except cl.Error:
+            continue
+        for dev in devices:
+            out.append(DeviceInfo(
+                index=len(out), platform=platform.name.strip(), name=dev.name.strip(),
+                version=dev.version.strip(), compute_units=dev.max_compute_units,
+                device_type=cl.device_type.to_string(dev.type), global_mem_bytes=dev.global_mem_size,
+                device=dev))
+    return out
+
+
+def _is_pocl_cpu(info: DeviceInfo) -> bool:
+    return "portable computing language" in info.platform.lower() and "CPU" in info.device_type.upper()
+
+
+def select_device(spec: str | int | None = None) -> DeviceInfo:
+    """The device named by `spec` (index or name substring), PHONGCL_DEVICE, or the default."""
+    devices = list_devices()
+    if not devices:
+        raise DeviceError("no OpenCL device found (is pocl-binary-distribution installed?)")
+    if spec is None or spec == "":
+        spec = os.environ.get(ENV_DEVICE) or None
+    if spec is None:
+        for info in devices:
+            if _is_pocl_cpu(info):
+                return info
+        return devices[0]
+    text = str(spec).strip()
+    if text.isdigit():
+        idx = int(text)
+        if idx >= len(devices):
+            raise DeviceError(f"device index {idx} out of range: {len(devices)} device(s); see 'phongcl devices'")
+        return devices[idx]
+    matches = [d for d in devices if text.lower() in d.label.lower()]
+    if not matches:
+        names = "; ".join(f"{d.index}: {d.label}" for d in devices)
+        raise DeviceError(f"no OpenCL device matches {text!r}; devices are {names}")
+    return matches[0]
+
+
+@dataclass
+class BuildRecord:
+    source: str
+    options: tuple[str, ...]
+    seconds: float
+
+
+class Runtime:
+    """Context, profiling queue and program cache for one device."""
+
+    def __init__(self, info: DeviceInfo):
+        self.info = info
+        self.device = info.device
+        self.context = cl.Context([self.device])
+        self.queue = cl.CommandQueue(self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
+        # Programs stay referenced here for the life of the runtime: PoCL crashed at the first
+        # launch of a kernel whose Program had been garbage-collected.
+        self._programs: dict[str, cl.Program] = {}
+        self.builds: list[BuildRecord] = []
+
+    def program(self, source_name: str, defines: dict | None = None, options: tuple[str, ...] = ()) -> cl.Program:
+        """Build (or fetch) kernels/SOURCE_NAME with -D defines and extra options."""
+        opts = list(options)
+        for key, value in sorted((defines or {}).items()):
+            opts.append(f"-D{key}" if value is None else f"-D{key}={value}")
+        source = load_source(source_name)
+        key = hashlib.sha256((source + "\0" + "\0".join(opts)).encode()).hexdigest()
+        prog = self._programs.get(key)
+        if prog is not None:
+            return prog
+        t0 = time.perf_counter()
+        try:
+            prog = cl.Program(self.context, source).build(options=opts)
+        except (cl.RuntimeError, cl.LogicError) as exc:
+            raise KernelBuildError(
+                f"building kernels/{source_name} for {self.info.label} failed (options: {' '.join(opts) or 'none'}):\n{exc}"
+            ) from None
+        self.builds.append(BuildRecord(source_name, tuple(opts), time.perf_counter() - t0))
+        self._programs[key] = prog
+        return prog
+
+    @property
+    def build_seconds(self) -> float:
+        return sum(b.seconds for b in self.builds)
+
+    def buffer(self, array: np.ndarray, *, read_only: bool = True) -> cl.Buffer:
+        flags = (cl.mem_flags.READ_ONLY if read_only else cl.mem_flags.READ_WRITE) | cl.mem_flags.COPY_HOST_PTR
+        return cl.Buffer(self.context, flags, hostbuf=np.ascontiguousarray(array))
+
+    def empty(self, nbytes: int) -> cl.Buffer:
+        return cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=max(int(nbytes), 4))
+
+
+_RUNTIMES: dict[int, Runtime] = {}
+
+
+def get_runtime(device: "str | int | DeviceInfo | Runtime | None" = None) -> Runtime:
+    """The process-wide Runtime for a device (created on first use)."""
+    if isinstance(device, Runtime):
+        return device
+    info = device if isinstance(device, DeviceInfo) else select_device(device)
+    key = int(info.device.int_ptr)
+    rt = _RUNTIMES.get(key)
+    if rt is None:
+        rt = _RUNTIMES[key] = Runtime(info)
+    return rt
+
+
+def event_seconds(event: cl.Event) -> float:
+    """Device time of a finished event from its profiling counters (nanoseconds -> seconds)."""
+    event.wait()
+    return (event.profile.end - event.profile.start) * 1e-9

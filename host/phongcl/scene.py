@@ -1,0 +1,351 @@
+"""Scene model and the TOML scene format `phongcl/1` (documented in scenes/README.md).
+
+The dataclasses below are the one place where every field, its default, its unit and its valid
+range are written down; the parser reads them to know which keys exist, so a field added here is
+parsed, validated and defaulted with no other change.
+
+Conventions: right-handed world; the camera looks down its -Z with +Y up (OpenGL). Angles in the
+file are degrees (cone angles are half-angles); inside, radians. Colours are linear RGB. Distances
+are in the G-buffer's units. Light positions and directions are given in world space.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import MISSING, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+FORMAT = "phongcl/1"
+UNBOUNDED = 1e30  # "no limit" for ranges and flaps: finite, so fast-math builds stay valid
+
+
+class SceneError(ValueError):
+    """Bad scene input: the message names the file, the key path and what was expected."""
+
+
+def _field(default: Any, kind: str, doc: str, **check: Any):
+    return field(default=default, metadata={"kind": kind, "doc": doc, **check})
+
+
+# ---------------------------------------------------------------------------------------------
+# The model. metadata: kind = how the value is read; doc = what it is (with units); checks.
+
+@dataclass(frozen=True)
+class Camera:
+    position: tuple = _field((0.0, 0.0, 0.0), "vec3", "eye position, world units")
+    look_at: tuple = _field((0.0, 0.0, -1.0), "vec3", "point the camera looks at, world")
+    up: tuple = _field((0.0, 1.0, 0.0), "vec3", "world up hint; the image's +Y", nonzero=True)
+    fov_y: float = _field(60.0, "float", "vertical field of view, degrees", gt=0.0, lt=180.0)
+    matrix: tuple | None = _field(None, "mat4", "16 numbers, row-major world-from-camera; replaces position/look_at/up")
+
+    def tan_half_fov(self, width: int, height: int) -> tuple[float, float]:
+        """(tan of half the horizontal fov, tan of half the vertical fov); square pixels."""
+        ty = math.tan(math.radians(self.fov_y) / 2.0)
+        return ty * width / height, ty
+
+    def view_rays(self, width: int, height: int) -> np.ndarray:
+        """(H, W, 3) camera-space ray through each pixel centre, with z = -1 (so a planar depth
+        t gives P = t * ray). Row 0 is the top of the image; pixel (i, j) centre is (i+0.5, j+0.5)."""
+        tx, ty = self.tan_half_fov(width, height)
+        x = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * tx
+        y = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * ty
+        rays = np.empty((height, width, 3))
+        rays[..., 0] = x[None, :]
+        rays[..., 1] = y[:, None]
+        rays[..., 2] = -1.0
+        return rays
+
+    def world_from_camera(self) -> np.ndarray:
+        """4x4 world-from-camera matrix (columns: camera +X, +Y, +Z axes and eye, in world)."""
+        if self.matrix is not None:
+            return np.array(self.matrix, dtype=np.float64).reshape(4, 4)
+        eye = np.array(self.position, dtype=np.float64)
+        back = eye - np.array(self.look_at, dtype=np.float64)          # camera +Z points backwards
+        back /= np.linalg.norm(back)
+        right = np.cross(np.array(self.up, dtype=np.float64), back)
+        right /= np.linalg.norm(right)
+        up = np.cross(back, right)
+        m = np.eye(4)
+        m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, up, back, eye
+        return m
+
+
+@dataclass(frozen=True)
+class GBufferSpec:
+    path: str | None = _field(None, "path", "G-buffer file (.exr or .npz), relative to the scene file")
+    procedural: str | None = _field(None, "choice", "generated G-buffer", choices=("spheres", "plane", "studio"))
+    space: str = _field("world", "choice", "space of the P and N passes", choices=("world", "view"))
+    depth: str = _field("planar", "choice", "meaning of a depth pass: distance along the camera axis, or along the ray",
+                        choices=("planar", "radial"))
+    width: int = _field(640, "int", "procedural: width in pixels", gt=0)
+    height: int = _field(360, "int", "procedural: height in pixels", gt=0)
+    seed: int = _field(7, "int", "procedural: random seed of the layout", ge=0)
+
+
+@dataclass(frozen=True)
+class Shading:
+    specular: str = _field("blinn", "choice", "'blinn': (N.H)^ns, H = normalize(L+V); 'phong': (V.R)^ns, R = 2(N.L)N - L",
+                           choices=("blinn", "phong"))
+    viewer: str = _field("local", "choice", "'local': V = normalize(eye - P); 'infinite': V = camera +Z",
+                         choices=("local", "infinite"))
+    ambient: tuple = _field((0.1, 0.1, 0.1), "rgb", "I_a, ambient intensity")
+    background: tuple = _field((0.0, 0.0, 0.0), "rgb", "colour of background pixels (alpha 0)")
+    pow: str = _field("exp2", "choice", "implementation of x^ns on the device",
+                      choices=("pow", "powr", "native_powr", "exp2", "schlick"))
+
+
+@dataclass(frozen=True)
+class Fog:
+    mode: str = _field("none", "choice", "'exp': exp(-density r); 'exp2': exp(-(density r)^2); 'linear': (end-r)/(end-start)",
+                       choices=("none", "exp", "exp2", "linear"))
+    density: float = _field(0.05, "float", "k, per distance unit (exp, exp2)", ge=0.0)
+    start: float = _field(0.0, "float", "linear: distance where fog begins", ge=0.0)
+    end: float = _field(100.0, "float", "linear: distance of full fog", gt=0.0)
+    color: tuple = _field((0.0, 0.0, 0.0), "rgb", "fog colour: C = f C + (1 - f) color")
+    distance: str = _field("radial", "choice", "'radial': r = |P - eye|; 'planar': depth along the camera axis",
+                           choices=("radial", "planar"))
+
+
+@dataclass(frozen=True)
+class Material:
+    ka: tuple = _field((1.0, 1.0, 1.0), "rgb", "ambient reflectivity")
+    kd: tuple = _field((0.8, 0.8, 0.8), "rgb", "diffuse reflectivity (the albedo pass replaces it)")
+    ks: tuple = _field((0.5, 0.5, 0.5), "rgb", "specular reflectivity (a specular-colour pass replaces it)")
+    shininess: float = _field(32.0, "float", "n_s, specular exponent", gt=0.0)
+    emission: tuple = _field((0.0, 0.0, 0.0), "rgb", "emitted radiance, added as is")
+
+
+@dataclass(frozen=True)
+class Flaps:
+    x: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light frame's x")
+    y: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light frame's y (toward up)")
+    z: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light's axis")
+
+
+@dataclass(frozen=True)
+class Light:
+    type: str = _field("point", "choice", "light kind", choices=("directional", "point", "spot", "warn"))
+    color: tuple = _field((1.0, 1.0, 1.0), "rgb", "I_l, linear RGB")
+    intensity: float = _field(1.0, "float", "multiplies color", ge=0.0)
+    position: tuple = _field((0.0, 0.0, 0.0), "vec3", "world position (point, spot, warn)")
+    direction: tuple = _field((0.0, 0.0, -1.0), "vec3", "the way the light travels, world (L = -direction)", nonzero=True)
+    attenuation: tuple = _field((1.0, 0.0, 0.0), "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2)")
+    range: float = _field(UNBOUNDED, "float", "no light beyond this distance", gt=0.0)
+    exponent: float = _field(0.0, "float", "spot: a of cos^a; warn: concentration c", ge=0.0)
+    cutoff: float = _field(90.0, "float", "spot: cone half-angle, degrees", gt=0.0, le=90.0)
+    cone: float = _field(90.0, "float", "warn: cone half-angle, degrees", gt=0.0, le=90.0)
+    softness: float = _field(0.0, "float", "degrees of smooth edge inside the cone; 0 = hard", ge=0.0)
+    up: tuple = _field((0.0, 1.0, 0.0), "vec3", "warn: orients the flaps (frame y)", nonzero=True)
+    flaps: Flaps = _field(Flaps(), "table", "warn: box in the light frame (x, y, z = axis)", table=Flaps)
+    flap_softness: float = _field(0.0, "float", "warn: width of the flaps' smooth edge, world units", ge=0.0)
+
+
+# Keys each light kind accepts (besides type, color, intensity).
+LIGHT_KEYS = {
+    "directional": {"direction"},
+    "point": {"position", "attenuation", "range"},
+    "spot": {"position", "direction", "attenuation", "range", "exponent", "cutoff", "softness"},
+    "warn": {"position", "direction", "attenuation", "range", "exponent", "cone", "softness", "up", "flaps",
+             "flap_softness"},
+}
+
+
+@dataclass(frozen=True)
+class Scene:
+    camera: Camera = field(default_factory=Camera)
+    gbuffer: GBufferSpec = field(default_factory=GBufferSpec)
+    shading: Shading = field(default_factory=Shading)
+    fog: Fog = field(default_factory=Fog)
+    materials: tuple | None = None      # None: the G-buffer's own table (procedural), else (Material(),)
+    lights: tuple = ()
+    source: Path | None = None          # the scene file, for messages and relative paths
+
+    def resolve(self, relative: str) -> Path:
+        base = self.source.parent if self.source is not None else Path.cwd()
+        return (base / relative).resolve()
+
+    def with_overrides(self, **shading_overrides) -> "Scene":
+        """A copy with [shading] fields replaced (the CLI's --specular and friends)."""
+        clean = {k: v for k, v in shading_overrides.items() if v is not None}
+        return replace(self, shading=replace(self.shading, **clean)) if clean else self
+
+
+# ---------------------------------------------------------------------------------------------
+# Parsing and validation.
+
+class _Reader:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, expected: str, got: Any = MISSING) -> None:
+        tail = "" if got is MISSING else f", got {got!r}"
+        raise SceneError(f"{self.source}: {where}: expected {expected}{tail}")
+
+    def number(self, where, value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.fail(where, "a finite number", value)
+        return float(value)
+
+    def vector(self, where, value, n, what):
+        if not isinstance(value, list) or len(value) != n:
+            self.fail(where, f"{what} (a list of {n} numbers)", value)
+        return tuple(self.number(f"{where}[{i}]", v) for i, v in enumerate(value))
+
+    def value(self, where: str, f, value):
+        meta = f.metadata
+        kind = meta["kind"]
+        if kind == "float":
+            out = self.number(where, value)
+        elif kind == "int":
+            if isinstance(value, bool) or not isinstance(value, int):
+                self.fail(where, "an integer", value)
+            out = value
+        elif kind == "choice":
+            if value not in meta["choices"]:
+                self.fail(where, "one of " + ", ".join(repr(c) for c in meta["choices"]), value)
+            out = value
+        elif kind == "path":
+            if not isinstance(value, str) or not value:
+                self.fail(where, "a file path (string)", value)
+            out = value
+        elif kind in ("vec3", "rgb"):
+            out = self.vector(where, value, 3, "an RGB colour" if kind == "rgb" else "a 3-vector")
+            if kind == "rgb" and min(out) < 0:
+                self.fail(where, "non-negative colour components", value)
+            if meta.get("nonzero") and not any(out):
+                self.fail(where, "a non-zero vector", value)
+        elif kind == "mat4":
+            out = self.vector(where, value, 16, "a 4x4 matrix")
+        elif kind == "interval":
+            out = self.vector(where, value, 2, "an interval [min, max]")
+            if out[0] > out[1]:
+                self.fail(where, "min <= max", value)
+        elif kind == "attenuation":
+            out = self.vector(where, value, 3, "attenuation [a0, a1, a2]")
+            if min(out) < 0:
+                self.fail(where, "non-negative coefficients [a0, a1, a2]", value)
+            if not any(out):
+                self.fail(where, "at least one non-zero coefficient", value)
+        elif kind == "table":
+            out = self.table(where, meta["table"], value)
+        else:  # pragma: no cover
+            raise AssertionError(kind)
+        for op, test, words in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
+                                ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
+            if op in meta and not test(out, meta[op]):
+                self.fail(where, f"a value {words} {meta[op]}", value)
+        return out
+
+    def table(self, where: str, cls, data, allowed: set | None = None):
+        if not isinstance(data, dict):
+            self.fail(where, "a table", data)
+        known = {f.name: f for f in fields(cls) if "kind" in f.metadata}
+        kwargs = {}
+        for key, value in data.items():
+            path = f"{where}.{key}" if where else key
+            if key not in known or (allowed is not None and key not in allowed):
+                names = sorted(allowed if allowed is not None else known)
+                self.fail(path, "no such key; known keys are " + ", ".join(names))
+            kwargs[key] = self.value(path, known[key], value)
+        return cls(**kwargs)
+
+
+def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
+    """Validate a decoded TOML document and build the Scene."""
+    r = _Reader(str(source))
+    top = {"format", "camera", "gbuffer", "shading", "fog", "materials", "lights"}
+    for key in data:
+        if key not in top:
+            r.fail(key, "no such key; known keys are " + ", ".join(sorted(top)))
+    fmt = data.get("format", FORMAT)
+    if fmt != FORMAT:
+        r.fail("format", f"{FORMAT!r}", fmt)
+
+    camera = r.table("camera", Camera, data.get("camera", {}))
+    if camera.matrix is not None and any(k in data.get("camera", {}) for k in ("position", "look_at", "up")):
+        r.fail("camera.matrix", "either matrix or position/look_at/up, not both")
+    m = camera.world_from_camera()
+    if camera.matrix is not None:
+        rot = m[:3, :3]
+        if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-4) or np.linalg.det(rot) <= 0 or \
+                not np.allclose(m[3], [0, 0, 0, 1]):
+            r.fail("camera.matrix", "a rigid transform (orthonormal rotation, det +1, last row 0 0 0 1)")
+    else:
+        back = np.subtract(camera.position, camera.look_at)
+        if not np.linalg.norm(back) > 0:
+            r.fail("camera.look_at", "a point different from camera.position", list(camera.look_at))
+        if np.linalg.norm(np.cross(camera.up, back)) < 1e-9 * np.linalg.norm(back) * np.linalg.norm(camera.up):
+            r.fail("camera.up", "a vector not parallel to the viewing direction", list(camera.up))
+
+    gbuffer = r.table("gbuffer", GBufferSpec, data.get("gbuffer", {}))
+    if (gbuffer.path is None) == (gbuffer.procedural is None):
+        r.fail("gbuffer", "exactly one of gbuffer.path or gbuffer.procedural")
+    if gbuffer.path is not None:
+        base = Path(source).parent if source != "<scene>" else Path.cwd()
+        if not (base / gbuffer.path).is_file():
+            r.fail("gbuffer.path", "an existing file", str(base / gbuffer.path))
+
+    shading = r.table("shading", Shading, data.get("shading", {}))
+    raw_fog = data.get("fog", {})
+    if "fog" in data and isinstance(raw_fog, dict):
+        raw_fog = {"mode": "exp", **raw_fog}        # a [fog] table without a mode means exponential haze
+    fog = r.table("fog", Fog, raw_fog)
+    if fog.mode == "linear" and not fog.end > fog.start:
+        r.fail("fog.end", f"a value > fog.start ({fog.start})", fog.end)
+
+    materials = None                                 # absent: the G-buffer's own table, or one default Material
+    if "materials" in data:
+        raw_materials = data["materials"]
+        if not isinstance(raw_materials, list) or not raw_materials:
+            r.fail("materials", "a non-empty array of tables ([[materials]])", raw_materials)
+        materials = tuple(r.table(f"materials[{i}]", Material, m) for i, m in enumerate(raw_materials))
+
+    raw_lights = data.get("lights", [])
+    if not isinstance(raw_lights, list):
+        r.fail("lights", "an array of tables ([[lights]])", raw_lights)
+    lights = []
+    for i, raw in enumerate(raw_lights):
+        where = f"lights[{i}]"
+        if not isinstance(raw, dict):
+            r.fail(where, "a table", raw)
+        kind = raw.get("type", Light.type)
+        if kind not in LIGHT_KEYS:
+            r.fail(f"{where}.type", "one of " + ", ".join(repr(k) for k in LIGHT_KEYS), kind)
+        light = r.table(where, Light, raw, allowed={"type", "color", "intensity"} | LIGHT_KEYS[kind])
+        limit = light.cutoff if kind == "spot" else light.cone
+        if kind in ("spot", "warn") and light.softness > limit:
+            r.fail(f"{where}.softness", f"at most the cone half-angle ({limit} degrees)", light.softness)
+        if kind == "warn":
+            if np.linalg.norm(np.cross(light.up, light.direction)) < 1e-6 * np.linalg.norm(light.up) * np.linalg.norm(light.direction):
+                r.fail(f"{where}.up", "a vector not parallel to direction", list(light.up))
+        lights.append(light)
+    src = Path(source) if source != "<scene>" else None
+    return Scene(camera=camera, gbuffer=gbuffer, shading=shading, fog=fog, materials=materials,
+                 lights=tuple(lights), source=src.resolve() if src else None)
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file; raises SceneError naming the file and key on bad input."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read the scene file: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: not valid TOML: {exc}") from None
+    return parse_scene(data, path)
+
+
+def field_docs(cls) -> list[tuple[str, Any, str]]:
+    """(name, default, doc) of each field of a model class, for documentation and `--help`."""
+    return [(f.name, f.default, f.metadata["doc"]) for f in fields(cls) if "doc" in f.metadata]

@@ -1,0 +1,200 @@
+"""Shading host: packs a scene into the kernel's structs and runs kernels/shade.cl.
+
+Everything is moved into the G-buffer's own space (world or view) here, once per frame: the eye,
+the viewing axis and every light. Per-light constants (cosines of cone angles, the Warn frame, the
+constant halfway vector of a directional light with an infinite viewer) are computed here too, so
+the kernel does only per-pixel work.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyopencl as cl
+
+from . import structs
+from .gbuffer import GBuffer, GBufferError, load_gbuffer
+from .runtime import Runtime, event_seconds, get_runtime
+from .scene import Material, Scene
+
+POW_DEFINES = {"pow": "POW_POW", "powr": "POW_POWR", "native_powr": "POW_NATIVE", "exp2": "POW_EXP2",
+               "schlick": "POW_SCHLICK"}
+
+
+@dataclass
+class ShadeStats:
+    """Where the time went, seconds. kernel is device time from profiling events."""
+    build: float = 0.0
+    upload: float = 0.0
+    kernel: float = 0.0
+    download: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"build": self.build, "upload": self.upload, "kernel": self.kernel, "download": self.download,
+                **self.extra}
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def shading_from_world(scene: Scene, space: str) -> np.ndarray:
+    """4x4 matrix taking world coordinates into the G-buffer's space."""
+    if space == "world":
+        return np.eye(4)
+    return np.linalg.inv(scene.camera.world_from_camera())
+
+
+def scene_materials(scene: Scene, gbuffer: GBuffer) -> tuple:
+    """The material table in force: the scene's, else the G-buffer's own (procedural), else one default."""
+    materials = scene.materials or gbuffer.materials or (Material(),)
+    if gbuffer.matid is not None and gbuffer.matid.size:
+        hit_ids = gbuffer.matid[gbuffer.hit]
+        top = int(hit_ids.max()) if hit_ids.size else 0
+        low = int(hit_ids.min()) if hit_ids.size else 0
+        if low < 0 or top >= len(materials):
+            where = scene.source or "scene"
+            raise GBufferError(f"{gbuffer.source}: pass matid has values {low}..{top} on surface pixels, but "
+                               f"{where} defines {len(materials)} material(s) (materials[0..{len(materials) - 1}])")
+    return materials
+
+
+def pack_materials(materials) -> np.ndarray:
+    out = np.zeros(len(materials), structs.material_dtype)
+    for k, m in enumerate(materials):
+        out[k]["ambient"][:3] = m.ka
+        out[k]["diffuse"][:3] = m.kd
+        out[k]["specular"][:3] = m.ks
+        out[k]["emission"][:3] = m.emission
+        out[k]["shininess"] = m.shininess
+    return out
+
+
+def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """Lights in the shading space, sorted by kind; returns the array and the count of each kind."""
+    rot = to_space[:3, :3]
+    ordered = sorted(scene.lights, key=lambda l: structs.LIGHT_KINDS.index(l.type))
+    out = np.zeros(max(len(ordered), 1), structs.light_dtype)
+    for k, light in enumerate(ordered):
+        rec = out[k]
+        pos = to_space[:3, :3] @ np.asarray(light.position, np.float64) + to_space[:3, 3]
+        axis = _unit(rot @ np.asarray(light.direction, np.float64))
+        rec["position"] = (*pos, light.range)
+        rec["direction"][:3] = axis
+        rec["color"][:3] = np.asarray(light.color) * light.intensity
+        rec["attenuation"][:3] = (1.0, 0.0, 0.0) if light.type == "directional" else light.attenuation
+        if light.type == "directional":
+            rec["halfway"][:3] = _unit(-axis + view_dir)
+            rec["position"][3] = 1e30
+        half_angle = light.cutoff if light.type == "spot" else light.cone
+        outer = math.radians(half_angle)
+        inner = math.radians(half_angle - light.softness)
+        rec["cone"] = (math.cos(outer), math.cos(inner), light.exponent, light.flap_softness)
+        if light.type == "warn":
+            up = rot @ np.asarray(light.up, np.float64)
+            fy = _unit(up - np.dot(up, axis) * axis)
+            fx = np.cross(fy, axis)                      # x = y cross z: right-handed (x, y, z = axis)
+            rec["frame_x"][:3] = fx
+            rec["frame_y"][:3] = fy
+            rec["flap_min"][:3] = (light.flaps.x[0], light.flaps.y[0], light.flaps.z[0])
+            rec["flap_max"][:3] = (light.flaps.x[1], light.flaps.y[1], light.flaps.z[1])
+    counts = [sum(1 for l in ordered if l.type == kind) for kind in structs.LIGHT_KINDS]
+    return out, counts
+
+
+def pack_params(scene: Scene, gbuffer: GBuffer, n_materials: int, counts: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """ShadeParams for the kernel, and the shading-from-world matrix used."""
+    to_space = shading_from_world(scene, gbuffer.space)
+    cam = to_space @ scene.camera.world_from_camera()
+    p = np.zeros(1, structs.shade_params_dtype)
+    p["eye"][0, :3] = cam[:3, 3]
+    p["view_dir"][0, :3] = _unit(cam[:3, 2])
+    p["forward"][0, :3] = -_unit(cam[:3, 2])
+    p["ambient"][0, :3] = scene.shading.ambient
+    p["background"][0, :3] = scene.shading.background
+    p["fog_color"][0, :3] = scene.fog.color
+    p["fog"][0, :3] = (scene.fog.density, scene.fog.start, scene.fog.end)
+    p["n_lights"][0] = counts
+    p["n_materials"] = n_materials
+    p["fog_mode"] = structs.FOG_MODES.index(scene.fog.mode)
+    p["fog_planar"] = int(scene.fog.distance == "planar")
+    return p, to_space
+
+
+def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict:
+    defines = {"POW_IMPL": POW_DEFINES[scene.shading.pow]}
+    if scene.shading.specular == "phong":
+        defines["SPECULAR_PHONG"] = None
+    if scene.shading.viewer == "infinite":
+        defines["VIEWER_INFINITE"] = None
+    if gbuffer.albedo is not None:
+        defines["HAS_ALBEDO"] = None
+    if gbuffer.specular is not None:
+        defines["HAS_SPECULAR"] = None
+    if gbuffer.matid is not None:
+        defines["HAS_MATID"] = None
+    if aovs:
+        defines["WRITE_AOVS"] = None
+    return defines
+
+
+def gbuffer_planes(gbuffer: GBuffer) -> np.ndarray:
+    """The planar float32 layout shade.cl reads: P xyz, N xyz, [albedo rgb], [specular rgb]."""
+    parts = [gbuffer.position, gbuffer.normal]
+    if gbuffer.albedo is not None or gbuffer.specular is not None:
+        parts.append(gbuffer.albedo if gbuffer.albedo is not None else np.zeros_like(gbuffer.position))
+    if gbuffer.specular is not None:
+        parts.append(gbuffer.specular)
+    h, w = gbuffer.shape
+    return np.ascontiguousarray(np.concatenate([np.moveaxis(p, -1, 0) for p in parts]).reshape(-1, h * w),
+                                dtype=np.float32)
+
+
+def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: ShadeStats | None = None,
+          aovs: bool = False, size: tuple[int, int] | None = None):
+    """Shade a G-buffer on an OpenCL device. Returns (H, W, 4) float32 linear RGBA (alpha 1 on
+    surfaces, 0 on background); with aovs=True also a dict of (H, W, 3) passes."""
+    rt: Runtime = get_runtime(device)
+    stats = stats if stats is not None else ShadeStats()
+    if gbuffer is None:
+        gbuffer = load_gbuffer(scene, size=size, device=rt)
+    materials = scene_materials(scene, gbuffer)
+    params, to_space = pack_params(scene, gbuffer, len(materials), [0, 0, 0, 0])
+    lights, counts = pack_lights(scene, to_space, params["view_dir"][0, :3].astype(np.float64))
+    params["n_lights"][0] = counts
+
+    t0 = time.perf_counter()
+    builds_before = rt.build_seconds
+    prog = rt.program("shade.cl", build_defines(scene, gbuffer, aovs=aovs))
+    stats.build += rt.build_seconds - builds_before
+
+    h, w = gbuffer.shape
+    n = h * w
+    t0 = time.perf_counter()
+    planes = gbuffer_planes(gbuffer)
+    bufs = [rt.buffer(params), rt.buffer(lights), rt.buffer(pack_materials(materials)), rt.buffer(planes),
+            rt.buffer(gbuffer.matid.reshape(-1) if gbuffer.matid is not None else np.zeros(1, np.int32))]
+    out_buf = rt.empty(n * 16)
+    extra = [rt.empty(9 * n * 4)] if aovs else []
+    rt.queue.finish()
+    stats.upload += time.perf_counter() - t0
+
+    event = prog.shade(rt.queue, (n,), None, *bufs, np.int32(n), out_buf, *extra)
+    stats.kernel += event_seconds(event)
+
+    t0 = time.perf_counter()
+    out = np.empty((h, w, 4), np.float32)
+    cl.enqueue_copy(rt.queue, out, out_buf)
+    passes = None
+    if aovs:
+        raw = np.empty((9, h, w), np.float32)
+        cl.enqueue_copy(rt.queue, raw, extra[0])
+        passes = {name: np.moveaxis(raw[3 * k:3 * k + 3], 0, -1) for k, name in
+                  enumerate(("ambient_emission", "diffuse", "specular"))}
+    rt.queue.finish()
+    stats.download += time.perf_counter() - t0
+    return (out, passes) if aovs else out

@@ -1,0 +1,64 @@
+/* phong_types.h: the structs the host hands to the shading kernels.
+ *
+ * Provides: Light, Material, ShadeParams, and the light-kind and fog-mode numbers.
+ * Mirrored by numpy dtypes in host/phongcl/structs.py; tests/test_structs.py checks sizes and
+ * offsets on the device. Only float4 and float/int members, float4s first, so the layout is the
+ * same on every OpenCL implementation (float4 is 16-byte aligned everywhere; float3 is not portable).
+ *
+ * Every vector is in the *shading space*: the space of the G-buffer's P and N passes (world or
+ * view). The host moves the camera and lights into it, so the kernels never transform a pixel.
+ */
+#ifndef PHONG_TYPES_H
+#define PHONG_TYPES_H
+
+/* Light kinds. The host sorts lights by kind so the kernel runs one loop per kind. */
+#define LIGHT_DIRECTIONAL 0
+#define LIGHT_POINT       1
+#define LIGHT_SPOT        2
+#define LIGHT_WARN        3
+
+/* Fog modes, f = fraction of the surface colour that reaches the eye. */
+#define FOG_NONE   0
+#define FOG_EXP    1   /* f = exp(-density r)          */
+#define FOG_EXP2   2   /* f = exp(-(density r)^2)      */
+#define FOG_LINEAR 3   /* f = (end - r) / (end - start), clamped to [0, 1] */
+
+typedef struct {
+    float4 position;     /* xyz: light position (point, spot, warn); w: range, distance beyond which the light is 0 */
+    float4 direction;    /* xyz: unit vector the light travels along (directional, spot axis, warn axis = frame z) */
+    float4 color;        /* xyz: I_l = colour * intensity, linear RGB */
+    float4 attenuation;  /* xyz: a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); directional lights carry (1, 0, 0) */
+    float4 halfway;      /* xyz: constant H = normalize(L + V) of a directional light seen by an infinite viewer */
+    float4 frame_x;      /* xyz: Warn light frame x = y cross z (unit) */
+    float4 frame_y;      /* xyz: Warn light frame y, `up` made orthogonal to the axis (unit) */
+    float4 flap_min;     /* xyz: lower corner of the Warn flap box in the light frame (shading-space units) */
+    float4 flap_max;     /* xyz: upper corner of the flap box */
+    float4 cone;         /* x: cos(cutoff), y: cos(cutoff - softness), z: exponent (spot cos^a, Warn concentration c),
+                            w: flap softness (shading-space units; 0 = hard edge) */
+} Light;
+
+typedef struct {
+    float4 ambient;      /* xyz: ka */
+    float4 diffuse;      /* xyz: kd (replaced by the albedo pass where there is one) */
+    float4 specular;     /* xyz: ks */
+    float4 emission;     /* xyz: added as is */
+    float  shininess;    /* n_s */
+    float  pad0, pad1, pad2;
+} Material;
+
+typedef struct {
+    float4 eye;          /* xyz: camera position (local viewer); shading space */
+    float4 view_dir;     /* xyz: unit vector toward the viewer for an infinite viewer (camera +Z axis) */
+    float4 forward;      /* xyz: camera viewing axis (camera -Z), for planar fog distance */
+    float4 ambient;      /* xyz: I_a */
+    float4 background;   /* xyz: colour of background pixels (alpha 0) */
+    float4 fog_color;    /* xyz: fog colour */
+    float4 fog;          /* x: density, y: start, z: end (linear) */
+    int    n_lights[4];  /* count of lights of each kind, in kind order; they follow one another in the array */
+    int    n_materials;
+    int    fog_mode;     /* FOG_* */
+    int    fog_planar;   /* 1: r is planar depth along `forward`; 0: radial |P - eye| */
+    int    pad3;
+} ShadeParams;
+
+#endif
