@@ -2,7 +2,7 @@
  *
  * Provides: Light, Material, ShadeParams, and the light-kind and fog-mode numbers.
  * Mirrored by numpy dtypes in host/phongcl/structs.py; tests/test_structs.py checks sizes and
- * offsets on the device. Only float4 and float/int members, float4s first, so the layout is the
+ * offsets on the device (a numpy (4,) float32 field is a float4 here; other array fields are C arrays). Only float4 and float/int members, float4s first, so the layout is the
  * same on every OpenCL implementation (float4 is 16-byte aligned everywhere; float3 is not portable).
  *
  * Every vector is in the *shading space*: the space of the G-buffer's P and N passes (world or
@@ -43,7 +43,7 @@ typedef struct {
     float4 specular;     /* xyz: ks */
     float4 emission;     /* xyz: added as is */
     float  shininess;    /* n_s */
-    float  pad0, pad1, pad2;
+    float  pad[3];
 } Material;
 
 typedef struct {

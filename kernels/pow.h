@@ -8,6 +8,8 @@
  *   POW_NATIVE  native_powr(x, n)       implementation-defined accuracy
  *   POW_EXP2    exp2(n * log2(x))       same error as pow on PoCL, much faster (default)
  *   POW_SCHLICK x / (n - n x + x)       Schlick's rational approximation (an approximation, not pow)
+ *   POW_SQUARING repeated squaring      integer n in [1, 65535]: a loop over n's bits, ~log2(n)
+ *                                       squarings + popcount(n) - 1 products; exp2 for any other n
  * x = 0 is handled without forming log2(0) = -inf, so nothing relies on infinities.
  */
 #ifndef PHONG_POW_H
@@ -18,6 +20,7 @@
 #define POW_NATIVE  3
 #define POW_EXP2    4
 #define POW_SCHLICK 5
+#define POW_SQUARING 6
 
 inline float spec_pow(float x, float n)
 {
@@ -29,6 +32,20 @@ inline float spec_pow(float x, float n)
     return x > 0.0f ? native_powr(x, n) : 0.0f;
 #elif POW_IMPL == POW_SCHLICK
     return x / (n - n * x + x);
+#elif POW_IMPL == POW_SQUARING
+    /* Shininess is per material (a runtime value), so the exponent's bits are walked at run time. */
+    if (n >= 1.0f && n <= 65535.0f && n == floor(n)) {
+        uint e = (uint)n;
+        float result = 1.0f, square = x;
+        while (e != 0u) {
+            if (e & 1u)
+                result *= square;
+            square *= square;
+            e >>= 1;
+        }
+        return result;
+    }
+    return x > 0.0f ? exp2(n * log2(x)) : 0.0f;
 #else
     return x > 0.0f ? exp2(n * log2(x)) : 0.0f;
 #endif

@@ -103,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", required=True, help="output image: .exr (float RGBA, linear) or .png (8-bit sRGB)")
     s.add_argument("--specular", choices=("phong", "blinn"), help="override [shading].specular")
     s.add_argument("--viewer", choices=("local", "infinite"), help="override [shading].viewer")
-    s.add_argument("--pow", choices=("pow", "powr", "native_powr", "exp2", "schlick"), help="override [shading].pow")
+    s.add_argument("--pow", choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"), help="override [shading].pow")
     s.add_argument("--size", type=parse_size, help="WxH for procedural G-buffers")
     s.add_argument("--device", help="device index or name (see 'phongcl devices'); default PHONGCL_DEVICE or PoCL CPU")
     s.add_argument("-v", "--verbose", action="store_true", help="report build, upload, kernel, download times")

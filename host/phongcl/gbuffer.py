@@ -267,7 +267,7 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
     camera = camera or Camera()
     layout = procedural_layout(name, seed)
     rt = get_runtime(device)
-    prog = rt.program("gbuffer.cl")
+    raycast = rt.kernel("gbuffer.cl", "raycast")
     m = camera.world_from_camera().astype(np.float32)
     tx, ty = camera.tan_half_fov(width, height)
     n_pixels = width * height
@@ -278,7 +278,7 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
 
     planes_buf = rt.empty(6 * n_pixels * 4)
     matid_buf = rt.empty(n_pixels * 4)
-    prog.raycast(rt.queue, (width, height), None, m[0], m[1], m[2], np.float32(tx), np.float32(ty),
+    raycast(rt.queue, (width, height), None, m[0], m[1], m[2], np.float32(tx), np.float32(ty),
                  np.int32(width), np.int32(height),
                  const(layout.spheres, np.float32), const(layout.sphere_mat, np.int32), np.int32(len(layout.spheres)),
                  const(layout.planes, np.float32), const(layout.plane_mat, np.int32), np.int32(len(layout.planes)),

@@ -144,6 +144,7 @@ class Runtime:
         # launch of a kernel whose Program had been garbage-collected.
         self._programs: dict[str, cl.Program] = {}
         self.builds: list[BuildRecord] = []
+        self._kernels: dict[int, dict[str, cl.Kernel]] = {}
 
     def program(self, source_name: str, defines: dict | None = None, options: tuple[str, ...] = ()) -> cl.Program:
         """Build (or fetch) kernels/SOURCE_NAME with -D defines and extra options."""
@@ -165,6 +166,15 @@ class Runtime:
         self.builds.append(BuildRecord(source_name, tuple(opts), time.perf_counter() - t0))
         self._programs[key] = prog
         return prog
+
+    def kernel(self, source_name: str, kernel_name: str, defines: dict | None = None,
+               options: tuple[str, ...] = ()) -> cl.Kernel:
+        """A kernel of a cached program, itself cached (retrieving a kernel anew costs a clone)."""
+        prog = self.program(source_name, defines, options)
+        kernels = self._kernels.setdefault(id(prog), {})
+        if kernel_name not in kernels:
+            kernels[kernel_name] = cl.Kernel(prog, kernel_name)
+        return kernels[kernel_name]
 
     @property
     def build_seconds(self) -> float:

@@ -45,9 +45,27 @@ class Camera:
     up: tuple = _field((0.0, 1.0, 0.0), "vec3", "world up hint; the image's +Y", nonzero=True)
     fov_y: float = _field(60.0, "float", "vertical field of view, degrees", gt=0.0, lt=180.0)
     matrix: tuple | None = _field(None, "mat4", "16 numbers, row-major world-from-camera; replaces position/look_at/up")
+    # Blender's lens model, an alternative to fov_y: tan(half fov) = sensor / (2 focal_length) along
+    # the dimension the sensor fit picks; the other follows from the image aspect (square pixels).
+    focal_length: float | None = _field(None, "float", "Blender lens focal length, mm; replaces fov_y", gt=0.0)
+    sensor_width: float = _field(36.0, "float", "Blender sensor width, mm (with focal_length)", gt=0.0)
+    sensor_height: float = _field(24.0, "float", "Blender sensor height, mm (used with sensor_fit VERTICAL only)", gt=0.0)
+    sensor_fit: str = _field("AUTO", "choice", "AUTO: sensor_width spans the larger image dimension; HORIZONTAL: "
+                             "the width; VERTICAL: sensor_height spans the height",
+                             choices=("AUTO", "HORIZONTAL", "VERTICAL"))
 
     def tan_half_fov(self, width: int, height: int) -> tuple[float, float]:
         """(tan of half the horizontal fov, tan of half the vertical fov); square pixels."""
+        if self.focal_length is not None:
+            fit = self.sensor_fit
+            if fit == "AUTO":
+                fit = "HORIZONTAL" if width >= height else "VERTICAL_WIDTH"
+            if fit == "HORIZONTAL":
+                tx = self.sensor_width / (2.0 * self.focal_length)
+                return tx, tx * height / width
+            sensor = self.sensor_width if fit == "VERTICAL_WIDTH" else self.sensor_height
+            ty = sensor / (2.0 * self.focal_length)
+            return ty * width / height, ty
         ty = math.tan(math.radians(self.fov_y) / 2.0)
         return ty * width / height, ty
 
@@ -88,6 +106,22 @@ class GBufferSpec:
     width: int = _field(640, "int", "procedural: width in pixels", gt=0)
     height: int = _field(360, "int", "procedural: height in pixels", gt=0)
     seed: int = _field(7, "int", "procedural: random seed of the layout", ge=0)
+    layer: str | None = _field(None, "str", "Blender view layer to read when the file has several")
+    channels: "ChannelMap" = _field(None, "table", "explicit pass -> channel names; overrides the detected layout",
+                                    table="ChannelMap")
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """[gbuffer.channels]: a channel name ("dd.y.T"), a prefix whose suffixes are found (.X/.Y/.Z,
+    .R/.G/.B, .x/.y/.z, .r/.g/.b, .red/.green/.blue), or a list of exact names. See phongcl.layouts."""
+    position: Any = _field(None, "channel", "world/view position, 3 channels")
+    normal: Any = _field(None, "channel", "normal, 3 channels")
+    depth: Any = _field(None, "channel", "depth, 1 channel (planar or radial, see gbuffer.depth)")
+    albedo: Any = _field(None, "channel", "diffuse colour kd, 3 channels")
+    specular: Any = _field(None, "channel", "specular colour ks, 3 channels")
+    matid: Any = _field(None, "channel", "material index (float or int), 1 channel")
+    alpha: Any = _field(None, "channel", "coverage, 1 channel")
 
 
 @dataclass(frozen=True)
@@ -99,7 +133,7 @@ class Shading:
     ambient: tuple = _field((0.1, 0.1, 0.1), "rgb", "I_a, ambient intensity")
     background: tuple = _field((0.0, 0.0, 0.0), "rgb", "colour of background pixels (alpha 0)")
     pow: str = _field("exp2", "choice", "implementation of x^ns on the device",
-                      choices=("pow", "powr", "native_powr", "exp2", "schlick"))
+                      choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"))
 
 
 @dataclass(frozen=True)
@@ -222,6 +256,17 @@ class _Reader:
                 self.fail(where, "non-negative colour components", value)
             if meta.get("nonzero") and not any(out):
                 self.fail(where, "a non-zero vector", value)
+        elif kind == "str":
+            if not isinstance(value, str) or not value:
+                self.fail(where, "a non-empty string", value)
+            out = value
+        elif kind == "channel":
+            if isinstance(value, list) and value and all(isinstance(v, str) and v for v in value):
+                out = tuple(value)
+            elif isinstance(value, str) and value:
+                out = value
+            else:
+                self.fail(where, "a channel name, a channel prefix, or a list of channel names", value)
         elif kind == "mat4":
             out = self.vector(where, value, 16, "a 4x4 matrix")
         elif kind == "interval":
@@ -235,7 +280,8 @@ class _Reader:
             if not any(out):
                 self.fail(where, "at least one non-zero coefficient", value)
         elif kind == "table":
-            out = self.table(where, meta["table"], value)
+            table = meta["table"]
+            out = self.table(where, globals()[table] if isinstance(table, str) else table, value)
         else:  # pragma: no cover
             raise AssertionError(kind)
         for op, test, words in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
@@ -272,6 +318,8 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
     camera = r.table("camera", Camera, data.get("camera", {}))
     if camera.matrix is not None and any(k in data.get("camera", {}) for k in ("position", "look_at", "up")):
         r.fail("camera.matrix", "either matrix or position/look_at/up, not both")
+    if camera.focal_length is not None and "fov_y" in data.get("camera", {}):
+        r.fail("camera.focal_length", "either focal_length (with sensor_width/sensor_fit) or fov_y, not both")
     m = camera.world_from_camera()
     if camera.matrix is not None:
         rot = m[:3, :3]
@@ -349,3 +397,49 @@ def load_scene(path: str | Path) -> Scene:
 def field_docs(cls) -> list[tuple[str, Any, str]]:
     """(name, default, doc) of each field of a model class, for documentation and `--help`."""
     return [(f.name, f.default, f.metadata["doc"]) for f in fields(cls) if "doc" in f.metadata]
+
+
+def _doc_value(value: Any) -> str:
+    if value is None:
+        return "none"
+    if isinstance(value, Flaps):
+        return "unbounded"
+    if isinstance(value, float):
+        return "unbounded" if value >= UNBOUNDED else repr(value)
+    if isinstance(value, tuple):
+        if value and isinstance(value[0], float) and abs(value[0]) >= UNBOUNDED:
+            return "unbounded"
+        return "[" + ", ".join(_doc_value(v) for v in value) + "]"
+    if isinstance(value, str):
+        return f'"{value}"'
+    return repr(value)
+
+
+def format_reference() -> str:
+    """The field tables of scenes/README.md, generated from the model (a test keeps them in sync)."""
+    sections = [("[camera]", Camera), ("[gbuffer]", GBufferSpec), ("[shading]", Shading), ("[fog]", Fog),
+                ("[[materials]]", Material), ("[[lights]]", Light), ("lights[].flaps", Flaps)]
+    out = []
+    for title, cls in sections:
+        out += [f"### {title}", "", "| key | default | meaning |", "| --- | --- | --- |"]
+        out += [f"| `{name}` | `{_doc_value(default)}` | {doc.replace('|', '&#124;')} |"
+                for name, default, doc in field_docs(cls)]
+        out.append("")
+    return "\n".join(out)
+
+
+def refresh_readme(path: str | Path) -> bool:
+    """Rewrite the generated field tables of a README between its markers; True if it changed."""
+    path = Path(path)
+    text = path.read_text()
+    begin, end = "<!-- fields:begin -->", "<!-- fields:end -->"
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    new = f"{head}{begin}\n{format_reference()}{end}{tail}"
+    if new != text:
+        path.write_text(new)
+    return new != text
+
+
+if __name__ == "__main__":  # python -m phongcl.scene scenes/README.md
+    print("updated" if refresh_readme(sys.argv[1]) else "up to date")

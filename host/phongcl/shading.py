@@ -20,7 +20,7 @@ from .runtime import Runtime, event_seconds, get_runtime
 from .scene import Material, Scene
 
 POW_DEFINES = {"pow": "POW_POW", "powr": "POW_POWR", "native_powr": "POW_NATIVE", "exp2": "POW_EXP2",
-               "schlick": "POW_SCHLICK"}
+               "schlick": "POW_SCHLICK", "squaring": "POW_SQUARING"}
 
 
 @dataclass
@@ -169,7 +169,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
 
     t0 = time.perf_counter()
     builds_before = rt.build_seconds
-    prog = rt.program("shade.cl", build_defines(scene, gbuffer, aovs=aovs))
+    kernel = rt.kernel("shade.cl", "shade", build_defines(scene, gbuffer, aovs=aovs))
     stats.build += rt.build_seconds - builds_before
 
     h, w = gbuffer.shape
@@ -183,7 +183,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     rt.queue.finish()
     stats.upload += time.perf_counter() - t0
 
-    event = prog.shade(rt.queue, (n,), None, *bufs, np.int32(n), out_buf, *extra)
+    event = kernel(rt.queue, (n,), None, *bufs, np.int32(n), out_buf, *extra)
     stats.kernel += event_seconds(event)
 
     t0 = time.perf_counter()

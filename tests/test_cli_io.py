@@ -1,0 +1,171 @@
+"""The command line, files in and out, the program cache and build errors."""
+import numpy as np
+import pyopencl as cl
+import pytest
+
+import phongcl
+from phongcl import cli, runtime
+from phongcl.gbuffer import read_gbuffer
+from phongcl.images import read_image, srgb_encode
+from phongcl.scene import GBufferSpec, load_scene
+
+SCENE = """
+format = "phongcl/1"
+[camera]
+look_at = [0, -0.3, -1]
+[gbuffer]
+{gbuffer}
+[[lights]]
+type = "point"
+position = [0, 2, -5]
+intensity = 3
+[[lights]]
+type = "directional"
+direction = [0.2, -1, -0.3]
+"""
+
+
+@pytest.fixture
+def procedural_scene(tmp_path):
+    path = tmp_path / "spheres.toml"
+    path.write_text(SCENE.format(gbuffer='procedural = "spheres"\nwidth = 64\nheight = 36'))
+    return path
+
+
+def test_shade_exr_is_float_rgba_of_the_library_result(procedural_scene, tmp_path, device):
+    out = tmp_path / "out.exr"
+    assert cli.main(["shade", str(procedural_scene), "-o", str(out)]) == 0
+    pixels, names = read_image(out)
+    assert names == ["R", "G", "B", "A"] and pixels.shape == (36, 64, 4)
+    expected = phongcl.reference.shade(load_scene(procedural_scene), device=device)
+    np.testing.assert_allclose(pixels, expected, atol=1e-4, rtol=1e-4)
+
+
+def test_shade_png_is_srgb_of_clamped(procedural_scene, tmp_path, device):
+    out = tmp_path / "out.png"
+    assert cli.main(["shade", str(procedural_scene), "-o", str(out), "--specular", "phong"]) == 0
+    pixels, names = read_image(out)
+    sc = load_scene(procedural_scene).with_overrides(specular="phong")
+    linear = phongcl.reference.shade(sc, device=device)
+    np.testing.assert_allclose(pixels[..., :3], srgb_encode(linear[..., :3]), atol=1.01 / 255)
+    np.testing.assert_array_equal(pixels[..., 3], linear[..., 3])
+
+
+def test_size_and_verbose(procedural_scene, tmp_path, capsys):
+    out = tmp_path / "small.exr"
+    assert cli.main(["shade", str(procedural_scene), "-o", str(out), "--size", "20x10", "-v"]) == 0
+    assert read_image(out)[0].shape == (10, 20, 4)
+    err = capsys.readouterr().err
+    for stage in ("build", "upload", "kernel", "download", "read", "write"):
+        assert stage in err
+
+
+def test_never_overwrites_an_input(tmp_path, capsys):
+    gb_path = tmp_path / "g.exr"
+    assert cli.main(["gbuffer", "plane", "-o", str(gb_path), "--size", "8x6"]) == 0
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE.format(gbuffer='path = "g.exr"'))
+    before = gb_path.read_bytes()
+    assert cli.main(["shade", str(scene), "-o", str(gb_path)]) == 2
+    assert "refusing to overwrite an input" in capsys.readouterr().err
+    assert gb_path.read_bytes() == before
+
+
+def test_unwritable_output_leaves_nothing(procedural_scene, tmp_path, capsys):
+    assert cli.main(["shade", str(procedural_scene), "-o", str(tmp_path / "nodir" / "x.exr")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert cli.main(["shade", str(procedural_scene), "-o", str(tmp_path / "x.bmpx")]) == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["spheres.toml"]
+
+
+def test_gbuffer_file_round_trip_shades_like_procedural(tmp_path, device):
+    gb_path = tmp_path / "g.exr"
+    assert cli.main(["gbuffer", "spheres", "-o", str(gb_path), "--size", "48x27"]) == 0
+    scene = tmp_path / "s.toml"
+    scene.write_text(SCENE.format(gbuffer='path = "g.exr"') + "[[materials]]\nkd = [0.5, 0.5, 0.5]\n" * 25)
+    sc = load_scene(scene)
+    from_file = phongcl.shade(sc, device=device)
+    proc = phongcl.procedural("spheres", 48, 27, phongcl.scene.Camera(), device=device)
+    from_proc = phongcl.reference.shade(sc, proc)
+    # the file holds the default camera's G-buffer; shading it from the scene's camera changes only V
+    np.testing.assert_array_equal(from_file[..., 3], from_proc[..., 3])
+    np.testing.assert_allclose(from_file, from_proc, atol=1e-4, rtol=1e-4)
+
+
+def test_depth_only_gbuffer_rebuilds_position(tmp_path, device):
+    cam = phongcl.scene.Camera(position=(0.5, 1.0, 2.0), look_at=(0.0, -0.5, -8.0), fov_y=45.0)
+    gb = phongcl.procedural("spheres", 40, 24, cam, device=device)
+    view = (gb.position - cam.position) @ cam.world_from_camera()[:3, :3]
+    planar = np.where(gb.hit, -view[..., 2], 1e10)
+    radial = np.where(gb.hit, np.linalg.norm(view, axis=-1), 1e10)
+    for kind, depth in (("planar", planar), ("radial", radial)):
+        path = tmp_path / f"{kind}.npz"
+        np.savez(path, depth=depth, N=gb.normal)
+        rebuilt = read_gbuffer(path, GBufferSpec(path=str(path), depth=kind), cam)
+        np.testing.assert_array_equal(rebuilt.hit, gb.hit)
+        np.testing.assert_allclose(rebuilt.position[gb.hit], gb.position[gb.hit], atol=2e-4)
+
+
+def test_npz_with_mask_and_passes(tmp_path, device):
+    rng = np.random.default_rng(0)
+    P = rng.uniform(-1, 1, (6, 8, 3)) - [0, 0, 4]
+    N = np.tile([0.0, 0.0, 1.0], (6, 8, 1))
+    mask = np.ones((6, 8), bool)
+    mask[0] = False
+    path = tmp_path / "g.npz"
+    np.savez(path, P=P, N=N, mask=mask, albedo=rng.uniform(0, 1, (6, 8, 3)), matid=np.zeros((6, 8)))
+    gb = read_gbuffer(path, GBufferSpec(path=str(path)), phongcl.scene.Camera())
+    assert gb.albedo is not None and gb.matid is not None and not gb.hit[0].any() and gb.hit[1:].all()
+
+
+def test_devices_lists_the_default(capsys):
+    assert cli.main(["devices"]) == 0
+    out = capsys.readouterr().out
+    assert "*" in out and "compute units" in out and "OpenCL" in out
+
+
+def test_device_choice(monkeypatch):
+    first = runtime.list_devices()[0]
+    assert runtime.select_device("0").index == 0
+    assert runtime.select_device(first.name[:5]).index == first.index
+    monkeypatch.setenv("PHONGCL_DEVICE", "0")
+    assert runtime.select_device().index == 0
+    with pytest.raises(runtime.DeviceError, match="no OpenCL device matches"):
+        runtime.select_device("no-such-device-xyz")
+    with pytest.raises(runtime.DeviceError, match="out of range"):
+        runtime.select_device("99")
+
+
+def test_installed_package_finds_its_kernels():
+    names = {p.name for p in runtime.kernel_dir().iterdir()}
+    assert {"shade.cl", "phong_types.h", "pow.h", "gbuffer.cl"} <= names
+
+
+def test_build_error_names_file_and_shows_log(tmp_path, monkeypatch, device):
+    (tmp_path / "broken.cl").write_text("__kernel void k(__global float *a) { a[0] = undefined_thing; }\n")
+    monkeypatch.setattr(runtime, "kernel_dir", lambda: tmp_path)
+    rt = runtime.Runtime(device.info)
+    with pytest.raises(runtime.KernelBuildError) as info:
+        rt.program("broken.cl")
+    assert "kernels/broken.cl" in str(info.value) and "undefined_thing" in str(info.value)
+
+
+def test_changed_header_or_option_rebuilds(tmp_path, monkeypatch, device):
+    (tmp_path / "k.cl").write_text('#include "v.h"\n__kernel void k(__global int *a) { a[0] = VALUE + EXTRA; }\n')
+    monkeypatch.setattr(runtime, "kernel_dir", lambda: tmp_path)
+    rt = runtime.Runtime(device.info)
+
+    def run(**defines):
+        out = np.zeros(1, np.int32)
+        buf = cl.Buffer(rt.context, cl.mem_flags.WRITE_ONLY, 4)
+        rt.kernel("k.cl", "k", defines)(rt.queue, (1,), None, buf)
+        cl.enqueue_copy(rt.queue, out, buf)
+        return int(out[0])
+
+    (tmp_path / "v.h").write_text("#define VALUE 1\n")
+    assert run(EXTRA=0) == 1
+    (tmp_path / "v.h").write_text("#define VALUE 2\n")
+    assert run(EXTRA=0) == 2
+    assert run(EXTRA=10) == 12
+    n_builds = len(rt.builds)
+    assert run(EXTRA=10) == 12 and len(rt.builds) == n_builds, "unchanged source and options reuse the program"

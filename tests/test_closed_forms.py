@@ -1,0 +1,129 @@
+"""Closed-form cases of the lighting model, on the device (and on the reference, which must agree)."""
+import math
+
+import numpy as np
+import pytest
+
+import phongcl
+from phongcl.gbuffer import finalize
+from phongcl.scene import parse_scene
+
+MATTE = {"ka": [0.0, 0.0, 0.0], "kd": [1.0, 1.0, 1.0], "ks": [0.0, 0.0, 0.0], "shininess": 10.0}
+
+
+def row_gbuffer(points, normals):
+    """A 1-row world-space G-buffer with the given surface points and normals."""
+    P = np.asarray(points, np.float64)[None]
+    N = np.asarray(normals, np.float64)[None]
+    return finalize(P, N, space="world")
+
+
+def make_scene(lights, materials=(MATTE,), ambient=(0.0, 0.0, 0.0), fog=None, **shading):
+    data = {"gbuffer": {"procedural": "plane"}, "shading": {"ambient": list(ambient), **shading},
+            "materials": [dict(m) for m in materials], "lights": lights}
+    if fog:
+        data["fog"] = fog
+    return parse_scene(data)
+
+
+def both(scene, gb, device):
+    """Kernel and reference RGB."""
+    return phongcl.shade(scene, gb, device=device)[..., :3], phongcl.reference.shade(scene, gb)[..., :3]
+
+
+@pytest.mark.parametrize("viewer", ["local", "infinite"])
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_head_on_directional_light(device, specular, viewer):
+    """V = L = N: I = ka*Ia + kd*I_l + ks*I_l, whatever the shininess."""
+    ka, kd, ks, Ia, I = np.array([0.3, 0.2, 0.1]), np.array([0.5, 0.25, 0.125]), np.array([0.2, 0.4, 0.6]), \
+        np.array([0.1, 0.2, 0.3]), np.array([0.9, 0.8, 0.7])
+    material = {"ka": list(ka), "kd": list(kd), "ks": list(ks), "shininess": 77.0}
+    sc = make_scene([{"type": "directional", "direction": [0, 0, -1], "color": list(I)}], [material], list(Ia),
+                    specular=specular, viewer=viewer)
+    gb = row_gbuffer([[0, 0, -5.0]] * 3, [[0, 0, 1.0]] * 3)
+    for rgb in both(sc, gb, device):
+        np.testing.assert_allclose(rgb[0], np.tile(ka * Ia + kd * I + ks * I, (3, 1)), rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("softness", [0.0, 4.0])
+def test_spot_cutoff_edge(device, softness):
+    """Just inside the cutoff: cos^a of the angle (times the soft edge); just outside: 0."""
+    cutoff, a = 30.0, 5.0
+    angles = [cutoff - 0.05, cutoff + 0.05, cutoff - softness - 0.05, 0.0]
+    light = {"type": "spot", "position": [0, 0, 0], "direction": [0, 0, -1], "exponent": a, "cutoff": cutoff,
+             "softness": softness}
+    pts = [[5 * math.sin(math.radians(t)), 0.0, -5 * math.cos(math.radians(t))] for t in angles]
+    normals = [[-p for p in pt] for pt in pts]           # facing the light: N.L = 1
+    sc = make_scene([light])
+    gb = row_gbuffer(pts, normals)
+    cos = np.cos(np.radians(angles))
+    outer, inner = math.cos(math.radians(cutoff)), math.cos(math.radians(cutoff - softness))
+    edge = np.where(cos >= outer, 1.0, 0.0) if softness == 0 else \
+        (lambda t: t * t * (3 - 2 * t))(np.clip((cos - outer) / (inner - outer), 0, 1))
+    expected = edge * cos ** a
+    assert expected[1] == 0.0 and expected[0] > 0.0
+    if softness == 0:
+        assert expected[0] == pytest.approx(math.cos(math.radians(cutoff - 0.05)) ** a)
+    for rgb in both(sc, gb, device):
+        np.testing.assert_allclose(rgb[0, :, 0], expected, atol=2e-6, rtol=2e-5)
+
+
+def test_inverse_square_attenuation(device):
+    d = 1.5
+    light = {"type": "point", "position": [0, 0, 0], "attenuation": [0.0, 0.0, 1.0], "intensity": 3.0}
+    pts = [[0, 0, -d], [0, 0, -2 * d], [0, -2 * d, 0]]
+    sc = make_scene([light])
+    gb = row_gbuffer(pts, [[0, 0, 1], [0, 0, 1], [0, 1, 0]])
+    for rgb in both(sc, gb, device):
+        np.testing.assert_allclose(rgb[0, :, 1], [3 / d**2, 3 / (4 * d**2), 3 / (4 * d**2)], rtol=1e-5)
+
+
+def test_range_cuts_light(device):
+    light = {"type": "point", "position": [0, 0, 0], "range": 2.0}
+    sc = make_scene([light])
+    gb = row_gbuffer([[0, 0, -1.99], [0, 0, -2.01]], [[0, 0, 1]] * 2)
+    for rgb in both(sc, gb, device):
+        assert rgb[0, 0, 0] == pytest.approx(1.0, rel=1e-6) and rgb[0, 1, 0] == 0.0
+
+
+@pytest.mark.parametrize("distance", ["radial", "planar"])
+def test_exponential_fog_is_exp_minus_kr(device, distance):
+    k = 0.13
+    glow = {"ka": [0, 0, 0], "kd": [0, 0, 0], "ks": [0, 0, 0], "emission": [1.0, 1.0, 1.0]}
+    sc = make_scene([], [glow], fog={"mode": "exp", "density": k, "color": [0, 0, 0], "distance": distance})
+    pts = np.array([[0, 0, -1.0], [2, 1, -4.0], [-3, 0.5, -9.0]])
+    gb = row_gbuffer(pts, [[0, 0, 1]] * 3)
+    r = np.linalg.norm(pts, axis=1) if distance == "radial" else -pts[:, 2]
+    for rgb in both(sc, gb, device):
+        np.testing.assert_allclose(rgb[0, :, 2], np.exp(-k * r), rtol=2e-6)
+
+
+def test_warn_light_flaps(device):
+    """Outside a flap the Warn light gives exactly 0; inside, cos^c * N.L (no cone edge here)."""
+    c = 3.0
+    light = {"type": "warn", "position": [0, 0, 0], "direction": [0, 0, -1], "up": [0, 1, 0], "exponent": c,
+             "cone": 80.0, "flaps": {"x": [-1.0, 1.0], "y": [-0.5, 2.0]}}
+    # Light frame: z = (0,0,-1), y = (0,1,0), x = y cross z = (-1,0,0).
+    pts = [[-0.9, 0, -4], [-1.1, 0, -4], [0.9, 0, -4], [1.1, 0, -4], [0, 1.9, -4], [0, -0.6, -4]]
+    inside = [True, False, True, False, True, False]
+    normals = [[-v for v in p] for p in pts]
+    sc = make_scene([light])
+    gb = row_gbuffer(pts, normals)
+    pts = np.array(pts)
+    cos = 4 / np.linalg.norm(pts, axis=1)
+    expected = np.where(inside, cos**c, 0.0)
+    for rgb in both(sc, gb, device):
+        np.testing.assert_allclose(rgb[0, :, 0], expected, rtol=2e-5, atol=0)
+
+
+def test_two_lights_are_the_sum_of_each(device):
+    a = {"type": "point", "position": [1, 2, 0], "color": [1, 0.5, 0.2], "attenuation": [1, 0.1, 0.05]}
+    b = {"type": "spot", "position": [-1, 3, -2], "direction": [0.2, -1, -0.4], "cutoff": 40, "exponent": 2}
+    shiny = {"ka": [0, 0, 0], "kd": [0.6, 0.5, 0.4], "ks": [0.5, 0.5, 0.5], "shininess": 20.0}
+    rng = np.random.default_rng(3)
+    pts = np.stack([rng.uniform(-2, 2, 50), rng.uniform(-1, 1, 50), rng.uniform(-6, -2, 50)], -1)
+    normals = rng.normal(size=(50, 3)) + [0, 0.5, 1.5]
+    gb = row_gbuffer(pts, normals)
+    parts = [phongcl.shade(make_scene(ls, [shiny]), gb, device=device)[..., :3] for ls in ([a], [b], [a, b])]
+    np.testing.assert_allclose(parts[2], parts[0] + parts[1], rtol=1e-5, atol=1e-7)
+    assert np.abs(parts[0]).max() > 0.01 and np.abs(parts[1]).max() > 0.01

@@ -1,0 +1,108 @@
+"""Scene-file validation: one message naming the file, the key path and what was expected."""
+import textwrap
+
+import pytest
+
+from phongcl import cli
+from phongcl.scene import FORMAT, Light, Material, Scene, SceneError, load_scene
+
+GOOD = textwrap.dedent("""
+    format = "phongcl/1"
+    [gbuffer]
+    procedural = "plane"
+    width = 16
+    height = 12
+    [[lights]]
+    type = "point"
+    position = [0, 2, -3]
+    [[lights]]
+    type = "spot"
+    position = [0, 3, -3]
+    direction = [0, -1, 0]
+    cutoff = 30
+    """)
+
+BAD = [
+    # (replace this, with that, key path in the message, words of what was expected)
+    ('type = "point"\n', 'type = "point"\ncolour = [1, 1, 1]\n', "lights[0].colour", "no such key"),
+    ("cutoff = 30", 'cutoff = "wide"', "lights[1].cutoff", "a finite number"),
+    ("cutoff = 30", "cutoff = 95", "lights[1].cutoff", "<= 90"),
+    ('position = [0, 2, -3]', 'position = [0, 2, -3]\nattenuation = [1, -0.1, 0]', "lights[0].attenuation",
+     "non-negative"),
+    ("direction = [0, -1, 0]", "direction = [0, 0, 0]", "lights[1].direction", "non-zero"),
+    ('procedural = "plane"', 'path = "missing.exr"', "gbuffer.path", "an existing file"),
+    ('format = "phongcl/1"', 'format = "phongcl/9"', "format", "'phongcl/1'"),
+    ("[gbuffer]", "[camera]\nfov_y = 200\n[gbuffer]", "camera.fov_y", "< 180"),
+    ("width = 16", "width = 16.5", "gbuffer.width", "an integer"),
+    ('type = "spot"', 'type = "torch"', "lights[1].type", "one of"),
+    ("[gbuffer]", '[shading]\nspecular = "cook"\n[gbuffer]', "shading.specular", "'blinn'"),
+    ("cutoff = 30", "cutoff = 30\nflaps = { x = [0, 1] }", "lights[1].flaps", "no such key"),
+    ("[gbuffer]", '[fog]\nmode = "linear"\nstart = 5\nend = 2\n[gbuffer]', "fog.end", "> fog.start"),
+    ("[gbuffer]", "[[materials]]\nshininess = -1\n[gbuffer]", "materials[0].shininess", "> 0"),
+]
+
+
+def write(tmp_path, text, name="scene.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_good_scene_parses_with_defaults(tmp_path):
+    sc = load_scene(write(tmp_path, GOOD))
+    assert sc.lights[0] == Light(type="point", position=(0.0, 2.0, -3.0))
+    assert sc.lights[1].cutoff == 30.0 and sc.lights[1].softness == 0.0
+    assert sc.shading.specular == "blinn" and sc.fog.mode == "none" and sc.materials is None
+    assert Material().shininess == 32.0 and FORMAT == "phongcl/1"
+
+
+@pytest.mark.parametrize("old,new,key,expected", BAD, ids=[b[2] for b in BAD])
+def test_bad_scene_message(tmp_path, old, new, key, expected):
+    assert old in GOOD
+    path = write(tmp_path, GOOD.replace(old, new, 1))
+    with pytest.raises(SceneError) as info:
+        load_scene(path)
+    message = str(info.value)
+    assert message.startswith(str(path)), message
+    assert f": {key}:" in message and expected in message, message
+
+
+@pytest.mark.parametrize("old,new,key,expected", BAD[:6], ids=[b[2] for b in BAD[:6]])
+def test_cli_bad_scene_exits_nonzero_and_writes_nothing(tmp_path, capsys, old, new, key, expected):
+    path = write(tmp_path, GOOD.replace(old, new, 1))
+    out = tmp_path / "out.png"
+    assert cli.main(["shade", str(path), "-o", str(out)]) != 0
+    err = capsys.readouterr().err
+    assert key in err and err.count("\n") == 1, err
+    assert list(tmp_path.iterdir()) == [path], "no output or temporary file may be left"
+
+
+def test_not_toml(tmp_path):
+    path = write(tmp_path, "this is [not toml")
+    with pytest.raises(SceneError, match="not valid TOML"):
+        load_scene(path)
+
+
+def test_missing_scene_file(tmp_path):
+    with pytest.raises(SceneError, match="cannot read"):
+        load_scene(tmp_path / "nope.toml")
+
+
+def test_matid_beyond_materials_is_reported(tmp_path, device):
+    import numpy as np
+
+    import phongcl
+    from phongcl.gbuffer import GBufferError, finalize
+
+    sc = load_scene(write(tmp_path, GOOD + "[[materials]]\nkd = [1, 0, 0]\n"))
+    gb = finalize(np.zeros((1, 2, 3)) - [0, 0, 3], np.ones((1, 2, 3)), space="world", matid=np.array([[0, 4]]))
+    with pytest.raises(GBufferError, match="matid has values 0..4"):
+        phongcl.shade(sc, gb, device=device)
+
+
+def test_scene_defaults_live_in_the_model():
+    """The parser knows no default of its own: an empty document gives the dataclass defaults."""
+    from phongcl.scene import parse_scene
+
+    sc = parse_scene({"gbuffer": {"procedural": "plane"}})
+    assert sc.camera == Scene().camera and sc.shading == Scene().shading
