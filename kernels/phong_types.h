@@ -16,6 +16,7 @@
 #define LIGHT_POINT       1
 #define LIGHT_SPOT        2
 #define LIGHT_WARN        3
+#define LIGHT_GONIOMETRIC 4   /* measured (IES type C) intensity table: goniometric.h */
 
 /* Fog modes, f = fraction of the surface colour that reaches the eye. */
 #define FOG_NONE   0
@@ -24,17 +25,21 @@
 #define FOG_LINEAR 3   /* f = (end - r) / (end - start), clamped to [0, 1] */
 
 typedef struct {
-    float4 position;     /* xyz: light position (point, spot, warn); w: range, distance beyond which the light is 0 */
+    float4 position;     /* xyz: light position (point, spot, warn, goniometric); w: range, distance beyond which the light is 0 */
     float4 direction;    /* xyz: unit vector the light travels along (directional, spot axis, warn axis = frame z) */
     float4 color;        /* xyz: I_l = colour * intensity, linear RGB */
     float4 attenuation;  /* xyz: a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); directional lights carry (1, 0, 0) */
     float4 halfway;      /* xyz: constant H = normalize(L + V) of a directional light seen by an infinite viewer */
-    float4 frame_x;      /* xyz: Warn light frame x = y cross z (unit) */
-    float4 frame_y;      /* xyz: Warn light frame y, `up` made orthogonal to the axis (unit) */
+    float4 frame_x;      /* xyz: Warn light frame x = y cross z (unit); goniometric: the C90 direction */
+    float4 frame_y;      /* xyz: Warn light frame y, `up` made orthogonal to the axis (unit); goniometric: C0 */
     float4 flap_min;     /* xyz: lower corner of the Warn flap box in the light frame (shading-space units) */
     float4 flap_max;     /* xyz: upper corner of the flap box */
     float4 cone;         /* x: cos(cutoff), y: cos(cutoff - softness), z: exponent (spot cos^a, Warn concentration c),
                             w: flap softness (shading-space units; 0 = hard edge) */
+    int    table_offset;        /* goniometric: first float of its table in the `tables` buffer */
+    int    table_n_vertical;    /* goniometric: n_v vertical angles */
+    int    table_n_horizontal;  /* goniometric: n_h horizontal angles (0 .. 2 pi inclusive) */
+    int    pad_table;
 } Light;
 
 typedef struct {
@@ -54,7 +59,8 @@ typedef struct {
     float4 background;   /* xyz: colour of background pixels (alpha 0) */
     float4 fog_color;    /* xyz: fog colour */
     float4 fog;          /* x: density, y: start, z: end (linear) */
-    int    n_lights[4];  /* count of lights of each kind, in kind order; they follow one another in the array */
+    int    n_lights[8];  /* count of lights of each kind, in kind order; they follow one another in the array
+                            (8 slots for 5 kinds: room to grow without moving the members below) */
     int    n_materials;
     int    fog_mode;     /* FOG_* */
     int    fog_planar;   /* 1: r is planar depth along `forward`; 0: radial |P - eye| */

@@ -3,6 +3,7 @@
  * Provides the kernel `shade`: one work-item per pixel, summing every light, then fog.
  *   I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L,0) + ks*S_l]
  *   S_l = (N.H)^ns (Blinn, H = normalize(L+V)) or (V.R)^ns (Phong, R = 2(N.L)N - L); 0 where N.L <= 0
+ *   spot_l = 1 (point), cone * cos^a (spot), cone * flaps * cos^c (Warn), table candela(gamma, C) (goniometric)
  *
  * Build-time options (-D), chosen by the host (host/phongcl/shading.py):
  *   SPECULAR_PHONG   use the reflection vector; otherwise Blinn's halfway vector
@@ -20,6 +21,7 @@
  */
 #include "phong_types.h"
 #include "pow.h"
+#include "goniometric.h"
 
 #ifndef POW_IMPL
 #define POW_IMPL POW_EXP2
@@ -68,6 +70,7 @@ inline float2 lobe(float3 N, float3 V, float3 L, float shininess)
 __kernel void shade(__constant ShadeParams *params,
                     __constant Light *lights,
                     __constant Material *materials,
+                    __global const float *tables,  /* goniometric lights' intensity tables (goniometric.h) */
                     __global const float *planes,
                     __global const int *matid,
                     const int n_pixels,
@@ -124,6 +127,7 @@ __kernel void shade(__constant ShadeParams *params,
     const int n_point = params->n_lights[LIGHT_POINT];
     const int n_spot = params->n_lights[LIGHT_SPOT];
     const int n_warn = params->n_lights[LIGHT_WARN];
+    const int n_gonio = params->n_lights[LIGHT_GONIOMETRIC];
     int l = 0;
 
     /* Directional: L = -direction, no attenuation. */
@@ -191,6 +195,21 @@ __kernel void shade(__constant ShadeParams *params,
         if (s <= 0.0f) continue;
         s *= falloff_pow(fmax(cos_axis, 0.0f), cone.z);
         float2 ds = lobe(N, V, L, ns);
+        const float4 a = lights[l].attenuation;
+        float3 I = lights[l].color.xyz * (s / (a.x + d * (a.y + d * a.z)));
+        diffuse += I * ds.x;
+        specular += I * ds.y;
+    }
+
+    /* Goniometric: I_l times the table's candela toward P (bilinear in gamma, C), attenuated. */
+    for (int e = l + n_gonio; l < e; ++l) {
+        float3 Lv = lights[l].position.xyz - P;
+        float d = length(Lv);
+        if (d > lights[l].position.w) continue;
+        float3 L = Lv / d;
+        float2 ds = lobe(N, V, L, ns);
+        if (ds.x <= 0.0f) continue;
+        float s = goniometric_candela(tables, &lights[l], -L);
         const float4 a = lights[l].attenuation;
         float3 I = lights[l].color.xyz * (s / (a.x + d * (a.y + d * a.z)));
         diffuse += I * ds.x;

@@ -6,12 +6,15 @@ import sys
 import time
 from pathlib import Path
 
+from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError
+from .colour_reference import SPACES as COLOUR_SPACES
 from .gbuffer import GBufferError
+from .ies import IESError
 from .images import OutputError
 from .runtime import DeviceError, KernelBuildError
 from .scene import SceneError
 
-USER_ERRORS = (SceneError, GBufferError, OutputError, DeviceError, KernelBuildError)
+USER_ERRORS = (SceneError, GBufferError, OutputError, DeviceError, KernelBuildError, ColourError, IESError)
 
 
 def parse_size(text: str) -> tuple[int, int]:
@@ -58,16 +61,36 @@ def cmd_shade(args) -> int:
     scene = load_scene(args.scene).with_overrides(specular=args.specular, viewer=args.viewer, pow=args.pow)
     inputs = [Path(args.scene)] + ([scene.resolve(scene.gbuffer.path)] if scene.gbuffer.path else [])
     _refuse_overwrite(Path(args.output), inputs)
+    space = getattr(args, "space", None)
+    if space in (None, "rgb"):                       # fail before shading if the output cannot be written
+        from .compositing import check_output
+        check_output(Path(args.output), bits=args.bits, layers=args.aovs or args.per_light)
     rt = get_runtime(args.device)
     stats = ShadeStats()
     t_read = time.perf_counter()
     gbuffer = load_gbuffer(scene, size=args.size, device=rt)
     stats.extra["read"] = time.perf_counter() - t_read
-    rgba = shade(scene, gbuffer, device=rt, stats=stats)
-    t_write = time.perf_counter()
-    write_image(args.output, rgba, attributes={"phongcl:scene": str(Path(args.scene).resolve()),
-                                               "phongcl:specular": scene.shading.specular,
-                                               "phongcl:viewer": scene.shading.viewer})
+    from .gbuffer import nan_report
+    nan_message = nan_report(gbuffer)
+    if nan_message and args.strict:
+        raise GBufferError(f"{nan_message} (--strict makes this an error)")
+    if nan_message:
+        print(f"phongcl: warning: {nan_message}", file=sys.stderr)
+    attributes = {"phongcl:scene": str(Path(args.scene).resolve()), "phongcl:specular": scene.shading.specular,
+                  "phongcl:viewer": scene.shading.viewer}
+    if space not in (None, "rgb"):
+        exposure = getattr(args, "exposure", 0.0) or 0.0     # stops, applied before the encoding
+        rgba = shade(scene, gbuffer, device=rt, stats=stats, space=space, colour_options={"exposure": exposure})
+        t_write = time.perf_counter()
+        from .colour import write_space_image
+        write_space_image(args.output, rgba, space, attributes=attributes, bits=getattr(args, "bits", 8) or 8,
+                          exposure=exposure)
+    else:                                            # coverage, AOVs, display encoding: phongcl.compositing
+        from .compositing import render, write_output
+        result = render(scene, gbuffer, aovs=args.aovs, per_light=args.per_light, device=rt, stats=stats)
+        t_write = time.perf_counter()
+        write_output(args.output, result, scene=scene, gbuffer=gbuffer, exposure=args.exposure, tonemap=args.tonemap,
+                     bits=args.bits, half=args.half, compression=args.compression)
     stats.extra["write"] = time.perf_counter() - t_write
     if args.verbose:
         h, w = gbuffer.shape
@@ -81,6 +104,27 @@ def cmd_shade(args) -> int:
     return 0
 
 
+def cmd_inspect(args) -> int:
+    from .inspect import inspect_file
+
+    camera, spec, path = None, None, Path(args.file)
+    if path.suffix.lower() == ".toml":               # a scene: its [gbuffer] settings and camera
+        from .scene import load_scene
+
+        scene = load_scene(path)
+        if scene.gbuffer.path is None:
+            raise GBufferError(f"{path}: gbuffer: inspect needs a G-buffer file (gbuffer.path), not a procedural one")
+        spec, path = scene.gbuffer, scene.resolve(scene.gbuffer.path)
+        camera = scene.camera if scene.has_camera else None
+    if args.layer is not None:
+        from dataclasses import replace
+
+        from .scene import GBufferSpec
+        spec = replace(spec or GBufferSpec(path=str(path)), layer=args.layer)
+    print(inspect_file(path, spec, camera))
+    return 0
+
+
 def cmd_gbuffer(args) -> int:
     from .gbuffer import procedural, write_gbuffer_exr
 
@@ -89,6 +133,43 @@ def cmd_gbuffer(args) -> int:
     write_gbuffer_exr(gb, args.output)
     print(f"wrote {args.output}")
     return 0
+
+
+def cmd_convert(args) -> int:
+    from .colour import convert_file
+
+    _refuse_overwrite(Path(args.output), [Path(args.input)])
+    src, dst = convert_file(args.input, args.output, args.to, args.from_, device=args.device, bits=args.bits,
+                            exposure=args.exposure, gamma=args.gamma, log_stops=tuple(args.log_stops))
+    print(f"wrote {args.output} ({src} -> {dst})")
+    return 0
+
+
+def cmd_light_info(args) -> int:
+    from .ies import info_text
+
+    print(info_text(args.file))
+    return 0
+
+
+def cmd_light_plot(args) -> int:
+    from .ies import plot_polar
+
+    print(f"wrote {plot_polar(args.file, args.output)}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .benchmark.runner import BenchError, run_bench
+
+    try:
+        return run_bench(preset="full" if args.full else args.preset, rounds=args.rounds, json_path=args.json,
+                         compare=args.compare, report_dir=args.report, device=args.device, keyword=args.keyword,
+                         progress=not args.no_progress, disable=args.benchmark_disable, warm_cache=args.warm_cache,
+                         verbose=args.verbose)
+    except BenchError as exc:
+        print(f"phongcl: error: {exc}", file=sys.stderr)
+        return 2
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,7 +188,42 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--size", type=parse_size, help="WxH for procedural G-buffers")
     s.add_argument("--device", help="device index or name (see 'phongcl devices'); default PHONGCL_DEVICE or PoCL CPU")
     s.add_argument("-v", "--verbose", action="store_true", help="report build, upload, kernel, download times")
+    s.add_argument("--space", "--output-space", dest="space", type=str.lower, choices=COLOUR_SPACES,
+                   help="convert the shaded image to this colour space on the device, as the last stage")
+    s.add_argument("--aovs", action="store_true",
+                   help="EXR: also write layers ambient, emission, diffuse, specular (+ fog, background) that add up to RGB")
+    s.add_argument("--per-light", action="store_true", help="EXR: also write one layer per light (light<k>_<type>)")
+    s.add_argument("--exposure", type=float, default=0.0, help="display outputs: exposure in stops (x 2^stops)")
+    s.add_argument("--tonemap", choices=("none", "reinhard"), default="none",
+                   help="display outputs: Reinhard's global operator on luminance, L/(1+L) (default none: clip)")
+    s.add_argument("--bits", type=int, choices=(8, 16), default=8, help="display outputs: bits per channel")
+    s.add_argument("--half", action="store_true", help="EXR: half-float channels (default float)")
+    s.add_argument("--compression", default="zip",
+                   choices=("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab"),
+                   help="EXR compression (default zip)")
+    s.add_argument("--strict", action="store_true", help="pixels with NaN in a pass are an error (default: background)")
     s.set_defaults(func=cmd_shade)
+
+    ins = sub.add_parser("inspect", help="report what a G-buffer file holds: layout, passes, coverage, normals")
+    ins.add_argument("file", help="G-buffer file (.exr, .npz), or a scene (.toml) to use its [gbuffer] and camera")
+    ins.add_argument("--layer", help="Blender view layer (or channel prefix) to read")
+    ins.set_defaults(func=cmd_inspect)
+
+    c = sub.add_parser("convert", help="convert an image between colour spaces and encodings on the device")
+    c.add_argument("input", help="image (.exr, .tif, .png, .jpg)")
+    c.add_argument("output", help=".exr/.tif: float, channels named for the space; .png/.jpg: code values")
+    c.add_argument("--to", required=True, type=str.lower, choices=COLOUR_SPACES, help="target space")
+    c.add_argument("--from", dest="from_", type=str.lower, choices=COLOUR_SPACES,
+                   help="source space (default: from the file: its phongcl:colour_space, its channel names "
+                        "(H S V, Y I Q, C M Y), else rgb for float files and srgb for 8/16-bit ones)")
+    c.add_argument("--exposure", type=float, default=0.0, help="stops applied to linear RGB before encoding")
+    c.add_argument("--gamma", type=float, default=DEFAULT_GAMMA,
+                   help=f"exponent of the gamma encoding (default {DEFAULT_GAMMA})")
+    c.add_argument("--log-stops", type=float, nargs=2, default=DEFAULT_LOG_STOPS, metavar=("MIN", "MAX"),
+                   help="stops around mid grey 0.18 that the log encoding maps to [0, 1] (default %(default)s)")
+    c.add_argument("--bits", type=int, choices=(8, 16), default=8, help="bits per channel of .png output")
+    c.add_argument("--device", help="device index or name (see 'phongcl devices')")
+    c.set_defaults(func=cmd_convert)
 
     g = sub.add_parser("gbuffer", help="write a procedural G-buffer to an EXR")
     g.add_argument("name", choices=("spheres", "plane", "studio"))
@@ -116,6 +232,35 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--seed", type=int, default=7)
     g.add_argument("--device")
     g.set_defaults(func=cmd_gbuffer)
+
+    light = sub.add_parser("light", help="inspect IES LM-63 photometric files (goniometric lights)")
+    light_sub = light.add_subparsers(dest="light_command", required=True)
+    li = light_sub.add_parser("info", help="header, symmetry, angle ranges, peak, beam (50%%) and field (10%%) angles")
+    li.add_argument("file", help="IES LM-63 file (type C)")
+    li.set_defaults(func=cmd_light_info)
+    lp = light_sub.add_parser("plot", help="polar candela diagram of the C0-C180 and C90-C270 planes")
+    lp.add_argument("file", help="IES LM-63 file (type C)")
+    lp.add_argument("-o", "--output", required=True, help="image to write (.png, .svg or .pdf)")
+    lp.set_defaults(func=cmd_light_plot)
+
+    b = sub.add_parser("bench", help="benchmark the shading and colour kernels against peers and device limits")
+    b.add_argument("--full", action="store_true", help="the whole matrix (hours on a 2-core CPU); same as --preset full")
+    b.add_argument("--preset", default="quick", choices=("tiny", "quick", "results", "full"),
+                   help="which cases: quick (default, < 3 min on 2 cores), results (bench/RESULTS.md, ~15 min), "
+                        "full, tiny (seconds, for tests)")
+    b.add_argument("--rounds", type=int, default=5, help="timed rounds per case after one warm-up (default 5)")
+    b.add_argument("--json", metavar="FILE", help="keep pytest-benchmark's JSON of the run in FILE")
+    b.add_argument("--compare", metavar="OLD.json", help="show the change against an earlier --json file")
+    b.add_argument("--report", metavar="DIR", default="phongcl-bench-report",
+                   help="folder for summary.md and the PNG plots (default ./phongcl-bench-report)")
+    b.add_argument("-k", dest="keyword", metavar="EXPR", help="only cases whose name matches (pytest -k)")
+    b.add_argument("--device", help="device index or name (see 'phongcl devices')")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar")
+    b.add_argument("--warm-cache", action="store_true", help="keep PoCL's on-disk kernel cache (build times then "
+                                                              "measure cache hits)")
+    b.add_argument("--benchmark-disable", action="store_true", help="run every case once, untimed (a smoke test)")
+    b.add_argument("-v", "--verbose", action="store_true", help="pytest's verbose output, one line per case")
+    b.set_defaults(func=cmd_bench)
     return p
 
 

@@ -9,9 +9,10 @@ Background rule (applied once, on load): a pixel is background where alpha is 0,
 or P is not finite. Background pixels get N = 0 and alpha = 0, which is all the kernels look at.
 Pixels with a NaN in any pass are counted (`nan_pixels`) and become background.
 
-Canonical EXR channels (picked by name, never by index): P.X P.Y P.Z, or Z (depth, rebuilt with the
-camera), N.X N.Y N.Z, optional albedo.R/G/B, specular.R/G/B, matid, A. Half or float.
-.npz: arrays P or depth, N, albedo, specular, matid, mask (non-zero = surface).
+Files: channels are picked by name, never by index, in the layout phongcl.layouts detects (Blender
+multilayer, Arnold/Nuke, canonical, .npz, or an explicit [gbuffer.channels] table). Canonical EXR
+channels: P.X P.Y P.Z, or Z (depth, rebuilt with the camera), N.X N.Y N.Z, optional albedo.R/G/B,
+specular.R/G/B, matid, A. Half or float. Coverage and real-data rules: see finalize and face_viewer.
 """
 from __future__ import annotations
 
@@ -54,7 +55,17 @@ class GBuffer:
 
 def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, specular=None, matid=None,
              materials=None, source="<memory>", meta=None) -> GBuffer:
-    """Apply the background rule and return a GBuffer of float32/int32 arrays."""
+    """Apply the background and coverage rules and return a GBuffer of float32/int32 arrays.
+
+    Coverage (renderers average Normal and colour passes over a pixel's samples, misses counting 0,
+    but keep one sample of Position/Depth/Index -- Blender Cycles does):
+    - 0 < alpha < 1: N is renormalised (every surface N is made unit), albedo and specular are
+      divided by alpha (un-premultiplied); the shaded colour is composited with alpha at output.
+    - such an edge pixel whose single-sample P/depth missed (depth >= 1e9, or P = 0 with no depth
+      pass) takes P from its 8-neighbour surface pixel with the largest alpha (none: background).
+    Non-finite values are counted per pass in meta["nan_by_pass"] (depth: NaN only; an infinite
+    depth is a background sentinel) and those pixels become background.
+    """
     position = np.asarray(position, dtype=np.float32)
     normal = np.asarray(normal, dtype=np.float32)
     h, w = normal.shape[:2]
@@ -64,37 +75,111 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         if arr is not None and np.shape(arr) != (h, w) + tail:
             raise GBufferError(f"{source}: pass {name} has shape {np.shape(arr)}, expected {(h, w) + tail}: "
                                "all passes must have the same size")
-    bad = ~np.isfinite(position).all(-1) | ~np.isfinite(normal).all(-1)
-    for extra in (albedo, specular):
-        if extra is not None:
-            bad |= ~np.isfinite(extra).all(-1)
-    if matid is not None:
-        bad |= ~np.isfinite(matid)
-    if alpha is not None:
-        bad |= ~np.isfinite(alpha)
+    bad = np.zeros((h, w), bool)
+    nan_by_pass = {}
+    for name, arr in (("position", position), ("normal", normal), ("albedo", albedo), ("specular", specular),
+                      ("matid", matid), ("alpha", alpha), ("depth", depth)):
+        if arr is None:
+            continue
+        arr = np.asarray(arr, np.float64)
+        nonfinite = np.isnan(arr) if name == "depth" else ~np.isfinite(arr)
+        nonfinite = nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
+        if nonfinite.any():
+            nan_by_pass[name] = int(nonfinite.sum())
+        bad |= nonfinite
     nan_pixels = int(bad.sum())
+    cover = np.ones((h, w), np.float32) if alpha is None else np.clip(np.nan_to_num(np.asarray(alpha, np.float32)), 0, 1)
+    clean_n = np.nan_to_num(normal)
+    n_len = np.sqrt(np.einsum("...i,...i->...", clean_n, clean_n))
+    surface = ~bad & (cover > 0) & (n_len > 0)
     if depth is not None:
-        depth = np.asarray(depth)
-        bad |= ~np.isfinite(depth) | (depth >= DEPTH_SENTINEL)
-    cover = np.ones((h, w), np.float32) if alpha is None else np.nan_to_num(np.asarray(alpha, np.float32))
-    bad |= ~(cover > 0) | ~(np.einsum("...i,...i->...", np.nan_to_num(normal), np.nan_to_num(normal)) > 0)
-    cover = np.where(bad, 0.0, np.clip(cover, 0.0, 1.0)).astype(np.float32)
-    normal = np.where(bad[..., None], 0.0, normal).astype(np.float32)
+        depth = np.asarray(depth, np.float64)
+        missed = ~np.isfinite(depth) | (depth >= DEPTH_SENTINEL)
+    elif alpha is not None:
+        missed = ~np.any(position != 0, axis=-1) & (cover < 1)
+    else:
+        missed = np.zeros((h, w), bool)
     position = np.where(bad[..., None], 0.0, position).astype(np.float32)
+    edge = surface & missed & (cover < 1)
+    edge_filled = 0
+    if edge.any():                                   # take P from the best 8-neighbour
+        donor = surface & ~missed
+        best = np.full((h, w), -1.0, np.float32)
+        pad_cover = np.pad(np.where(donor, cover, -1.0), 1, constant_values=-1.0)
+        pad_pos = np.pad(position, ((1, 1), (1, 1), (0, 0)))
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                if dy == dx == 0:
+                    continue
+                c = pad_cover[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
+                take = edge & (c > best)
+                best = np.where(take, c, best)
+                position = np.where(take[..., None], pad_pos[1 + dy:1 + dy + h, 1 + dx:1 + dx + w], position)
+        edge_filled = int((edge & (best > 0)).sum())
+        missed = missed & ~(edge & (best > 0))
+    surface &= ~missed
+    bad = ~surface
+    cover = np.where(bad, 0.0, cover).astype(np.float32)
+    normal = np.where(bad[..., None], 0.0, clean_n / np.where(n_len > 0, n_len, 1.0)[..., None]).astype(np.float32)
+    position = np.where(bad[..., None], 0.0, position).astype(np.float32)
+    fractional = surface & (cover < 1)
 
-    def clean(a, dtype=np.float32):
-        return None if a is None else np.where(bad[..., None] if np.ndim(a) == 3 else bad, 0, np.nan_to_num(a)).astype(dtype)
+    def clean(a, dtype=np.float32, unpremultiply=False):
+        if a is None:
+            return None
+        a = np.nan_to_num(np.asarray(a, np.float64))
+        if unpremultiply:                            # averaged colour / coverage = the surface's colour
+            a = np.where(fractional[..., None], a / np.where(fractional, cover, 1.0)[..., None], a)
+        return np.where(bad[..., None] if np.ndim(a) == 3 else bad, 0, a).astype(dtype)
 
-    return GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=clean(albedo),
-                   specular=clean(specular), matid=None if matid is None else clean(np.rint(np.nan_to_num(matid)), np.int32),
-                   materials=materials, source=str(source), nan_pixels=nan_pixels, meta=dict(meta or {}))
+    meta = dict(meta or {})
+    meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
+    return GBuffer(position=position, normal=normal, alpha=cover, space=space,
+                   albedo=clean(albedo, unpremultiply=True), specular=clean(specular, unpremultiply=True),
+                   matid=None if matid is None else clean(np.rint(np.nan_to_num(np.asarray(matid, np.float64))), np.int32),
+                   materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
 
 
-def position_from_depth(depth: np.ndarray, camera: Camera, space: str, kind: str) -> np.ndarray:
+def face_viewer(gb: GBuffer, eye) -> int:
+    """Interpolated shading normals can face slightly away from the eye (N.V < 0) at smooth
+    silhouettes. Rule: where -0.25 <= N.V < 0, N is bent to the silhouette, N <- normalize(N - (N.V) V),
+    so N.V = 0; where N.V < -0.25 (a back face seen from behind) N is flipped. Returns the count."""
+    v = np.asarray(eye, np.float32) - gb.position
+    v /= np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-30)
+    ndv = np.einsum("...i,...i->...", gb.normal, v)
+    away = gb.hit & (ndv < 0)
+    if away.any():
+        bent = gb.normal - ndv[..., None] * v
+        bent /= np.maximum(np.linalg.norm(bent, axis=-1, keepdims=True), 1e-30)
+        fixed = np.where((ndv < -0.25)[..., None], -gb.normal, bent)
+        gb.normal = np.where(away[..., None], fixed, gb.normal).astype(np.float32)
+    gb.meta["faced_viewer"] = int(away.sum())
+    return int(away.sum())
+
+
+def nan_report(gb: GBuffer) -> str | None:
+    """A one-line report of the pixels with NaN/inf (they became background), or None."""
+    if not gb.nan_pixels:
+        return None
+    per = ", ".join(f"{k} {v}" for k, v in gb.meta.get("nan_by_pass", {}).items())
+    return f"{gb.source}: {gb.nan_pixels} pixel(s) with NaN or inf values ({per}); they are shaded as background"
+
+
+def position_from_depth(depth: np.ndarray, camera: Camera, space: str, kind: str, window=None) -> np.ndarray:
     """Rebuild P from a depth pass: planar depth t gives P_view = t * (x tan_x, y tan_y, -1); radial
-    depth is the distance along the unit ray. Returned in `space` (world uses the camera matrix)."""
+    depth is the distance along the unit ray. Returned in `space` (world uses the camera matrix).
+    window: (x, y, full_x, full_y, full_width, full_height) when the pixels are an EXR data window
+    inside a larger display window (the camera's frame is the display window)."""
     h, w = depth.shape
-    rays = camera.view_rays(w, h)
+    if window is None or tuple(window) == (0, 0, 0, 0, w, h):
+        rays = camera.view_rays(w, h)
+    else:
+        x0, y0, fx, fy, fw, fh = window
+        tx, ty = camera.tan_half_fov(fw, fh)
+        cols = (2.0 * (np.arange(w) + x0 - fx + 0.5) / fw - 1.0) * tx
+        rows = (1.0 - 2.0 * (np.arange(h) + y0 - fy + 0.5) / fh) * ty
+        rays = np.empty((h, w, 3))
+        rays[..., 0], rays[..., 1], rays[..., 2] = cols[None, :], rows[:, None], -1.0
     if kind == "radial":
         rays = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
     d = np.where(np.isfinite(depth) & (depth < DEPTH_SENTINEL), depth, 0.0)
@@ -136,61 +221,49 @@ def read_exr_channels(path: Path) -> dict[str, np.ndarray]:
     return {name: pixels[..., k] for k, name in enumerate(spec.channelnames)}
 
 
-def _stack(channels: dict, names: tuple, path, what: str, required: bool):
-    if all(n in channels for n in names):
-        arrs = [channels[n] for n in names]
-        return arrs[0] if len(arrs) == 1 else np.stack(arrs, axis=-1)
-    if required:
-        raise GBufferError(f"{path}: no {what} pass: expected channels {', '.join(names)}; "
-                           f"the file has {', '.join(sorted(channels)) or 'none'}")
-    return None
-
-
-def load_passes(passes: dict, spec: GBufferSpec, camera: Camera, source) -> GBuffer:
-    """Build a GBuffer from named passes (position or depth, normal, optional ones)."""
+def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, window=None,
+                meta=None) -> GBuffer:
+    """Build a GBuffer from named passes (position or depth, normal, optional ones).
+    camera None means the scene has no [camera]: allowed only for a view-space position pass."""
     normal = passes.get("normal")
     if normal is None:
-        raise GBufferError(f"{source}: no normal pass (N) in the G-buffer")
+        raise GBufferError(f"{source}: no normal pass in the G-buffer: expected N.X/Y/Z (or <ViewLayer>.Normal.X/Y/Z, "
+                           "or gbuffer.channels.normal)")
     position, depth = passes.get("position"), passes.get("depth")
     if position is None:
         if depth is None:
             raise GBufferError(f"{source}: neither a position pass (P) nor a depth pass (Z)")
+        if camera is None:
+            raise GBufferError(f"{source}: a depth pass (no position pass) needs the camera to rebuild P: add a "
+                               "[camera] table to the scene (position/look_at/up + fov_y, matrix, or focal_length)")
         if np.shape(depth) != np.shape(normal)[:2]:
             raise GBufferError(f"{source}: pass depth has shape {np.shape(depth)}, expected {np.shape(normal)[:2]}: "
                                "all passes must have the same size")
-        position = position_from_depth(np.asarray(depth, np.float64), camera, spec.space, spec.depth)
-    return finalize(position, normal, space=spec.space, alpha=passes.get("alpha"), depth=depth,
-                    albedo=passes.get("albedo"), specular=passes.get("specular"), matid=passes.get("matid"),
-                    source=source)
+        position = position_from_depth(np.asarray(depth, np.float64), camera, spec.space, spec.depth, window)
+    elif camera is None and spec.space == "world":
+        raise GBufferError(f"{source}: a world-space position pass needs the camera (V = normalize(eye - P)): add a "
+                           "[camera] table to the scene (position/look_at/up, or matrix)")
+    gb = finalize(position, normal, space=spec.space, alpha=passes.get("alpha"), depth=depth,
+                  albedo=passes.get("albedo"), specular=passes.get("specular"), matid=passes.get("matid"),
+                  source=source, meta=meta)
+    eye = np.zeros(3) if spec.space == "view" or camera is None else camera.world_from_camera()[:3, 3]
+    face_viewer(gb, eye)
+    return gb
 
 
-def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera) -> GBuffer:
-    """Read a G-buffer file (.exr or .npz) with canonical channel names."""
+def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera | None) -> GBuffer:
+    """Read a G-buffer file (.exr, any multi-part EXR, or .npz) in the layout phongcl.layouts detects
+    (Blender, Arnold/Nuke, canonical, or [gbuffer.channels]). meta holds "layout", "types" (stored
+    channel types per pass) and "image" (the file's header, for outputs)."""
+    from .layouts import read_passes
+
     path = Path(path)
     if not path.is_file():
         raise GBufferError(f"{path}: G-buffer file not found")
-    if path.suffix.lower() == ".npz":
-        try:
-            data = np.load(path)
-        except Exception as exc:  # numpy raises several kinds for a bad archive
-            raise GBufferError(f"{path}: cannot read as .npz: {exc}") from None
-        passes = {k: data[k] for k in ("albedo", "specular", "matid") if k in data}
-        if "P" in data:
-            passes["position"] = data["P"]
-        if "depth" in data:
-            passes["depth"] = data["depth"]
-        if "N" in data:
-            passes["normal"] = data["N"]
-        if "mask" in data:
-            passes["alpha"] = (np.asarray(data["mask"]) != 0).astype(np.float32)
-        return load_passes(passes, spec, camera, path)
-    channels = read_exr_channels(path)
-    passes = {}
-    for what, names in CANONICAL.items():
-        arr = _stack(channels, names, path, what, required=False)
-        if arr is not None:
-            passes[what] = arr
-    return load_passes(passes, spec, camera, path)
+    passes, info = read_passes(path, spec)
+    image = info["image"]
+    window = None if image is None else (image.data_window[:2] + image.display_window)
+    return load_passes(passes, spec, camera, path, window=window, meta=info)
 
 
 def write_gbuffer_exr(gb: GBuffer, path: str | Path) -> None:
@@ -301,7 +374,7 @@ def load_gbuffer(scene, *, size: tuple[int, int] | None = None, device=None) -> 
     if spec.procedural is not None:
         w, h = size or (spec.width, spec.height)
         return procedural(spec.procedural, w, h, scene.camera, spec.seed, device=device)
-    gb = read_gbuffer(scene.resolve(spec.path), spec, scene.camera)
+    gb = read_gbuffer(scene.resolve(spec.path), spec, scene.camera if getattr(scene, "has_camera", True) else None)
     if size is not None and tuple(size) != (gb.shape[1], gb.shape[0]):
         raise GBufferError(f"{gb.source}: --size applies only to procedural G-buffers (file is "
                            f"{gb.shape[1]}x{gb.shape[0]})")

@@ -9,7 +9,8 @@ Per pixel and RGB channel:
     S_l = (N.H)^ns, H = normalize(L + V)           (Blinn)
         = (V.R)^ns, R = 2(N.L)N - L                (Phong), both 0 where N.L <= 0, base clamped at 0
     att_l = 1/(a0 + a1 d + a2 d^2) (1 for directional), 0 beyond the light's range
-    spot_l = 1 (point), edge(cos angle) * cos^a (spot), edge * flaps * cos^c (Warn)
+    spot_l = 1 (point), edge(cos angle) * cos^a (spot), edge * flaps * cos^c (Warn),
+             candela(gamma, C) (goniometric: bilinear in the light's table, 0 outside its vertical range)
     then fog: C = f C + (1 - f) fog_color with f = exp(-k r), exp(-(k r)^2) or (end - r)/(end - start)
 """
 from __future__ import annotations
@@ -70,6 +71,32 @@ def warn_flaps(light, P):
             * flap_window(*light.flaps.z, s, q @ z))
 
 
+def bilinear_candela(photometry, gamma, c):
+    """The table's candela at vertical angles gamma and horizontal angles c (degrees, c in [0, 360]):
+    bilinear between the four surrounding samples; 0 outside the vertical range."""
+    v, h, cd = photometry.vertical, photometry.horizontal, photometry.candela
+    i = np.clip(np.searchsorted(v, gamma, side="right") - 1, 0, len(v) - 2)   # v[i] <= gamma < v[i+1]
+    j = np.clip(np.searchsorted(h, c, side="right") - 1, 0, len(h) - 2)
+    s = (gamma - v[i]) / (v[i + 1] - v[i])
+    t = (c - h[j]) / (h[j + 1] - h[j])
+    value = ((1 - s) * (1 - t) * cd[j, i] + s * (1 - t) * cd[j, i + 1]
+             + (1 - s) * t * cd[j + 1, i] + s * t * cd[j + 1, i + 1])
+    return np.where((gamma >= v[0]) & (gamma <= v[-1]), value, 0.0)
+
+
+def goniometric_factor(light, L):
+    """candela(gamma, C) toward each point: gamma = angle between -L and the axis (nadir); C from
+    e0 (`up` made orthogonal to the axis) toward e90 = e0 x axis, counter-clockwise seen from above."""
+    axis = _normalize(np.asarray(light.direction, np.float64))
+    up = np.asarray(light.up, np.float64)
+    e0 = _normalize(up - np.dot(up, axis) * axis)
+    e90 = np.cross(e0, axis)
+    w = -L                                              # from the light toward the point
+    gamma = np.degrees(np.arccos(np.clip(_dot(w, axis), -1.0, 1.0)))
+    c = np.mod(np.degrees(np.arctan2(_dot(w, e90), _dot(w, e0))), 360.0)
+    return bilinear_candela(light.photometry, gamma, c)
+
+
 def light_terms(scene: Scene, light, P, N, V):
     """(colour-weighted diffuse, specular) of one light: att * spot * I_l * max(N.L,0), ... * S."""
     if light.type == "directional":
@@ -86,6 +113,8 @@ def light_terms(scene: Scene, light, P, N, V):
             factor = factor * cone_factor(light, L)
         if light.type == "warn":
             factor = factor * warn_flaps(light, P)
+        if light.type == "goniometric":
+            factor = factor * goniometric_factor(light, L)
     n_dot_l = _dot(N, L)
     lit = n_dot_l > 0
     if scene.shading.specular == "blinn":

@@ -165,21 +165,42 @@ class Flaps:
 
 
 @dataclass(frozen=True)
+class Distribution:
+    """lights[].distribution: an inline goniometric table laid out as in an IES file (type C; see phongcl.ies)."""
+    vertical: tuple = _field((), "floats", "vertical angles from the axis (nadir), degrees: a range 0-90, 90-180 or 0-180")
+    horizontal: tuple = _field((0.0,), "floats", "horizontal angles C, degrees: 0 alone (rotational), 0-90, 0-180, "
+                               "90-270 or 0-360")
+    candela: tuple = _field((), "grid", "candela[h][v]: one row of len(vertical) values per horizontal angle")
+
+
+@dataclass(frozen=True)
 class Light:
-    type: str = _field("point", "choice", "light kind", choices=("directional", "point", "spot", "warn"))
+    type: str = _field("point", "choice", "light kind",
+                       choices=("directional", "point", "spot", "warn", "goniometric"))
     color: tuple = _field((1.0, 1.0, 1.0), "rgb", "I_l, linear RGB")
-    intensity: float = _field(1.0, "float", "multiplies color", ge=0.0)
-    position: tuple = _field((0.0, 0.0, 0.0), "vec3", "world position (point, spot, warn)")
-    direction: tuple = _field((0.0, 0.0, -1.0), "vec3", "the way the light travels, world (L = -direction)", nonzero=True)
-    attenuation: tuple = _field((1.0, 0.0, 0.0), "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2)")
+    intensity: float = _field(1.0, "float", "multiplies color; goniometric: I_l = color * intensity * candela(gamma, C) "
+                              "of the table, so with attenuation [0, 0, 1] intensity 1 gives lux at metre distances", ge=0.0)
+    position: tuple = _field((0.0, 0.0, 0.0), "vec3", "world position (point, spot, warn, goniometric)")
+    direction: tuple = _field((0.0, 0.0, -1.0), "vec3", "the way the light travels, world (L = -direction); "
+                              "goniometric: the photometric axis (nadir, vertical angle 0)", nonzero=True)
+    attenuation: tuple = _field((1.0, 0.0, 0.0), "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); goniometric "
+                                "default [0, 0, 1] (inverse square: candela already carries the intensity)",
+                                per_type={"goniometric": (0.0, 0.0, 1.0)})
     range: float = _field(UNBOUNDED, "float", "no light beyond this distance", gt=0.0)
     exponent: float = _field(0.0, "float", "spot: a of cos^a; warn: concentration c", ge=0.0)
     cutoff: float = _field(90.0, "float", "spot: cone half-angle, degrees", gt=0.0, le=90.0)
     cone: float = _field(90.0, "float", "warn: cone half-angle, degrees", gt=0.0, le=90.0)
     softness: float = _field(0.0, "float", "degrees of smooth edge inside the cone; 0 = hard", ge=0.0)
-    up: tuple = _field((0.0, 1.0, 0.0), "vec3", "warn: orients the flaps (frame y)", nonzero=True)
+    up: tuple = _field((0.0, 1.0, 0.0), "vec3", "warn: orients the flaps (frame y); goniometric: direction of the "
+                       "C0 half-plane (C90 is counter-clockwise seen from above the luminaire)", nonzero=True)
     flaps: Flaps = _field(Flaps(), "table", "warn: box in the light frame (x, y, z = axis)", table=Flaps)
     flap_softness: float = _field(0.0, "float", "warn: width of the flaps' smooth edge, world units", ge=0.0)
+    ies: str | None = _field(None, "path", "goniometric: IES LM-63 file (type C, TILT=NONE), relative to the scene file")
+    distribution: Distribution | None = _field(None, "table", "goniometric: inline table instead of `ies`",
+                                               table=Distribution)
+    # Not a file key: the checked, symmetry-expanded table of `ies` or `distribution` (set by the
+    # parser; lights naming one file share one Photometry and so one device table).
+    photometry: Any = field(default=None, compare=False, repr=False)
 
 
 # Keys each light kind accepts (besides type, color, intensity).
@@ -189,7 +210,14 @@ LIGHT_KEYS = {
     "spot": {"position", "direction", "attenuation", "range", "exponent", "cutoff", "softness"},
     "warn": {"position", "direction", "attenuation", "range", "exponent", "cone", "softness", "up", "flaps",
              "flap_softness"},
+    "goniometric": {"position", "direction", "up", "attenuation", "range", "ies", "distribution"},
 }
+
+
+def per_type_defaults(cls, kind: str) -> dict:
+    """Fields whose default differs for this light kind (metadata per_type), e.g. the inverse-square
+    attenuation of goniometric lights; the parser applies them to keys the file leaves out."""
+    return {f.name: f.metadata["per_type"][kind] for f in fields(cls) if kind in f.metadata.get("per_type", {})}
 
 
 @dataclass(frozen=True)
@@ -201,6 +229,7 @@ class Scene:
     materials: tuple | None = None      # None: the G-buffer's own table (procedural), else (Material(),)
     lights: tuple = ()
     source: Path | None = None          # the scene file, for messages and relative paths
+    has_camera: bool = True             # False: the file had no [camera] (a world-space G-buffer file needs one)
 
     def resolve(self, relative: str) -> Path:
         base = self.source.parent if self.source is not None else Path.cwd()
@@ -279,6 +308,15 @@ class _Reader:
                 self.fail(where, "non-negative coefficients [a0, a1, a2]", value)
             if not any(out):
                 self.fail(where, "at least one non-zero coefficient", value)
+        elif kind == "floats":
+            if not isinstance(value, list) or not value:
+                self.fail(where, "a non-empty list of numbers", value)
+            out = tuple(self.number(f"{where}[{i}]", v) for i, v in enumerate(value))
+        elif kind == "grid":
+            if not isinstance(value, list) or not value or not all(isinstance(row, list) for row in value):
+                self.fail(where, "a non-empty list of rows (lists of numbers)", value)
+            out = tuple(tuple(self.number(f"{where}[{i}][{j}]", v) for j, v in enumerate(row))
+                        for i, row in enumerate(value))
         elif kind == "table":
             table = meta["table"]
             out = self.table(where, globals()[table] if isinstance(table, str) else table, value)
@@ -360,6 +398,7 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
     if not isinstance(raw_lights, list):
         r.fail("lights", "an array of tables ([[lights]])", raw_lights)
     lights = []
+    photometries: dict = {}                          # resolved IES path -> Photometry, shared by its lights
     for i, raw in enumerate(raw_lights):
         where = f"lights[{i}]"
         if not isinstance(raw, dict):
@@ -368,16 +407,45 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         if kind not in LIGHT_KEYS:
             r.fail(f"{where}.type", "one of " + ", ".join(repr(k) for k in LIGHT_KEYS), kind)
         light = r.table(where, Light, raw, allowed={"type", "color", "intensity"} | LIGHT_KEYS[kind])
+        light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items() if k not in raw})
         limit = light.cutoff if kind == "spot" else light.cone
         if kind in ("spot", "warn") and light.softness > limit:
             r.fail(f"{where}.softness", f"at most the cone half-angle ({limit} degrees)", light.softness)
-        if kind == "warn":
+        if kind == "goniometric":
+            light = replace(light, photometry=_load_photometry(r, where, light, source, photometries))
+        if kind in ("warn", "goniometric"):
             if np.linalg.norm(np.cross(light.up, light.direction)) < 1e-6 * np.linalg.norm(light.up) * np.linalg.norm(light.direction):
                 r.fail(f"{where}.up", "a vector not parallel to direction", list(light.up))
         lights.append(light)
     src = Path(source) if source != "<scene>" else None
     return Scene(camera=camera, gbuffer=gbuffer, shading=shading, fog=fog, materials=materials,
-                 lights=tuple(lights), source=src.resolve() if src else None)
+                 lights=tuple(lights), source=src.resolve() if src else None, has_camera="camera" in data)
+
+
+def _load_photometry(r: _Reader, where: str, light: Light, source, cache: dict):
+    """The expanded candela table of a goniometric light: its IES file (read once per scene) or its
+    inline distribution. IES errors keep the photometric file's name and line."""
+    from . import ies
+
+    if (light.ies is None) == (light.distribution is None):
+        r.fail(where, "exactly one of ies (an IES file) or distribution (an inline table) for a goniometric light")
+    if light.distribution is not None:
+        d = light.distribution
+        try:
+            return ies.photometry_from_table(d.vertical, d.horizontal, d.candela, source=r.source,
+                                             where=f"{where}.distribution")
+        except ies.IESError as exc:
+            raise SceneError(str(exc)) from None
+    base = Path(source).parent if source != "<scene>" else Path.cwd()
+    path = (base / light.ies).resolve()
+    if not path.is_file():
+        r.fail(f"{where}.ies", "an existing IES file", str(path))
+    if path not in cache:
+        try:
+            cache[path] = ies.read_ies(path).photometry()
+        except ies.IESError as exc:
+            raise SceneError(f"{r.source}: {where}.ies: {exc}") from None
+    return cache[path]
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -418,7 +486,8 @@ def _doc_value(value: Any) -> str:
 def format_reference() -> str:
     """The field tables of scenes/README.md, generated from the model (a test keeps them in sync)."""
     sections = [("[camera]", Camera), ("[gbuffer]", GBufferSpec), ("[shading]", Shading), ("[fog]", Fog),
-                ("[[materials]]", Material), ("[[lights]]", Light), ("lights[].flaps", Flaps)]
+                ("[[materials]]", Material), ("[[lights]]", Light), ("lights[].flaps", Flaps),
+                ("lights[].distribution", Distribution), ("[gbuffer.channels]", ChannelMap)]
     out = []
     for title, cls in sections:
         out += [f"### {title}", "", "| key | default | meaning |", "| --- | --- | --- |"]

@@ -74,10 +74,26 @@ def pack_materials(materials) -> np.ndarray:
     return out
 
 
+def goniometric_tables(scene: Scene) -> tuple[np.ndarray, dict]:
+    """All goniometric lights' tables in one float32 array (kernels/goniometric.h), each shared
+    Photometry once; returns it and {id(photometry): offset}."""
+    parts, offsets, size = [], {}, 0
+    for light in scene.lights:
+        if light.type == "goniometric" and light.photometry is None:
+            raise ValueError("a goniometric light needs its table (Light.photometry): build scenes with "
+                             "phongcl.scene.parse_scene or load_scene, which read `ies` or `distribution`")
+        if light.type == "goniometric" and id(light.photometry) not in offsets:
+            offsets[id(light.photometry)] = size
+            parts.append(light.photometry.device_table())
+            size += parts[-1].size
+    return (np.concatenate(parts) if parts else np.zeros(1, np.float32)), offsets
+
+
 def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tuple[np.ndarray, list[int]]:
     """Lights in the shading space, sorted by kind; returns the array and the count of each kind."""
     rot = to_space[:3, :3]
     ordered = sorted(scene.lights, key=lambda l: structs.LIGHT_KINDS.index(l.type))
+    _, table_offsets = goniometric_tables(scene)
     out = np.zeros(max(len(ordered), 1), structs.light_dtype)
     for k, light in enumerate(ordered):
         rec = out[k]
@@ -94,7 +110,7 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
         outer = math.radians(half_angle)
         inner = math.radians(half_angle - light.softness)
         rec["cone"] = (math.cos(outer), math.cos(inner), light.exponent, light.flap_softness)
-        if light.type == "warn":
+        if light.type in ("warn", "goniometric"):         # goniometric: frame_y = C0, frame_x = C90
             up = rot @ np.asarray(light.up, np.float64)
             fy = _unit(up - np.dot(up, axis) * axis)
             fx = np.cross(fy, axis)                      # x = y cross z: right-handed (x, y, z = axis)
@@ -102,6 +118,10 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
             rec["frame_y"][:3] = fy
             rec["flap_min"][:3] = (light.flaps.x[0], light.flaps.y[0], light.flaps.z[0])
             rec["flap_max"][:3] = (light.flaps.x[1], light.flaps.y[1], light.flaps.z[1])
+        if light.type == "goniometric":
+            ph = light.photometry
+            rec["table_offset"] = table_offsets[id(ph)]
+            rec["table_n_vertical"], rec["table_n_horizontal"] = len(ph.vertical), len(ph.horizontal)
     counts = [sum(1 for l in ordered if l.type == kind) for kind in structs.LIGHT_KINDS]
     return out, counts
 
@@ -118,7 +138,7 @@ def pack_params(scene: Scene, gbuffer: GBuffer, n_materials: int, counts: list[i
     p["background"][0, :3] = scene.shading.background
     p["fog_color"][0, :3] = scene.fog.color
     p["fog"][0, :3] = (scene.fog.density, scene.fog.start, scene.fog.end)
-    p["n_lights"][0] = counts
+    p["n_lights"][0, :len(counts)] = counts
     p["n_materials"] = n_materials
     p["fog_mode"] = structs.FOG_MODES.index(scene.fog.mode)
     p["fog_planar"] = int(scene.fog.distance == "planar")
@@ -155,9 +175,12 @@ def gbuffer_planes(gbuffer: GBuffer) -> np.ndarray:
 
 
 def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: ShadeStats | None = None,
-          aovs: bool = False, size: tuple[int, int] | None = None):
+          aovs: bool = False, size: tuple[int, int] | None = None, space: str | None = None,
+          colour_options: dict | None = None):
     """Shade a G-buffer on an OpenCL device. Returns (H, W, 4) float32 linear RGBA (alpha 1 on
-    surfaces, 0 on background); with aovs=True also a dict of (H, W, 3) passes."""
+    surfaces, 0 on background); with aovs=True also a dict of (H, W, 3) passes. With `space`
+    (a phongcl.colour space, options in colour_options) the image is converted on the device as the
+    last stage: (H, W, channels of the space + alpha)."""
     rt: Runtime = get_runtime(device)
     stats = stats if stats is not None else ShadeStats()
     if gbuffer is None:
@@ -165,7 +188,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     materials = scene_materials(scene, gbuffer)
     params, to_space = pack_params(scene, gbuffer, len(materials), [0, 0, 0, 0])
     lights, counts = pack_lights(scene, to_space, params["view_dir"][0, :3].astype(np.float64))
-    params["n_lights"][0] = counts
+    params["n_lights"][0, :len(counts)] = counts
 
     t0 = time.perf_counter()
     builds_before = rt.build_seconds
@@ -176,7 +199,8 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     n = h * w
     t0 = time.perf_counter()
     planes = gbuffer_planes(gbuffer)
-    bufs = [rt.buffer(params), rt.buffer(lights), rt.buffer(pack_materials(materials)), rt.buffer(planes),
+    bufs = [rt.buffer(params), rt.buffer(lights), rt.buffer(pack_materials(materials)),
+            rt.buffer(goniometric_tables(scene)[0]), rt.buffer(planes),
             rt.buffer(gbuffer.matid.reshape(-1) if gbuffer.matid is not None else np.zeros(1, np.int32))]
     out_buf = rt.empty(n * 16)
     extra = [rt.empty(9 * n * 4)] if aovs else []
@@ -185,9 +209,19 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
 
     event = kernel(rt.queue, (n,), None, *bufs, np.int32(n), out_buf, *extra)
     stats.kernel += event_seconds(event)
+    out_channels = 4
+    if space is not None and space != "rgb":
+        from .colour import Converter            # last stage, on the device: no host round trip
+        builds_before = rt.build_seconds
+        to_space = Converter("rgb", space, alpha=True, device=rt, **(colour_options or {}))
+        stats.build += rt.build_seconds - builds_before
+        out_channels = to_space.out_channels
+        space_buf = rt.empty(n * out_channels * 4)
+        stats.extra["colour"] = event_seconds(to_space(out_buf, space_buf, n))
+        out_buf = space_buf
 
     t0 = time.perf_counter()
-    out = np.empty((h, w, 4), np.float32)
+    out = np.empty((h, w, out_channels), np.float32)
     cl.enqueue_copy(rt.queue, out, out_buf)
     passes = None
     if aovs:

@@ -2,7 +2,8 @@
 import numpy as np
 
 # Light kinds and fog modes: the same numbers as the #defines in phong_types.h.
-LIGHT_KINDS = ("directional", "point", "spot", "warn")
+LIGHT_KINDS = ("directional", "point", "spot", "warn", "goniometric")
+N_LIGHT_KIND_SLOTS = 8  # length of ShadeParams.n_lights
 FOG_MODES = ("none", "exp", "exp2", "linear")
 
 _F4 = (np.float32, 4)
@@ -18,6 +19,10 @@ light_dtype = np.dtype([
     ("flap_min", _F4),      # Warn flap box, light frame
     ("flap_max", _F4),
     ("cone", _F4),          # cos(cutoff), cos(cutoff - softness), exponent, flap softness
+    ("table_offset", np.int32),        # goniometric: first float of its table in the tables buffer
+    ("table_n_vertical", np.int32),
+    ("table_n_horizontal", np.int32),
+    ("pad_table", np.int32),
 ], align=True)
 
 material_dtype = np.dtype([
@@ -37,7 +42,7 @@ shade_params_dtype = np.dtype([
     ("background", _F4),
     ("fog_color", _F4),
     ("fog", _F4),           # density, start, end
-    ("n_lights", np.int32, 4),
+    ("n_lights", np.int32, N_LIGHT_KIND_SLOTS),
     ("n_materials", np.int32),
     ("fog_mode", np.int32),
     ("fog_planar", np.int32),

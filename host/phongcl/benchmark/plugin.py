@@ -1,0 +1,148 @@
+"""pytest hooks and fixtures of the benchmark suite (imported by the suite's conftest.py and by
+bench/conftest.py): command-line options, the preset's parametrization, machine information in
+pytest-benchmark's JSON, and a progress bar."""
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import sys
+
+import pytest
+
+from . import matrix
+
+OPTIONS = (
+    ("--phongcl-preset", dict(default="quick", choices=matrix.PRESETS, help="phongcl bench: which cases to run")),
+    ("--phongcl-rounds", dict(type=int, default=5, help="phongcl bench: timed rounds per case (after one warm-up)")),
+    ("--phongcl-device", dict(default=None, help="phongcl bench: OpenCL device index or name")),
+    ("--phongcl-progress", dict(action="store_true", default=False, help="phongcl bench: a progress bar")),
+)
+
+
+def pytest_addoption(parser):
+    group = parser.getgroup("phongcl", "phongcl benchmark suite")
+    for name, kwargs in OPTIONS:
+        try:
+            group.addoption(name, **kwargs)
+        except ValueError:       # already added (both bench/conftest.py and the suite's are loaded)
+            pass
+
+
+def pytest_generate_tests(metafunc):
+    preset = metafunc.config.getoption("--phongcl-preset")
+    if "case" in metafunc.fixturenames:
+        cases = matrix.shading_cases(preset)
+        metafunc.parametrize("case", cases, ids=[c.id for c in cases])
+    if "peer_case" in metafunc.fixturenames:
+        pairs = matrix.peer_cases(preset)
+        metafunc.parametrize("peer_case", pairs, ids=[f"{p}-{c.id}" for p, c in pairs])
+    if "pow_impl" in metafunc.fixturenames:
+        metafunc.parametrize("pow_impl", matrix.POW_IMPLS)
+
+
+@pytest.fixture(scope="session")
+def preset(request) -> str:
+    return request.config.getoption("--phongcl-preset")
+
+
+@pytest.fixture(scope="session")
+def rounds(request) -> int:
+    return max(1, request.config.getoption("--phongcl-rounds"))
+
+
+@pytest.fixture(scope="session")
+def device(request):
+    from ..runtime import get_runtime
+
+    return get_runtime(request.config.getoption("--phongcl-device"))
+
+
+def versions() -> dict:
+    """Versions of everything a figure depends on (missing optional packages: None)."""
+    out = {"python": platform.python_version()}
+    for name, module in (("numpy", "numpy"), ("pyopencl", "pyopencl"), ("numba", "numba"), ("drjit", "drjit"),
+                         ("opencv", "cv2"), ("pytest-benchmark", "pytest_benchmark")):
+        try:
+            mod = __import__(module)
+            out[name] = getattr(mod, "__version__", None) or getattr(mod, "VERSION", None)
+        except Exception:      # an optional peer that fails to import is just absent
+            out[name] = None
+    try:
+        from importlib.metadata import version
+
+        out["pocl-binary-distribution"] = version("pocl-binary-distribution")
+    except Exception:
+        out["pocl-binary-distribution"] = None
+    return out
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def pytest_benchmark_update_machine_info(config, machine_info):
+    from ..runtime import get_runtime
+
+    rt = get_runtime(config.getoption("--phongcl-device"))
+    dev = rt.device
+    machine_info["phongcl"] = {
+        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "preset": config.getoption("--phongcl-preset"),
+        "rounds": config.getoption("--phongcl-rounds"),
+        "cpu": cpu_model(), "cores": os.cpu_count(),
+        "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
+        "device": rt.info.label, "device_version": dev.version.strip(), "platform_version": dev.platform.version.strip(),
+        "driver_version": dev.driver_version.strip(), "compute_units": dev.max_compute_units,
+        "versions": versions(),
+        "env": {k: os.environ[k] for k in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE", "PHONGCL_DEVICE",
+                                           "NUMBA_NUM_THREADS") if k in os.environ},
+        "argv": sys.argv,
+    }
+
+
+# --- progress bar ----------------------------------------------------------------------------
+
+_BAR = {}
+
+
+def pytest_collection_modifyitems(session, config, items):
+    if config.getoption("--phongcl-progress") and items:
+        try:
+            from tqdm import tqdm
+        except ImportError:
+            return
+        _BAR["bar"] = tqdm(total=len(items), unit="case", file=sys.stderr, dynamic_ncols=True,
+                           desc="phongcl bench")
+
+
+def pytest_runtest_logstart(nodeid, location):
+    bar = _BAR.get("bar")
+    if bar is not None:
+        bar.set_postfix_str(nodeid.rsplit("::", 1)[-1][-60:], refresh=True)
+
+
+def pytest_runtest_logfinish(nodeid, location):
+    bar = _BAR.get("bar")
+    if bar is not None:
+        bar.update(1)
+
+
+def pytest_report_teststatus(report, config):
+    # With the bar on, passing cases print nothing (the bar shows progress); failures still do.
+    if _BAR.get("bar") is not None and report.when == "call" and report.passed:
+        return "passed", "", "PASSED"
+    return None
+
+
+def pytest_sessionfinish(session, exitstatus):
+    bar = _BAR.pop("bar", None)
+    if bar is not None:
+        bar.close()

@@ -1,0 +1,610 @@
+"""The report of a benchmark run: a Markdown summary and PNG plots, from pytest-benchmark's JSON.
+
+Every figure comes from the run's own records (`extra_info` of each benchmark, see measure.py):
+kernel medians, end-to-end medians, limits. Nothing here re-measures, except the two
+illustrations that are pictures of the model, not timings (cos^ns curves, the highlight).
+"""
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from collections import defaultdict
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import flops as flops_mod
+from .workload import LIGHT_KINDS, Case
+
+SAME = 0.05   # R/H within 5% of 1: "no measurable difference" (run-to-run noise on a shared CPU)
+
+
+@dataclass
+class Run:
+    machine: dict
+    records: list                     # extra_info dicts, with "name" added
+    commit: dict = field(default_factory=dict)
+    datetime: str = ""
+
+    @property
+    def info(self) -> dict:
+        return self.machine.get("phongcl", {})
+
+    def of(self, kind: str, **match) -> list:
+        return [r for r in self.records if r.get("kind") == kind and all(r.get(k) == v for k, v in match.items())]
+
+    def limit(self, name: str) -> float:
+        for r in self.of("limit", limit=name):
+            return float(r["rate_median"])
+        return float("nan")
+
+    def shading(self) -> dict:
+        """case_id -> record, OpenCL shading cases."""
+        return {r["case_id"]: r for r in self.of("shading")}
+
+
+def load(path: str | Path) -> Run:
+    data = json.loads(Path(path).read_text())
+    records = []
+    for bench in data.get("benchmarks", []):
+        rec = dict(bench.get("extra_info") or {})
+        rec["name"] = bench.get("name")
+        rec["fullname"] = bench.get("fullname")
+        stats = bench.get("stats") or {}
+        rec["wall_median_s"] = stats.get("median")
+        records.append(rec)
+    return Run(machine=data.get("machine_info", {}), records=records, commit=data.get("commit_info", {}),
+               datetime=data.get("datetime", ""))
+
+
+def _case(rec) -> Case:
+    return Case.from_dict(rec["case"])
+
+
+def _fmt_ms(s) -> str:
+    return "n/a" if s is None or not math.isfinite(s) else f"{s * 1e3:.2f}"
+
+
+def _fmt_g(x, digits=3) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{x / 1e9:.{digits}g}"
+
+
+def _table(header: list, rows: list) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(out)
+
+
+# --- analysis --------------------------------------------------------------------------------
+
+def rh_pairs(run: Run) -> list[tuple[Case, dict, dict]]:
+    """(blinn case, R record, H record) for every case measured with both models."""
+    cases = run.shading()
+    out = []
+    for rec in cases.values():
+        case = _case(rec)
+        if case.specular != "blinn":
+            continue
+        other = cases.get(replace(case, specular="phong").id)
+        if other is not None:
+            out.append((case, other, rec))
+    return out
+
+
+def ratio(r_rec, h_rec) -> float:
+    return r_rec["kernel_median_s"] / h_rec["kernel_median_s"]
+
+
+def verdict(ratios: list[float]) -> str:
+    if not ratios:
+        return "not measured"
+    mid = statistics.median(ratios)
+    if mid > 1 + SAME:
+        return f"yes: H is cheaper, R costs {mid:.2f}x H"
+    if mid < 1 - SAME:
+        return f"no: R is cheaper, R costs {mid:.2f}x H (H costs {1 / mid:.2f}x R)"
+    return f"no measurable difference (R/H = {mid:.2f}, within {SAME:.0%})"
+
+
+def answers(run: Run) -> list[tuple[str, str, str, list]]:
+    """(kind, viewer, verdict, [(lights, size, ratio)]) from the main sweep (default pow, mixed ns,
+    unbounded ranges), over cases with at least 4 lights (1-light cases are launch-overhead bound)."""
+    by = defaultdict(list)
+    for case, r, h in rh_pairs(run):
+        if case.pow == "exp2" and case.shininess is None and not case.ranged:
+            by[(case.kind, case.viewer)].append((case.lights, f"{case.width}x{case.height}", ratio(r, h)))
+    out = []
+    for kind in LIGHT_KINDS:
+        for viewer in ("local", "infinite"):
+            rows = sorted(by.get((kind, viewer), []))
+            main = [x for n, _, x in rows if n >= 4] or [x for _, _, x in rows]
+            out.append((kind, viewer, verdict(main), rows))
+    return out
+
+
+# --- Markdown --------------------------------------------------------------------------------
+
+def environment_md(run: Run) -> str:
+    info = run.info
+    v = info.get("versions", {})
+    lines = [
+        f"- date: {info.get('date', run.datetime)}; preset `{info.get('preset')}`, {info.get('rounds')} timed rounds "
+        "per case after one warm-up (medians)",
+        f"- CPU: {info.get('cpu')}, {info.get('cores')} cores; load average at start {info.get('load_average')}",
+        f"- OpenCL device: {info.get('device')} ({info.get('device_version')}); platform {info.get('platform_version')}",
+        f"- pocl-binary-distribution {v.get('pocl-binary-distribution')}, pyopencl {v.get('pyopencl')}, "
+        f"numpy {v.get('numpy')}, numba {v.get('numba')}, drjit {v.get('drjit')}, opencv {v.get('opencv')}, "
+        f"python {v.get('python')}, pytest-benchmark {v.get('pytest-benchmark')}",
+        f"- environment: {info.get('env') or {}}",
+    ]
+    if run.commit:
+        lines.append(f"- commit: {run.commit.get('id', '')[:12]} (dirty: {run.commit.get('dirty')})")
+    return "\n".join(lines)
+
+
+def build_md(run: Run) -> str:
+    seen = {}
+    for rec in run.of("shading"):
+        for opts in rec.get("build_options") or []:
+            seen.setdefault(opts, rec.get("build_s"))
+    if not seen:
+        return "(no builds recorded)"
+    rows = [(f"`{o or '(none)'}`", _fmt_ms(s)) for o, s in sorted(seen.items())]
+    return _table(["build options of shade.cl", "build ms (first in process)"], rows)
+
+
+def limits_md(run: Run) -> str:
+    fma = run.of("limit", limit="fma_flops")
+    copy = run.of("limit", limit="copy_bytes")
+    rows = []
+    if fma:
+        f = fma[0]
+        rows.append(("FP32 FMA, float16 chains of x*a+b", f"{f['rate_median'] / 1e9:.1f} GFLOP/s",
+                     f"{f['rate_max'] / 1e9:.1f} GFLOP/s"))
+    if copy:
+        c = copy[0]
+        rows.append(("copy, float4 kernel (read + write)", f"{c['rate_median'] / 1e9:.2f} GB/s",
+                     f"{c['rate_max'] / 1e9:.2f} GB/s"))
+        e = c.get("enqueue_copy") or {}
+        if e:
+            rows.append(("copy, clEnqueueCopyBuffer", f"{e['rate_median'] / 1e9:.2f} GB/s", f"{e['rate_max'] / 1e9:.2f} GB/s"))
+    return _table(["limit", "median", "best"], rows) if rows else "(limits not measured)"
+
+
+def rh_md(run: Run) -> str:
+    rows = []
+    peak = run.limit("fma_flops")
+    for case, r, h in sorted(rh_pairs(run), key=lambda t: (t[0].pow, t[0].shininess or 0, t[0].width * t[0].height,
+                                                            LIGHT_KINDS.index(t[0].kind), t[0].viewer, t[0].lights)):
+        if case.pow != "exp2" or case.shininess is not None:
+            continue
+        pct = lambda rec: f"{100 * rec['gflops'] * 1e9 / peak:.1f}" if math.isfinite(peak) else "n/a"  # noqa: E731
+        rows.append((case.kind + (" (ranged)" if case.ranged else ""), case.viewer, case.lights,
+                     f"{case.width}x{case.height}", _fmt_ms(r["kernel_median_s"]), _fmt_ms(h["kernel_median_s"]),
+                     f"{ratio(r, h):.2f}", _fmt_ms(r["e2e_median_s"]), _fmt_ms(h["e2e_median_s"]),
+                     _fmt_g(h["pixel_lights_per_s"]), pct(r), pct(h)))
+    return _table(["lights", "viewer", "n", "size", "R kernel ms", "H kernel ms", "R/H", "R e2e ms", "H e2e ms",
+                   "H G pl/s", "R % peak", "H % peak"], rows)
+
+
+def pow_md(run: Run) -> str:
+    micro = {r["impl"]: r for r in run.of("pow")}
+    shading = defaultdict(dict)
+    for rec in run.of("shading"):
+        case = _case(rec)
+        if case.shininess == 32.0 and case.kind == "point" and case.lights == 16:
+            shading[case.pow][case.specular] = rec
+    rows = []
+    for impl in ("pow", "powr", "native_powr", "exp2", "squaring", "schlick"):
+        m = micro.get(impl, {})
+        s = shading.get(impl, {})
+        errs = m.get("max_abs_error", {})
+        err_txt = ", ".join(f"{errs[k]:.1e}" for k in sorted(errs, key=float)) if errs else "n/a"
+        img = [s[x].get("max_error_relative") for x in ("phong", "blinn") if x in s and "max_error_relative" in s[x]]
+        rows.append((impl, f"{m['ns_per_pow']:.2f}" if m else "n/a", err_txt,
+                     _fmt_ms(s["phong"]["kernel_median_s"]) if "phong" in s else "n/a",
+                     _fmt_ms(s["blinn"]["kernel_median_s"]) if "blinn" in s else "n/a",
+                     f"{max(img):.1e}" if img else "n/a"))
+    size = next((f"{_case(r).width}x{_case(r).height}" for d in shading.values() for r in d.values()), "?")
+    return (_table(["pow", "ns per x^n (alone)", "max abs error of x^n, ns = 8, 32, 128, 256",
+                    f"R kernel ms ({size}, 16 point, ns 32)", "H kernel ms", "image max error / image max"], rows))
+
+
+def shininess_md(run: Run) -> str:
+    cells = defaultdict(dict)
+    for rec in run.of("shading"):
+        case = _case(rec)
+        if case.shininess is not None and case.pow in ("exp2", "squaring") and case.kind == "point":
+            cells[(case.shininess, case.pow)][case.specular] = rec["kernel_median_s"]
+    rows = [(f"{ns:g}", impl, _fmt_ms(d.get("phong")), _fmt_ms(d.get("blinn")),
+             f"{d['phong'] / d['blinn']:.2f}" if "phong" in d and "blinn" in d else "n/a")
+            for (ns, impl), d in sorted(cells.items())]
+    return _table(["ns", "pow", "R kernel ms", "H kernel ms", "R/H"], rows) if rows else "(not measured)"
+
+
+def resolution_md(run: Run) -> str:
+    cells = defaultdict(dict)
+    for rec in run.of("shading"):
+        case = _case(rec)
+        if case.kind == "point" and case.lights == 16 and case.viewer == "local" and case.pow == "exp2" \
+                and case.shininess is None and not case.ranged:
+            cells[(case.width, case.height)][case.specular] = rec
+    rows = [(f"{w}x{h}", _fmt_g(d["phong"]["pixel_lights_per_s"]) if "phong" in d else "n/a",
+             _fmt_g(d["blinn"]["pixel_lights_per_s"]) if "blinn" in d else "n/a")
+            for (w, h), d in sorted(cells.items(), key=lambda kv: kv[0][0] * kv[0][1])]
+    return _table(["size", "R G pixel-lights/s", "H G pixel-lights/s"], rows) if rows else "(not measured)"
+
+
+def ranged_md(run: Run) -> str:
+    cases = run.shading()
+    rows = []
+    for rec in cases.values():
+        case = _case(rec)
+        if case.ranged:
+            full = cases.get(replace(case, ranged=False).id)
+            rows.append((case.specular, case.lights, f"{case.width}x{case.height}", _fmt_ms(rec["kernel_median_s"]),
+                         _fmt_ms(full["kernel_median_s"]) if full else "n/a",
+                         f"{full['kernel_median_s'] / rec['kernel_median_s']:.2f}" if full else "n/a"))
+    return _table(["model", "point lights", "size", "range 5 kernel ms", "unbounded kernel ms", "speed-up"],
+                  sorted(rows)) if rows else "(not measured)"
+
+
+def peers_md(run: Run) -> str:
+    cases = run.shading()
+    rows = []
+    numpy_tp = {}
+    for rec in run.of("peer", impl="numpy"):
+        numpy_tp[_case(rec).specular] = rec["pixel_lights_per_s"]
+    for rec in sorted(run.of("peer"), key=lambda r: (r["impl"], r["case"]["specular"])):
+        case = _case(rec)
+        base = numpy_tp.get(case.specular)
+        rows.append((rec["impl"], case.specular, f"{case.width}x{case.height}", _fmt_ms(rec["time_median_s"]),
+                     _fmt_g(rec["pixel_lights_per_s"]), f"{rec['pixel_lights_per_s'] / base:.1f}x" if base else "n/a",
+                     f"{rec['max_error_relative']:.1e}", _fmt_ms(rec.get("first_call_s"))))
+        ocl = cases.get(case.id)
+        if ocl is not None and not any(r[0] == "phongcl (kernel)" and r[1] == case.specular for r in rows):
+            rows.append(("phongcl (kernel)", case.specular, f"{case.width}x{case.height}", _fmt_ms(ocl["kernel_median_s"]),
+                         _fmt_g(ocl["pixel_lights_per_s"]),
+                         f"{ocl['pixel_lights_per_s'] / base:.1f}x" if base else "n/a",
+                         f"{ocl['max_error_relative']:.1e}" if "max_error_relative" in ocl else "-",
+                         _fmt_ms(ocl.get("first_call_s"))))
+            e2e = ocl["e2e_median_s"]
+            rows.append(("phongcl (end to end)", case.specular, f"{case.width}x{case.height}", _fmt_ms(e2e),
+                         _fmt_g(case.pixel_lights / e2e), f"{case.pixel_lights / e2e / base:.1f}x" if base else "n/a",
+                         "-", "-"))
+    return _table(["implementation", "model", "size", "median ms", "G pixel-lights/s", "vs NumPy",
+                   "max error / image max", "first call ms"], rows) if rows else "(not measured)"
+
+
+def colour_md(run: Run) -> str:
+    copy = run.limit("copy_bytes")
+    rows = []
+    for rec in run.of("colour"):
+        rows.append((rec["impl"], rec["pair"], f"{rec['pixels']}", _fmt_ms(rec["time_median_s"]),
+                     f"{rec['bytes_per_s'] / 1e9:.2f}",
+                     f"{100 * rec['bytes_per_s'] / copy:.0f}%" if math.isfinite(copy) else "n/a",
+                     f"{rec['max_error']:.1e}"))
+    return _table(["implementation", "conversion", "pixels", "median ms", "GB/s (read + write)",
+                   "% of copy bandwidth", "max error vs reference"], rows) if rows else \
+        "(not measured: phongcl.colour missing, or skipped)"
+
+
+def roofline_md(run: Run) -> str:
+    peak, bw = run.limit("fma_flops"), run.limit("copy_bytes")
+    if not (math.isfinite(peak) and math.isfinite(bw)):
+        return "(limits not measured)"
+    rows = []
+    variants = {}
+    for rec in run.of("shading"):
+        case = _case(rec)
+        variants.setdefault((case.specular, case.viewer, case.kind, case.pow), rec["flops_per_pixel_light"])
+    for (spec, viewer, kind, impl), fpl in sorted(variants.items()):
+        rows.append((spec, viewer, kind, impl, fpl, f"{peak / fpl / 1e9:.2f}"))
+    return _table(["model", "viewer", "lights", "pow", "FLOPs per pixel-light", "compute roof G pixel-lights/s"], rows)
+
+
+def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
+    parts = ["# phongcl bench report", "", environment_md(run), "",
+             "## Is H (Blinn) cheaper than R (Phong)?", "",
+             f"Ratio of kernel medians R/H; verdict from the median over the cases with >= 4 lights "
+             f"(1-light cases are dominated by launch overhead); within {SAME:.0%} counts as no difference.", ""]
+    parts.append(_table(["light kind", "viewer", "answer", "R/H by (lights, size)"],
+                        [(k, v, a, ", ".join(f"{n}@{s}: {x:.2f}" for n, s, x in rows))
+                         for k, v, a, rows in answers(run)]))
+    parts += ["", "## Kernel and end-to-end times", "", rh_md(run), "",
+              "## Device limits (measured in this run)", "", limits_md(run), "",
+              "## Compute roofline per variant (hand-counted FLOPs, see phongcl/benchmark/flops.py)", "",
+              roofline_md(run), "", "## pow implementations", "", pow_md(run), "",
+              "## Shininess", "", shininess_md(run), "", "## Resolution (16 point lights, local viewer)", "",
+              resolution_md(run), "", "## Finite light ranges", "", ranged_md(run), "",
+              "## Peers (same G-buffer and lights; checked against the reference before timing)", "",
+              peers_md(run), "", "## Colour conversion", "", colour_md(run), "", "## Builds", "", build_md(run)]
+    if compare is not None:
+        parts += ["", "## Change against the compared run", "", compare_md(run, compare)]
+    if plots:
+        parts += ["", "## Plots", ""] + [f"![{p}]({p})" for p in plots]
+    return "\n".join(parts) + "\n"
+
+
+# --- compare ---------------------------------------------------------------------------------
+
+def key_time(rec) -> float | None:
+    """The one time that stands for a record: kernel median for shading, else its median."""
+    for k in ("kernel_median_s", "time_median_s"):
+        if rec.get(k) is not None:
+            return rec[k]
+    if rec.get("kind") in ("limit", "pow"):
+        return rec.get("seconds_median")
+    return rec.get("wall_median_s")
+
+
+def compare_rows(new: Run, old: Run) -> list[tuple[str, float, float, float]]:
+    old_by = {r["name"]: r for r in old.records}
+    rows = []
+    for rec in new.records:
+        prev = old_by.get(rec["name"])
+        if prev is None:
+            continue
+        a, b = key_time(prev), key_time(rec)
+        if a and b:
+            rows.append((rec["name"], a, b, a / b))
+    return rows
+
+
+def compare_md(new: Run, old: Run) -> str:
+    rows = compare_rows(new, old)
+    if not rows:
+        return "(no case in common)"
+    return _table(["case", "old ms", "new ms", "speed-up (old/new)"],
+                  [(n, _fmt_ms(a), _fmt_ms(b), f"{x:.2f}") for n, a, b, x in rows])
+
+
+# --- terminal --------------------------------------------------------------------------------
+
+def terminal_summary(run: Run, compare: "Run | None" = None) -> str:
+    lines = [f"device: {run.info.get('device')} | {run.info.get('platform_version')}",
+             f"FMA peak {run.limit('fma_flops') / 1e9:.1f} GFLOP/s, copy {run.limit('copy_bytes') / 1e9:.2f} GB/s",
+             "", "Is H cheaper than R?  (R/H of kernel medians)"]
+    for kind, viewer, answer, rows in answers(run):
+        lines.append(f"  {kind:11s} {viewer:8s} {answer}")
+    peers = run.of("peer")
+    if peers:
+        lines += ["", "Throughput, G pixel-lights/s (headline case):"]
+        for rec in sorted(peers, key=lambda r: (r["impl"], r["case"]["specular"])):
+            lines.append(f"  {rec['impl']:8s} {rec['case']['specular']:6s} {rec['pixel_lights_per_s'] / 1e9:8.4f}")
+        for rec in run.of("shading"):
+            if any(p["case_id"] == rec["case_id"] for p in peers):
+                lines.append(f"  {'phongcl':8s} {rec['case']['specular']:6s} {rec['pixel_lights_per_s'] / 1e9:8.4f}"
+                             f"  (kernel; end to end {rec['pixel_lights'] / rec['e2e_median_s'] / 1e9:.4f})")
+    if compare is not None:
+        rows = compare_rows(run, compare)
+        if rows:
+            lines += ["", f"Change against the compared run ({len(rows)} cases in common): "
+                      f"median speed-up {statistics.median(r[3] for r in rows):.2f}x"]
+            for name, a, b, x in rows:
+                lines.append(f"  {name[:80]:80s} {a * 1e3:9.2f} -> {b * 1e3:9.2f} ms  {x:5.2f}x")
+    return "\n".join(lines)
+
+
+# --- plots -----------------------------------------------------------------------------------
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_time_vs_lights(run: Run, path: Path) -> bool:
+    plt = _plt()
+    pts = defaultdict(list)
+    sizes = defaultdict(set)
+    for rec in run.of("shading"):
+        c = _case(rec)
+        if c.pow == "exp2" and c.shininess is None and not c.ranged:
+            sizes[(c.width, c.height)].add(c.lights)
+    if not sizes:
+        return False
+    size = max(sizes, key=lambda s: (len(sizes[s]), -s[0] * s[1]))
+    for rec in run.of("shading"):
+        c = _case(rec)
+        if (c.width, c.height) == size and c.pow == "exp2" and c.shininess is None and not c.ranged:
+            pts[(c.kind, c.viewer, c.specular)].append((c.lights, rec["kernel_median_s"] * 1e3))
+    fig, axes = plt.subplots(2, 4, figsize=(16, 7), sharex=True, sharey=True, squeeze=False)
+    for j, kind in enumerate(LIGHT_KINDS):
+        for i, viewer in enumerate(("local", "infinite")):
+            ax = axes[i][j]
+            for spec, style in (("phong", "o-"), ("blinn", "s--")):
+                data = sorted(pts.get((kind, viewer, spec), []))
+                if data:
+                    ax.plot(*zip(*data), style, label=f"{'R' if spec == 'phong' else 'H'} ({spec})")
+            ax.set_xscale("log", base=2)
+            ax.set_yscale("log")
+            ax.set_title(f"{kind}, {viewer} viewer")
+            ax.grid(True, which="both", alpha=0.3)
+            if i == 1:
+                ax.set_xlabel("lights")
+            if j == 0:
+                ax.set_ylabel("kernel ms (median)")
+            ax.legend(fontsize=8)
+    fig.suptitle(f"Kernel time vs lights, {size[0]}x{size[1]} spheres G-buffer")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def plot_rh_ratio(run: Run, path: Path) -> bool:
+    plt = _plt()
+    pairs = [(c, ratio(r, h)) for c, r, h in rh_pairs(run) if c.pow == "exp2" and c.shininess is None and not c.ranged]
+    if not pairs:
+        return False
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+    for ax, viewer in zip(axes, ("local", "infinite")):
+        for kind in LIGHT_KINDS:
+            for size in sorted({(c.width, c.height) for c, _ in pairs}):
+                data = sorted((c.lights, x) for c, x in pairs if c.kind == kind and c.viewer == viewer
+                              and (c.width, c.height) == size)
+                if len(data) > 1:
+                    ax.plot(*zip(*data), "o-", label=f"{kind} {size[0]}x{size[1]}")
+                elif data:
+                    ax.plot(*zip(*data), "x", label=f"{kind} {size[0]}x{size[1]}")
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.axhspan(1 - SAME, 1 + SAME, color="grey", alpha=0.15)
+        ax.set_xscale("log", base=2)
+        ax.set_xlabel("lights")
+        ax.set_title(f"{viewer} viewer")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("R / H kernel time (> 1: H cheaper)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def plot_resolution(run: Run, path: Path) -> bool:
+    plt = _plt()
+    pts = defaultdict(list)
+    for rec in run.of("shading"):
+        c = _case(rec)
+        if c.kind == "point" and c.lights == 16 and c.viewer == "local" and c.pow == "exp2" and c.shininess is None \
+                and not c.ranged:
+            pts[c.specular].append((c.pixels / 1e6, rec["pixel_lights_per_s"] / 1e9, c.pixels / rec["e2e_median_s"]
+                                    * c.lights / 1e9))
+    if not any(len(v) > 1 for v in pts.values()):
+        return False
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for spec, data in pts.items():
+        data.sort()
+        x, k, e = zip(*data)
+        ax.plot(x, k, "o-", label=f"{spec} kernel")
+        ax.plot(x, e, "x:", label=f"{spec} end to end")
+    ax.set_xscale("log")
+    ax.set_xlabel("megapixels")
+    ax.set_ylabel("G pixel-lights / s")
+    ax.set_title("Throughput vs resolution (16 point lights, local viewer)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def plot_roofline(run: Run, path: Path) -> bool:
+    plt = _plt()
+    peak, bw = run.limit("fma_flops"), run.limit("copy_bytes")
+    recs = run.of("shading")
+    if not (math.isfinite(peak) and math.isfinite(bw)) or not recs:
+        return False
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    xs = np.logspace(-2, 4, 200)
+    ax.plot(xs, np.minimum(peak, bw * xs) / 1e9, "k-", lw=1.5, label=f"roof: {peak / 1e9:.0f} GFLOP/s, {bw / 1e9:.1f} GB/s")
+    colours = dict(zip(LIGHT_KINDS, ("tab:orange", "tab:blue", "tab:green", "tab:red")))
+    for rec in recs:
+        c = _case(rec)
+        x = flops_mod.arithmetic_intensity(rec["flops_per_pixel_light"], c.lights)
+        ax.scatter(x, rec["gflops"], s=18, c=colours[c.kind], marker="o" if c.specular == "phong" else "^",
+                   alpha=0.7)
+    for kind, col in colours.items():
+        ax.scatter([], [], c=col, label=kind)
+    ax.scatter([], [], c="grey", marker="o", label="R (phong)")
+    ax.scatter([], [], c="grey", marker="^", label="H (blinn)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("arithmetic intensity, FLOP / byte (hand-counted FLOPs)")
+    ax.set_ylabel("GFLOP/s (kernel median)")
+    ax.set_title("Roofline: every shading case of the run")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def plot_cos_curves(path: Path) -> bool:
+    """cos^ns of the angle between V and R, ns = 1..256: the textbook figure."""
+    plt = _plt()
+    angle = np.linspace(0.0, 90.0, 721)
+    cosine = np.cos(np.radians(angle))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for ns in (1, 2, 4, 8, 16, 32, 64, 128, 256):
+        ax.plot(angle, cosine ** ns, label=f"ns = {ns}")
+    ax.set_xlabel("angle between V and R, degrees")
+    ax.set_ylabel("cos^ns")
+    ax.set_title("Phong's specular lobe cos^ns (Blinn with (N.H)^ns: the angle to N is about half)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def highlight_images(ns: float = 32.0, size=(320, 240), device=None) -> dict:
+    """The same highlight under Phong ns, Blinn 4 ns and Blinn ns (one point light on a sphere)."""
+    from ..gbuffer import procedural
+    from ..scene import parse_scene
+    from ..shading import shade
+
+    doc = {"camera": {"position": [0.0, 0.4, 0.0], "look_at": [0.0, 0.0, -6.0], "fov_y": 24.0},
+           "gbuffer": {"procedural": "studio", "width": size[0], "height": size[1]},
+           "shading": {"ambient": [0.03, 0.03, 0.03]},
+           "lights": [{"type": "point", "position": [2.5, 2.5, -2.5], "intensity": 12.0,
+                       "attenuation": [1.0, 0.0, 0.3]}]}
+    base = parse_scene(doc, source="<highlight>")
+    gb = procedural("studio", size[0], size[1], base.camera, device=device)
+    out = {}
+    for label, spec, n in ((f"Phong ns={ns:g}", "phong", ns), (f"Blinn ns={4 * ns:g} (4 ns)", "blinn", 4 * ns),
+                           (f"Blinn ns={ns:g}", "blinn", ns)):
+        scene = replace(base.with_overrides(specular=spec),
+                        materials=tuple(replace(m, shininess=float(n)) for m in gb.materials))
+        out[label] = shade(scene, gb, device=device)
+    return out
+
+
+def plot_highlight(path: Path, device=None) -> bool:
+    plt = _plt()
+    images = highlight_images(device=device)
+    fig, axes = plt.subplots(1, len(images), figsize=(5 * len(images), 4))
+    for ax, (label, rgba) in zip(axes, images.items()):
+        shown = np.clip(rgba[..., :3], 0.0, 1.0) ** (1 / 2.2)
+        ax.imshow(shown)
+        ax.set_title(label)
+        ax.axis("off")
+    fig.suptitle("The same highlight: Phong ns against Blinn 4 ns (the usual equivalence) and Blinn ns")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return True
+
+
+def write_report(json_path: str | Path, out_dir: str | Path, *, compare_path: str | Path | None = None,
+                 device=None) -> Path:
+    """Write DIR/summary.md and DIR/*.png for a run; returns the summary's path."""
+    run = load(json_path)
+    old = load(compare_path) if compare_path else None
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plots = []
+    for name, fn in (("time_vs_lights.png", lambda p: plot_time_vs_lights(run, p)),
+                     ("rh_ratio.png", lambda p: plot_rh_ratio(run, p)),
+                     ("throughput_vs_resolution.png", lambda p: plot_resolution(run, p)),
+                     ("roofline.png", lambda p: plot_roofline(run, p)),
+                     ("cos_ns.png", plot_cos_curves),
+                     ("highlight_phong_vs_blinn.png", lambda p: plot_highlight(p, device=device))):
+        tmp = out / (name + ".tmp.png")
+        if fn(tmp):
+            tmp.replace(out / name)
+            plots.append(name)
+    summary = out / "summary.md"
+    tmp = out / "summary.md.tmp"
+    tmp.write_text(summary_md(run, plots, old))
+    tmp.replace(summary)
+    return summary

@@ -1,0 +1,255 @@
+"""Colour spaces and perceptual encodings on an OpenCL device (kernels/colour.cl).
+
+    out = phongcl.colour.convert(image, "rgb", "hsv")             # (..., 3|4) float32, on the device
+    ref = phongcl.colour.reference.convert(image, "rgb", "hsv")   # the same in NumPy (float64)
+
+Every conversion goes through linear RGB, in one kernel launch specialised for the pair:
+out = encode_dst(2**exposure * decode_src(in)); a last extra channel (alpha) is copied untouched.
+The spaces, their equations and constants are those of phongcl.colour_reference (see its docstring);
+this module only turns them into build options and runs the kernel. `Converter` runs on existing
+device buffers (interleaved float32 pixels), so a pipeline stage or a benchmark does no host copies.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pyopencl as cl
+
+from . import colour_reference as reference
+from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACES, ColourError, check_options,
+                               check_space)
+from .runtime import Runtime, get_runtime
+
+__all__ = ["CHANNELS", "SPACES", "ColourError", "Converter", "convert", "convert_buffer", "convert_file",
+           "out_channels", "read_space_image", "reference", "write_space_image"]
+
+# Which kernel branch decodes / encodes each space (colour.cl: DECODE_<X>, ENCODE_<X>).
+_DECODE = {"rgb": "RGB", "cmy": "CMY", "hsv": "HSV", "yiq": "YIQ", "y": "GREY", "y709": "GREY",
+           "srgb": "SRGB", "gamma": "GAMMA", "log": "LOG"}
+_ENCODE = {"rgb": "RGB", "cmy": "CMY", "hsv": "HSV", "yiq": "YIQ", "y": "LUMA", "y709": "LUMA",
+           "srgb": "SRGB", "gamma": "GAMMA", "log": "LOG"}
+
+
+def _float(value: float) -> str:
+    """A float32 literal that rounds to the same float32 as `value`."""
+    return np.format_float_scientific(np.float32(value), unique=True) + "f"
+
+
+def _float3(row) -> str:
+    return "(float3)(" + ",".join(_float(v) for v in row) + ")"
+
+
+def kernel_defines(src: str, dst: str, alpha: bool) -> dict:
+    """The -D options of colour.cl for one pair of spaces, constants taken from the reference."""
+    luma = reference.LUMA_709 if dst == "y709" else reference.LUMA_601
+    defines = {f"DECODE_{_DECODE[src]}": None, f"ENCODE_{_ENCODE[dst]}": None,
+               "IN_CH": len(CHANNELS[src]) + alpha, "OUT_CH": len(CHANNELS[dst]) + alpha,
+               "LUMA": _float3(luma),
+               "SRGB_LINEAR_BREAK": _float(reference.SRGB_LINEAR_BREAK),
+               "SRGB_ENCODED_BREAK": _float(reference.SRGB_ENCODED_BREAK),
+               "SRGB_SLOPE": _float(reference.SRGB_SLOPE), "SRGB_OFFSET": _float(reference.SRGB_OFFSET),
+               "SRGB_EXPONENT": _float(reference.SRGB_EXPONENT), "LOG_MID_GREY": _float(reference.LOG_MID_GREY)}
+    for k in range(3):
+        defines[f"YIQ_R{k}"] = _float3(reference.YIQ_FROM_RGB[k])
+        defines[f"RGB_Q{k}"] = _float3(reference.RGB_FROM_YIQ[k])
+    return defines
+
+
+def out_channels(space: str, alpha: bool) -> int:
+    """Floats per pixel of an image in `space` (with alpha: one more)."""
+    return len(CHANNELS[check_space(space)]) + bool(alpha)
+
+
+class Converter:
+    """The conversion kernel for one pair of spaces, built once, runnable on device buffers.
+
+        conv = Converter("rgb", "yiq", alpha=True, device=rt)
+        event = conv(src_buf, dst_buf, n_pixels)     # src: n*in_channels floats, dst: n*out_channels
+
+    `src_buf` and `dst_buf` hold interleaved float32 pixels (RGBA, RGB, Y, YA ... as in_channels and
+    out_channels say); they must be different buffers. The call enqueues and returns the event.
+    """
+
+    def __init__(self, src: str, dst: str, *, alpha: bool = False, device=None, exposure: float = 0.0,
+                 gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS):
+        self.src, self.dst, self.alpha = check_space(src), check_space(dst), bool(alpha)
+        gamma, low, high = check_options(gamma, log_stops)
+        self.runtime: Runtime = get_runtime(device)
+        self.in_channels = len(CHANNELS[self.src]) + self.alpha
+        self.out_channels = len(CHANNELS[self.dst]) + self.alpha
+        self.program = self.runtime.program("colour.cl", kernel_defines(self.src, self.dst, self.alpha))
+        self.kernel = cl.Kernel(self.program, "convert")
+        self.kernel.set_scalar_arg_dtypes([None, None, np.int32] + [np.float32] * 9)
+        x0, slope = reference.log_toe((low, high))
+        span = high - low
+        self.scalars = (2.0 ** float(exposure), gamma, 1.0 / gamma, low, span, 1.0 / span, x0, slope, 1.0 / slope)
+
+    def __call__(self, src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, wait_for=None) -> cl.Event:
+        queue = self.runtime.queue
+        if n_pixels <= 0:
+            return cl.enqueue_marker(queue, wait_for=wait_for)
+        global_size = (-(-int(n_pixels) // 256) * 256,)        # whole work-groups; the kernel checks n
+        return self.kernel(queue, global_size, None, src_buf, dst_buf, int(n_pixels), *self.scalars,
+                           wait_for=wait_for)
+
+    def nbytes(self, n_pixels: int) -> tuple[int, int]:
+        """Bytes read and written for n_pixels (what a bandwidth figure divides by time)."""
+        return 4 * self.in_channels * n_pixels, 4 * self.out_channels * n_pixels
+
+
+def convert_buffer(src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, src: str, dst: str, *,
+                   alpha: bool = True, device=None, wait_for=None, **options) -> tuple[cl.Event, int]:
+    """Convert n_pixels interleaved float32 pixels from src_buf into dst_buf on the device (no host
+    copy). With alpha=True the input is RGBA-like (as shading.shade writes: n_pixels*4 floats).
+    Returns the event and the floats per output pixel."""
+    conv = Converter(src, dst, alpha=alpha, device=device, **options)
+    return conv(src_buf, dst_buf, n_pixels, wait_for=wait_for), conv.out_channels
+
+
+def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, gamma: float = DEFAULT_GAMMA,
+            log_stops=DEFAULT_LOG_STOPS) -> np.ndarray:
+    """Convert an (..., C) float image from space `src` to `dst` on the device; returns float32
+    (..., channels of dst [+ alpha]). C is the channel count of src, or one more for alpha."""
+    src, dst = check_space(src), check_space(dst)
+    image = np.asarray(image, dtype=np.float32)
+    colour, alpha = reference.split_alpha(image, src)          # validates the channel count
+    conv = Converter(src, dst, alpha=alpha is not None, device=device, exposure=exposure, gamma=gamma,
+                     log_stops=log_stops)
+    rt = conv.runtime
+    n = int(np.prod(image.shape[:-1], dtype=np.int64))
+    out = np.empty(image.shape[:-1] + (conv.out_channels,), np.float32)
+    if n == 0:
+        return out
+    src_buf = rt.buffer(image.reshape(n, conv.in_channels))
+    dst_buf = rt.empty(out.nbytes)
+    conv(src_buf, dst_buf, n)
+    cl.enqueue_copy(rt.queue, out, dst_buf)
+    rt.queue.finish()
+    return out
+
+
+# --- files ------------------------------------------------------------------------------------------
+
+FLOAT_FORMATS = {".exr", ".tif", ".tiff"}
+CODE_FORMATS = {".png", ".jpg", ".jpeg"}      # 8-bit (PNG: or 16-bit) code values in [0, 1]
+HUE_SCALE = 360.0                              # H is stored as H / 360 in integer files
+
+
+def _open_spec(path):
+    import OpenImageIO as oiio
+
+    from .images import OutputError
+
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)   # PNG alpha is unassociated: keep colour as stored
+    inp = oiio.ImageInput.open(str(path), config)
+    if inp is None:
+        raise OutputError(f"{path}: cannot read: {oiio.geterror()}")
+    spec = inp.spec()
+    data = inp.read_image(0, 0, 0, spec.nchannels, "float")
+    inp.close()
+    if data is None:
+        raise OutputError(f"{path}: cannot read pixels")
+    pixels = np.asarray(data, np.float32).reshape(spec.height, spec.width, spec.nchannels)
+    return pixels, list(spec.channelnames), spec
+
+
+def guess_space(names: list[str], stored: str | None, is_float: bool) -> str:
+    """A file's colour space: its phongcl:colour_space attribute, else its channel names (H S V,
+    Y I Q, C M Y), else linear rgb for float files and sRGB for integer (display) files."""
+    if stored and stored.lower() in CHANNELS:
+        return stored.lower()
+    have = set(names)
+    if {"H", "S", "V"} <= have:
+        return "hsv"
+    if {"Y", "I", "Q"} <= have:
+        return "yiq"
+    if {"C", "M", "Y"} <= have:
+        return "cmy"
+    return "rgb" if is_float else "srgb"      # a one- or two-channel file is grey only when told so
+
+
+def read_space_image(path, src: str | None = None) -> tuple[np.ndarray, str]:
+    """An image file as (H, W, channels of the space [+ A]) float32 and its space (given or guessed).
+    Channels are picked by name where the file names them, else by position; H is rescaled from
+    [0, 1] to degrees in integer files."""
+    pixels, names, spec = _open_spec(path)
+    is_float = str(spec.format) in ("float", "half", "double")
+    space = check_space(src) if src else guess_space(names, spec.getattribute("phongcl:colour_space"), is_float)
+    want = CHANNELS[space]
+    n = len(want)
+    if all(w in names for w in want):
+        index = [names.index(w) for w in want] + ([names.index("A")] if "A" in names else [])
+        pixels = pixels[..., index]
+    elif len(names) not in (n, n + 1):
+        hint = " (a grey image converts with --from y)" if n == 3 and len(names) in (1, 2) else ""
+        raise ColourError(f"{path}: has {len(names)} channel(s) ({' '.join(names)}), but colour space {space} "
+                          f"needs {n} ({' '.join(want)}) or {n + 1} with alpha{hint}")
+    if space == "hsv" and not is_float:
+        pixels = pixels.copy()
+        pixels[..., 0] *= HUE_SCALE
+    return np.ascontiguousarray(pixels), space
+
+
+def _attributes(space: str, exposure: float, gamma: float, log_stops) -> dict:
+    attrs = {"phongcl:colour_space": space, "phongcl:exposure": float(exposure)}
+    if space == "gamma":
+        attrs["phongcl:gamma"] = float(gamma)
+    if space == "log":
+        attrs["phongcl:log_stops"] = f"{float(log_stops[0])} {float(log_stops[1])}"
+    return attrs
+
+
+def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, attributes: dict | None = None,
+                      exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS) -> None:
+    """Write an image that is in `space` (channels of the space [+ A]), atomically.
+
+    EXR and TIFF: float32 values as they are, EXR channels named for the space (H S V, Y I Q, C M Y,
+    Y, R G B) and the space recorded in the attribute phongcl:colour_space. PNG/JPEG: code values
+    clamped to [0, 1] and quantised (H as H/360); linear rgb is not a code value, so it is written
+    sRGB-encoded; YIQ is refused (I and Q are signed)."""
+    from .images import OutputError, write_channels
+
+    space = check_space(space)
+    path = Path(path)
+    suffix = path.suffix.lower()
+    pixels = np.asarray(pixels, np.float32)
+    names = list(CHANNELS[space]) + (["A"] if pixels.shape[-1] == len(CHANNELS[space]) + 1 else [])
+    attrs = {**_attributes(space, exposure, gamma, log_stops), **(attributes or {})}
+    if suffix in FLOAT_FORMATS:
+        write_channels(path, pixels, names, attributes=attrs)
+        return
+    if suffix not in CODE_FORMATS:
+        raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .tif, .png or .jpg")
+    if space == "yiq":
+        raise ColourError(f"{path}: yiq has signed I and Q channels, which {suffix} cannot hold: write .exr or .tif")
+    if bits not in (8, 16) or (bits == 16 and suffix != ".png"):
+        raise ColourError(f"{path}: {bits}-bit output: expected 8, or 16 for .png")
+    code = pixels.copy()
+    if space == "rgb":
+        code[..., :3] = reference.srgb_encode(code[..., :3])
+        attrs["phongcl:colour_space"] = space = "srgb"
+    if space == "hsv":
+        code[..., 0] /= HUE_SCALE
+    if suffix != ".png" and names[-1] == "A":           # JPEG has no alpha
+        code, names = code[..., :-1], names[:-1]
+    if space == "srgb":
+        attrs["oiio:ColorSpace"] = "sRGB"
+    attrs["oiio:UnassociatedAlpha"] = 1      # code values as given: OIIO must not divide them by alpha
+    write_channels(path, np.clip(code, 0.0, 1.0), names, attributes=attrs,
+                   pixel_type="uint8" if bits == 8 else "uint16")
+
+
+def convert_file(input_path, output_path, dst: str, src: str | None = None, *, device=None, bits: int = 8,
+                 exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS) -> tuple[str, str]:
+    """Read an image, convert it on the device, write it (see write_space_image). Returns (src, dst)."""
+    dst = check_space(dst)
+    pixels, src = read_space_image(input_path, src)
+    options = dict(exposure=exposure, gamma=gamma, log_stops=log_stops)
+    if dst == "rgb" and Path(output_path).suffix.lower() in CODE_FORMATS:
+        dst = "srgb"          # a display file holds code values: encode on the device, not after
+    out = convert(pixels, src, dst, device=device, **options)
+    write_space_image(output_path, out, dst, bits=bits, attributes={"phongcl:source": str(input_path)}, **options)
+    return src, dst

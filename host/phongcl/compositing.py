@@ -1,0 +1,313 @@
+"""Outputs for compositing: coverage, AOV layers that add up to the beauty, EXR headers, display images.
+
+Coverage. The kernel shades each surface pixel as if fully covered (colour C, after fog). A pixel
+of coverage alpha (0 on background, fractional on anti-aliased edges) is composited as
+
+    beauty.rgb = alpha * C + (1 - alpha) * background,    beauty.a = alpha
+
+With the default black [shading].background this is the premultiplied RGBA compositors expect.
+
+AOVs (`--aovs`), each an RGB layer of the EXR, premultiplied the same way. With f the fog factor
+(1 without fog) the kernel computes C = f (emission + ka Ia + kd D + ks S) + (1 - f) fog_colour, so
+
+    ambient  = alpha f ka Ia          emission = alpha f emission
+    diffuse  = alpha f kd D           specular = alpha f ks S
+    fog      = alpha (1 - f) fog_colour            (only with fog)
+    background = (1 - alpha) background            (only with a non-black background)
+
+and ambient + emission + diffuse + specular + fog + background = beauty.rgb (to float rounding).
+`--per-light` adds `light<k>_<type>` = alpha f (kd D_k + ks S_k) for the k-th light of the scene
+file (shaded on its own); they add up to diffuse + specular.
+
+Display outputs (PNG, JPEG, TIFF): straight (un-premultiplied) colour C, times 2^exposure (stops),
+optionally tone mapped with Reinhard's global operator on luminance (Reinhard et al. 2002, eq. 3
+without a white point): L = 0.2126 R + 0.7152 G + 0.0722 B (Rec. 709), rgb *= (L / (1 + L)) / L,
+then clamped to [0, 1], sRGB-encoded and quantised to 8 or 16 bits. Alpha is written as is (straight
+alpha) where the format has it; JPEG has none, so the image is composited over the background first.
+EXR outputs stay scene-linear: exposure and tone mapping do not apply to them.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .images import DISPLAY_FORMATS, OutputError, _atomic, srgb_encode
+from .scene import Fog, Scene
+
+EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
+TONEMAPS = ("none", "reinhard")
+# Input header attributes not carried to outputs: they describe the input file itself, or would
+# make other programs misread ours (Blender reads BlenderMultiChannel files as its own layers).
+_DROP = ("compression", "name", "type", "version", "chunkCount", "BlenderMultiChannel", "PixelAspectRatio",
+         "screenWindowCenter", "screenWindowWidth")
+
+
+@dataclass
+class Render:
+    """A shaded frame: straight colour, coverage, and optional AOV and per-light layers."""
+    colour: np.ndarray                       # (H, W, 3) float32, shaded C (after fog); background colour where alpha 0
+    alpha: np.ndarray                        # (H, W) float32 coverage
+    background: tuple = (0.0, 0.0, 0.0)
+    passes: dict = field(default_factory=dict)   # name -> (H, W, 3), premultiplied; sum = beauty rgb
+    lights: dict = field(default_factory=dict)   # name -> (H, W, 3), premultiplied; sum = diffuse + specular
+
+    @property
+    def beauty(self) -> np.ndarray:
+        """(H, W, 4) float32: alpha * C + (1 - alpha) * background, alpha."""
+        a = self.alpha[..., None].astype(np.float64)
+        rgb = a * self.colour + (1.0 - a) * np.asarray(self.background, np.float64)
+        return np.concatenate([rgb, a], axis=-1).astype(np.float32)
+
+
+def fog_factor(scene: Scene, gbuffer) -> np.ndarray:
+    """f per pixel (1 without fog), the fraction of the surface colour reaching the eye."""
+    fog = scene.fog
+    if fog.mode == "none":
+        return np.ones(gbuffer.shape)
+    cam = scene.camera.world_from_camera()
+    eye = cam[:3, 3] if gbuffer.space == "world" else np.zeros(3)
+    axis = (cam[:3, 2] if gbuffer.space == "world" else np.array([0.0, 0.0, 1.0]))
+    to_p = gbuffer.position.astype(np.float64) - eye
+    if fog.distance == "radial":
+        r = np.linalg.norm(to_p, axis=-1)
+    else:
+        r = to_p @ (-axis / np.linalg.norm(axis))
+    if fog.mode == "exp":
+        return np.exp(-fog.density * r)
+    if fog.mode == "exp2":
+        return np.exp(-(fog.density * r) ** 2)
+    return np.clip((fog.end - r) / (fog.end - fog.start), 0.0, 1.0)
+
+
+def light_name(k: int, light) -> str:
+    return f"light{k}_{light.type}"
+
+
+def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False, device=None,
+           stats=None) -> Render:
+    """Shade `gbuffer` and build the layers (see the module doc). per_light shades each light alone."""
+    from .shading import scene_materials, shade
+
+    want_passes = aovs or per_light
+    result = shade(scene, gbuffer, device=device, stats=stats, aovs=want_passes)
+    rgba, kernel_passes = result if want_passes else (result, None)
+    alpha = np.where(rgba[..., 3] > 0, gbuffer.alpha, 0.0).astype(np.float32)
+    out = Render(colour=rgba[..., :3], alpha=alpha, background=tuple(scene.shading.background))
+    if not want_passes:
+        return out
+
+    a = alpha[..., None].astype(np.float64)
+    f = fog_factor(scene, gbuffer)[..., None]
+    af = a * f
+    materials = scene_materials(scene, gbuffer)
+    index = gbuffer.matid if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int32)
+    ka = np.array([m.ka for m in materials], np.float32)[index]
+    emission = np.array([m.emission for m in materials], np.float32)[index]
+    ambient = ka * np.asarray(scene.shading.ambient, np.float32)
+    if aovs:
+        out.passes = {"ambient": af * ambient, "emission": af * emission,
+                      "diffuse": af * kernel_passes["diffuse"], "specular": af * kernel_passes["specular"]}
+        if scene.fog.mode != "none":
+            out.passes["fog"] = a * (1.0 - f) * np.asarray(scene.fog.color, np.float64)
+        if any(scene.shading.background):
+            out.passes["background"] = (1.0 - a) * np.asarray(scene.shading.background, np.float64)
+        out.passes = {k: v.astype(np.float32) for k, v in out.passes.items()}
+    if per_light:
+        alone = replace(scene, fog=Fog())
+        for k, light in enumerate(scene.lights):
+            _, p = shade(replace(alone, lights=(light,)), gbuffer, device=device, stats=stats, aovs=True)
+            out.lights[light_name(k, light)] = (af * (p["diffuse"].astype(np.float64) + p["specular"])).astype(np.float32)
+    return out
+
+
+# --- files ----------------------------------------------------------------------------------
+
+def check_output(path, *, bits: int = 8, layers: bool = False) -> None:
+    """Fail before any work if `path` cannot be written or the options do not fit its format."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix != ".exr" and suffix not in DISPLAY_FORMATS:
+        raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .png, .jpg or .tif")
+    if layers and suffix != ".exr":
+        raise OutputError(f"{path}: --aovs/--per-light write layers, which only EXR holds: use a .exr output")
+    if bits not in (8, 16):
+        raise OutputError(f"{path}: --bits: expected 8 or 16, got {bits}")
+    if bits == 16 and suffix in (".jpg", ".jpeg"):
+        raise OutputError(f"{path}: --bits 16: JPEG is 8-bit only; use .png or .tif")
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    if not os.access(directory, os.W_OK):
+        raise OutputError(f"{path}: cannot write: folder {directory} is not writable")
+    if path.exists() and (path.is_dir() or not os.access(path, os.W_OK)):
+        raise OutputError(f"{path}: cannot write: {'is a folder' if path.is_dir() else 'the file is read-only'}")
+
+
+def _atomic_write(path: Path, write) -> None:
+    try:
+        _atomic(path, write)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(path, 0o666 & ~umask)               # mkstemp made it 0600; give it the usual mode
+    except OutputError:
+        raise
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+
+
+def _open_write(oiio, tmp, spec, path):
+    out = oiio.ImageOutput.create(tmp)
+    if out is None or not out.open(tmp, spec):
+        raise OutputError(f"{path}: cannot write: {oiio.geterror() or (out.geterror() if out else '')}")
+    return out
+
+
+def scene_attributes(scene: Scene | None, gbuffer=None, **settings) -> dict:
+    """Header attributes describing how the image was made (strings, so every format keeps them)."""
+    from . import __version__
+
+    attrs = {"Software": f"phongcl {__version__}"}
+    if scene is not None:
+        doc = {"camera": asdict(scene.camera), "gbuffer": asdict(scene.gbuffer), "shading": asdict(scene.shading),
+               "fog": asdict(scene.fog), "lights": [asdict(light) for light in scene.lights],
+               "materials": None if scene.materials is None else [asdict(m) for m in scene.materials]}
+        attrs["phongcl:settings"] = json.dumps({**doc, **settings}, default=str)
+        if scene.source is not None:
+            attrs["phongcl:scene"] = str(scene.source)
+            try:
+                attrs["phongcl:sceneText"] = Path(scene.source).read_text()
+            except OSError:
+                pass
+    if gbuffer is not None:
+        attrs["phongcl:gbuffer"] = str(gbuffer.source)
+        layout = gbuffer.meta.get("layout")
+        if layout is not None:
+            attrs["phongcl:layout"] = layout.describe()
+    return attrs
+
+
+def exr_layers(result: Render) -> tuple[np.ndarray, list[str]]:
+    """(H, W, C) float32 and channel names: R G B A, then <layer>.R/G/B for each pass and light."""
+    planes, names = [result.beauty], ["R", "G", "B", "A"]
+    for name, layer in list(result.passes.items()) + list(result.lights.items()):
+        planes.append(layer)
+        names += [f"{name}.R", f"{name}.G", f"{name}.B"]
+    return np.concatenate(planes, axis=-1).astype(np.float32), names
+
+
+def write_exr(path, result: Render, *, image=None, attributes: dict | None = None, half: bool = False,
+              compression: str = "zip") -> None:
+    """Scene-linear EXR: beauty RGBA plus layers. `image` (phongcl.layouts.ImageFile of the input)
+    supplies the data/display windows, pixel aspect and metadata to keep."""
+    import OpenImageIO as oiio
+
+    path = Path(path)
+    if compression not in EXR_COMPRESSIONS:
+        raise OutputError(f"{path}: --compression: expected one of {', '.join(EXR_COMPRESSIONS)}, got {compression!r}")
+    pixels, names = exr_layers(result)
+    h, w, c = pixels.shape
+
+    def write(tmp):
+        spec = oiio.ImageSpec(w, h, c, "half" if half else "float")
+        if image is not None and image.spec is not None:
+            for attr in image.spec.extra_attribs:
+                if attr.name in _DROP or attr.name.startswith(("oiio:", "openexr:")):
+                    continue
+                spec.attribute(attr.name, attr.type, attr.value)
+            spec.x, spec.y = image.data_window[:2]
+            spec.full_x, spec.full_y, spec.full_width, spec.full_height = image.display_window
+            spec.attribute("PixelAspectRatio", float(image.pixel_aspect))
+            for attr in image.spec.extra_attribs:        # the screen window goes with the display window
+                if attr.name in ("screenWindowCenter", "screenWindowWidth"):
+                    spec.attribute(attr.name, attr.type, attr.value)
+        spec.channelnames = tuple(names)
+        spec.alpha_channel = 3
+        spec.attribute("compression", compression)
+        for key, value in (attributes or {}).items():
+            spec.attribute(key, value)
+        out = _open_write(oiio, tmp, spec, path)
+        ok = out.write_image(pixels)
+        out.close()
+        if not ok:
+            raise OutputError(f"{path}: cannot write: {out.geterror()}")
+
+    _atomic_write(path, write)
+
+
+def tonemap_reinhard(rgb: np.ndarray) -> np.ndarray:
+    """Reinhard's global operator on Rec. 709 luminance: rgb * (1 / (1 + L)); hue is kept."""
+    lum = rgb @ np.array([0.2126, 0.7152, 0.0722])
+    return rgb / (1.0 + np.maximum(lum, 0.0))[..., None]
+
+
+def display_pixels(result: Render, *, exposure: float = 0.0, tonemap: str = "none", with_alpha: bool = True):
+    """Encoded display values in [0, 1]: (H, W, 4) straight RGBA, or (H, W, 3) over the background."""
+    if tonemap not in TONEMAPS:
+        raise OutputError(f"--tonemap: expected one of {', '.join(TONEMAPS)}, got {tonemap!r}")
+    scale = 2.0 ** float(exposure)
+    if with_alpha:
+        rgb = result.colour.astype(np.float64)
+    else:
+        rgb = result.beauty[..., :3].astype(np.float64)
+    rgb = rgb * scale
+    if tonemap == "reinhard":
+        rgb = tonemap_reinhard(rgb)
+    encoded = srgb_encode(rgb)
+    if with_alpha:
+        encoded = np.concatenate([encoded, np.clip(result.alpha, 0.0, 1.0)[..., None]], axis=-1)
+    return encoded
+
+
+def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str = "none", bits: int = 8,
+                  attributes: dict | None = None) -> None:
+    """PNG/JPEG/TIFF, sRGB, 8 or 16 bits (see the module doc)."""
+    import OpenImageIO as oiio
+
+    path = Path(path)
+    jpeg = path.suffix.lower() in (".jpg", ".jpeg")
+    check_output(path, bits=bits)
+    encoded = display_pixels(result, exposure=exposure, tonemap=tonemap, with_alpha=not jpeg)
+    scale, dtype, type_name = (255.0, np.uint8, "uint8") if bits == 8 else (65535.0, np.uint16, "uint16")
+    data = np.rint(encoded * scale).astype(dtype)
+    h, w, c = data.shape
+
+    def write(tmp):
+        spec = oiio.ImageSpec(w, h, c, type_name)
+        spec.channelnames = ("R", "G", "B", "A")[:c]
+        if c == 4:
+            spec.alpha_channel = 3
+            spec.attribute("oiio:UnassociatedAlpha", 1)
+        spec.attribute("oiio:ColorSpace", "sRGB")
+        for key, value in (attributes or {}).items():
+            spec.attribute(key, value)
+        out = _open_write(oiio, tmp, spec, path)
+        ok = out.write_image(data)
+        out.close()
+        if not ok:
+            raise OutputError(f"{path}: cannot write: {out.geterror()}")
+
+    _atomic_write(path, write)
+
+
+def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=None, exposure: float = 0.0,
+                 tonemap: str = "none", bits: int = 8, half: bool = False, compression: str = "zip") -> None:
+    """Write `result` to `path` by its suffix: .exr (linear, layers) or a display format."""
+    path = Path(path)
+    check_output(path, bits=bits, layers=bool(result.passes or result.lights))
+    settings = {"exposure": exposure, "tonemap": tonemap, "bits": bits, "half": half, "compression": compression,
+                "layers": list(result.passes) + list(result.lights)}
+    attrs = scene_attributes(scene, gbuffer, output=settings)
+    if result.passes or result.lights:
+        sum_rule = " + ".join(result.passes) if result.passes else ""
+        attrs["phongcl:passes"] = (f"R,G,B = {sum_rule}" if sum_rule else "") + \
+            (f"; diffuse + specular = {' + '.join(result.lights)}" if result.lights else "")
+    if path.suffix.lower() == ".exr":
+        image = gbuffer.meta.get("image") if gbuffer is not None else None
+        write_exr(path, result, image=image, attributes=attrs, half=half, compression=compression)
+    else:
+        attrs = {k: v for k, v in attrs.items() if k != "phongcl:sceneText"}
+        write_display(path, result, exposure=exposure, tonemap=tonemap, bits=bits, attributes=attrs)

@@ -1,0 +1,298 @@
+"""The fast shading path: kernels/shade_fast.cl, with tiled light culling and banded (bounded-memory) work.
+
+`shading.shade` uses this path when `unsupported(...)` returns None (engine "auto" or "fast") and
+the readable kernels/shade.cl otherwise (engine "simple", AOV passes, Warn and other light kinds,
+a pow implementation other than exp2). Both compute the model of phongcl.reference; the fast one
+uses the inline approximations of kernels/fast_math.h (error bounds stated there and tested in
+tests/test_fast.py).
+
+What makes it fast, besides the kernel itself:
+- The G-buffer's own interleaved (H, W, 3) arrays go to the device as they are (no planar re-layout,
+  no float conversion); on a device sharing host memory (PoCL CPU) the buffers wrap the numpy
+  arrays (CL_MEM_USE_HOST_PTR) and the kernel writes straight into the output array.
+- Culling: where point/spot lights have finite ranges, `cull_tiles` lists for each 16x16 tile the
+  lights whose range sphere meets the box around the tile's surface points, and the shading kernel
+  loops over that list only. The result is the same as shading every light (a light left out
+  contributes exactly 0 to the tile), so culling needs no error bound of its own.
+- Bands: the image is shaded in bands of whole rows of at most `band_pixels` pixels, so the device
+  working set (band inputs, band output, tile lists) is bounded whatever the image size.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pyopencl as cl
+
+from . import structs
+from .gbuffer import GBuffer
+from .runtime import Runtime, event_seconds
+from .scene import UNBOUNDED, Scene
+
+FAST_PACK = 16            # pixels per work-item (kernels/shade_fast.h)
+FAST_TILE = 16            # culling tile edge, pixels
+SUPPORTED_KINDS = ("directional", "point", "spot")
+MAX_LIGHTS = 512          # 96 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has
+DEFAULT_BAND_PIXELS = 1 << 21   # ~2 M pixels per band: 1080p in one band, 8K in 16
+BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
+LOCAL_SIZE = (1, FAST_TILE)     # one work-group = one 16x16 tile (16 packs of 16 pixels)
+SPEC_FLOOR = 2.0 ** -24         # specular terms below this are skipped (absolute error < 6e-8 * ks * I)
+
+_F4 = (np.float32, 4)
+fast_light_dtype = np.dtype([("position", _F4), ("color", _F4), ("attenuation", _F4), ("direction", _F4),
+                             ("halfway", _F4), ("cone", _F4)], align=True)
+fast_material_dtype = np.dtype([("diffuse", _F4), ("specular", _F4), ("base", _F4)], align=True)
+fast_params_dtype = np.dtype([("eye", _F4), ("view_dir", _F4), ("forward", _F4), ("background", _F4),
+                              ("fog_color", _F4), ("fog", _F4),
+                              ("n_dir", np.int32), ("n_point", np.int32), ("n_spot", np.int32),
+                              ("n_materials", np.int32), ("width", np.int32), ("rows", np.int32),
+                              ("tiles_x", np.int32), ("list_stride", np.int32), ("fog_mode", np.int32),
+                              ("fog_planar", np.int32), ("pad0", np.int32), ("pad1", np.int32)], align=True)
+FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
+
+
+# --- scene-level rules ------------------------------------------------------------------------
+
+def threshold_range(light, threshold: float) -> float:
+    """Distance where att * max(colour * intensity) falls to `threshold` (UNBOUNDED if it never does).
+
+    Solves a0 + a1 d + a2 d^2 = I_max / threshold for d >= 0."""
+    if threshold <= 0 or light.type == "directional":
+        return UNBOUNDED
+    a0, a1, a2 = light.attenuation
+    k = max(light.color) * light.intensity / threshold
+    if k <= a0:
+        return 1e-6                                   # never as bright as the threshold
+    if a2 > 0:
+        return (-a1 + math.sqrt(a1 * a1 + 4.0 * a2 * (k - a0))) / (2.0 * a2)
+    if a1 > 0:
+        return (k - a0) / a1
+    return UNBOUNDED                                  # constant attenuation: no finite range
+
+
+def threshold_ranges(scene: Scene) -> Scene:
+    """The scene with each light's range cut to where it falls below [shading] light_threshold.
+
+    Every engine (and the reference, given this scene) then sees the same finite ranges; the
+    difference to the unthresholded scene is at most threshold * (kd + ks) per light and pixel."""
+    threshold = getattr(scene.shading, "light_threshold", 0.0)
+    if not threshold:
+        return scene
+    lights = tuple(replace(l, range=min(l.range, threshold_range(l, threshold))) for l in scene.lights)
+    return replace(scene, lights=lights)
+
+
+def unsupported(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False, runtime: Runtime | None = None) -> str | None:
+    """Why the fast path cannot shade this, or None when it can."""
+    if aovs:
+        return "AOV passes (ambient/diffuse/specular)"
+    kinds = sorted({l.type for l in scene.lights} - set(SUPPORTED_KINDS))
+    if kinds:
+        return f"light kind(s) {', '.join(kinds)} (fast path: {', '.join(SUPPORTED_KINDS)})"
+    if scene.shading.pow != "exp2":
+        return f"[shading] pow = {scene.shading.pow!r} (fast path: its own exp2(ns log2 x))"
+    if len(scene.lights) > MAX_LIGHTS:
+        return f"{len(scene.lights)} lights (fast path: at most {MAX_LIGHTS})"
+    if runtime is not None and runtime.device.max_constant_buffer_size < MAX_LIGHTS * fast_light_dtype.itemsize:
+        return "device constant memory too small"
+    return None
+
+
+# --- packing ----------------------------------------------------------------------------------
+
+def pack(scene: Scene, gbuffer: GBuffer):
+    """(params, lights, materials, counts) for shade_fast.cl; counts = (n_dir, n_point, n_spot)."""
+    from .shading import pack_lights, pack_params, scene_materials
+
+    materials = scene_materials(scene, gbuffer)
+    base_params, to_space = pack_params(scene, gbuffer, len(materials), [0] * len(structs.LIGHT_KINDS))
+    view_dir = base_params["view_dir"][0, :3].astype(np.float64)
+    records, kind_counts = pack_lights(scene, to_space, view_dir)
+    counts = tuple(kind_counts[structs.LIGHT_KINDS.index(k)] for k in SUPPORTED_KINDS)
+
+    n = sum(counts)
+    lights = np.zeros(max(n, 1), fast_light_dtype)
+    for k in range(n):
+        rec, out = records[k], lights[k]
+        is_dir = k < counts[0]
+        out["position"][:3] = rec["position"][:3]
+        out["position"][3] = min(float(rec["position"][3]) ** 2, 1e30)
+        out["color"][:3] = rec["color"][:3]
+        out["attenuation"][:3] = rec["attenuation"][:3]
+        out["direction"][:3] = -rec["direction"][:3] if is_dir else rec["direction"][:3]
+        out["halfway"][:3] = rec["halfway"][:3]
+        cos_outer, cos_inner, exponent = (float(v) for v in rec["cone"][:3])
+        width = cos_inner - cos_outer
+        out["cone"][:3] = (cos_outer, 1.0 / width if width > 0 else 0.0, exponent)
+
+    phong = scene.shading.specular == "phong"
+    ambient = np.asarray(scene.shading.ambient, np.float64)
+    mats = np.zeros(len(materials), fast_material_dtype)
+    for k, m in enumerate(materials):
+        mats[k]["diffuse"] = (*m.kd, m.shininess)
+        # S = base^e < 2^-24 where base < 2^(-24/e): e = ns (Phong, base V.R) or ns/2 (Blinn, base (N.H)^2)
+        exponent = m.shininess if phong else 0.5 * m.shininess
+        mats[k]["specular"] = (*m.ks, SPEC_FLOOR ** (1.0 / exponent))
+        mats[k]["base"][:3] = np.asarray(m.emission) + np.asarray(m.ka) * ambient
+
+    fog = scene.fog
+    p = np.zeros(1, fast_params_dtype)
+    for key in ("eye", "view_dir", "forward"):
+        p[key] = base_params[key]
+    p["background"][0, :3] = scene.shading.background
+    p["fog_color"][0, :3] = fog.color
+    span = fog.end - fog.start
+    p["fog"][0] = (fog.density, fog.start, 1.0 / span if span > 0 else 0.0, fog.end)
+    p["n_dir"], p["n_point"], p["n_spot"] = counts
+    p["n_materials"] = len(materials)
+    p["fog_mode"] = structs.FOG_MODES.index(fog.mode)
+    p["fog_planar"] = int(fog.distance == "planar")
+    return p, lights, mats, counts
+
+
+def build_defines(scene: Scene, gbuffer: GBuffer, culled: bool) -> dict:
+    defines = {}
+    if scene.shading.specular == "phong":
+        defines["SPECULAR_PHONG"] = None
+    if scene.shading.viewer == "infinite":
+        defines["VIEWER_INFINITE"] = None
+    if gbuffer.albedo is not None:
+        defines["HAS_ALBEDO"] = None
+    if gbuffer.specular is not None:
+        defines["HAS_SPECULAR"] = None
+    if gbuffer.matid is not None:
+        defines["HAS_MATID"] = None
+    if culled:
+        defines["CULLED"] = None
+    return defines
+
+
+def should_cull(scene: Scene) -> bool:
+    """Cull when at least two point/spot lights exist and one of them has a finite range."""
+    local = [l for l in scene.lights if l.type in ("point", "spot")]
+    return len(local) >= 2 and any(l.range < UNBOUNDED / 2 for l in local)
+
+
+def program(rt: Runtime, scene: Scene, gbuffer: GBuffer, culled: bool, defines: dict | None = None) -> cl.Program:
+    return rt.program("shade_fast.cl", {**build_defines(scene, gbuffer, culled), **(defines or {})}, BUILD_OPTIONS)
+
+
+# --- running ----------------------------------------------------------------------------------
+
+def _f32(a: np.ndarray | None) -> np.ndarray | None:
+    """The array itself when it already is C-contiguous float32/int32 (the usual case): no copy."""
+    if a is None:
+        return None
+    dtype = np.int32 if a.dtype.kind in "iu" else np.float32
+    return np.ascontiguousarray(a, dtype=dtype)
+
+
+class _Buffers:
+    """Device buffers for slices of host arrays: wrapping them where the device shares host memory."""
+
+    def __init__(self, rt: Runtime):
+        self.rt = rt
+        self.zero_copy = bool(rt.device.host_unified_memory)
+        self.dummy = rt.empty(16)
+
+    def input(self, a: np.ndarray | None) -> cl.Buffer:
+        if a is None:
+            return self.dummy
+        flags = cl.mem_flags.READ_ONLY | (cl.mem_flags.USE_HOST_PTR if self.zero_copy else cl.mem_flags.COPY_HOST_PTR)
+        return cl.Buffer(self.rt.context, flags, hostbuf=a)
+
+    def output(self, a: np.ndarray) -> cl.Buffer:
+        if self.zero_copy:
+            return cl.Buffer(self.rt.context, cl.mem_flags.WRITE_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=a)
+        return cl.Buffer(self.rt.context, cl.mem_flags.WRITE_ONLY, size=a.nbytes)
+
+    def fetch(self, buf: cl.Buffer, a: np.ndarray) -> None:
+        """Make the kernel's output visible in `a` (a map/unmap where the buffer wraps it)."""
+        if self.zero_copy:
+            mapped, _ = cl.enqueue_map_buffer(self.rt.queue, buf, cl.map_flags.READ, 0, a.shape, a.dtype)
+            mapped.base.release(self.rt.queue)
+        else:
+            cl.enqueue_copy(self.rt.queue, a, buf)
+
+
+def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | None = None,
+          band_pixels: int | None = None, local_size: tuple[int, int] | None = LOCAL_SIZE,
+          defines: dict | None = None) -> np.ndarray:
+    """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade.
+
+    cull: None = `should_cull(scene)`; band_pixels: most pixels per band (rows are whole, a band is a
+    multiple of 16 rows unless it is the last); local_size: work-group shape (None: the driver's);
+    defines: extra -D options (e.g. {"FAST_MATH": "FAST_MATH_PORTABLE"} to test the portable math)."""
+    import time
+
+    culled = should_cull(scene) if cull is None else bool(cull)
+    params, lights, mats, counts = pack(scene, gbuffer)
+    n_cull = counts[1] + counts[2]
+    culled = culled and n_cull > 0
+
+    builds_before = rt.build_seconds
+    prog = program(rt, scene, gbuffer, culled, defines)
+    stats.build += rt.build_seconds - builds_before
+
+    h, w = gbuffer.shape
+    band_rows = max(FAST_TILE, (int(band_pixels or DEFAULT_BAND_PIXELS) // w) // FAST_TILE * FAST_TILE)
+    tiles_x = -(-w // FAST_TILE)
+    packs_x = -(-w // FAST_PACK)
+    params["width"] = w
+    params["tiles_x"] = tiles_x
+    params["list_stride"] = max(n_cull, 1)
+
+    t0 = time.perf_counter()
+    planes = {"P": _f32(gbuffer.position), "N": _f32(gbuffer.normal), "albedo": _f32(gbuffer.albedo),
+              "specular": _f32(gbuffer.specular), "matid": _f32(gbuffer.matid)}
+    out = np.empty((h, w, 4), np.float32)
+    bufs = _Buffers(rt)
+    lights_buf = rt.buffer(lights)
+    mats_buf = rt.buffer(mats)
+    if culled:
+        padded = -(-n_cull // 16) * 16
+        soa = np.zeros((4, padded), np.float32)
+        soa[3] = -1.0                                  # padding: range^2 < 0 never meets a box
+        cullable = lights[counts[0]:counts[0] + n_cull]
+        soa[:3, :n_cull] = cullable["position"][:, :3].T
+        soa[3, :n_cull] = cullable["position"][:, 3]
+        soa_buf = rt.buffer(soa)
+        max_tiles = -(-band_rows // FAST_TILE) * tiles_x
+        counts_buf = rt.empty(max_tiles * 2 * 4)
+        lists_buf = rt.empty(max_tiles * params["list_stride"][0] * 2)
+    else:
+        counts_buf = lists_buf = bufs.dummy
+    stats.upload += time.perf_counter() - t0
+
+    kernel_s = cull_s = 0.0
+    for r0 in range(0, h, band_rows):
+        r1 = min(h, r0 + band_rows)
+        rows = r1 - r0
+        t0 = time.perf_counter()
+        params["rows"] = rows
+        params_buf = rt.buffer(params)
+        band = {k: (None if a is None else a[r0:r1]) for k, a in planes.items()}
+        ins = [bufs.input(band[k]) for k in ("P", "N", "albedo", "specular", "matid")]
+        out_band = out[r0:r1]
+        out_buf = bufs.output(out_band)
+        stats.upload += time.perf_counter() - t0
+
+        if culled:
+            tiles_y = -(-rows // FAST_TILE)
+            ev = prog.cull_tiles(rt.queue, (tiles_x, tiles_y), None, params_buf, ins[0], ins[1], soa_buf,
+                                 np.int32(padded), counts_buf, lists_buf)
+            cull_s += event_seconds(ev)
+        global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
+        ev = prog.shade_fast(rt.queue, global_size, local_size, params_buf, lights_buf, mats_buf, *ins,
+                             counts_buf, lists_buf, out_buf)
+        kernel_s += event_seconds(ev)
+
+        t0 = time.perf_counter()
+        bufs.fetch(out_buf, out_band)
+        rt.queue.finish()
+        stats.download += time.perf_counter() - t0
+    stats.kernel += kernel_s + cull_s
+    if culled:
+        stats.extra["cull (in kernel)"] = stats.extra.get("cull (in kernel)", 0.0) + cull_s
+    return out

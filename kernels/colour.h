@@ -1,0 +1,93 @@
+/* colour.h: per-pixel colour-space conversions to and from linear RGB, on float3.
+ *
+ * Provides rgb_to_X / X_to_rgb for X = cmy, hsv, yiq, luma (grey), and the perceptual encodings
+ * srgb_encode/srgb_decode, gamma_encode/gamma_decode, log_encode/log_decode. The equations and
+ * every constant come from host/phongcl/colour_reference.py (the NumPy reference): the host passes
+ * the constants as -D defines generated from it, so there is one source of truth.
+ *   YIQ_Rk, RGB_Qk   (k = 0, 1, 2) float3 rows of YIQ_FROM_RGB and of its float64 inverse
+ *   LUMA             float3 luma weights (Rec. 601 or Rec. 709)
+ *   SRGB_*           the sRGB constants; LOG_MID_GREY
+ * No branches, selects only (the HSV hue sector too); no inf or NaN is formed for finite inputs.
+ * pow() is avoided: PoCL's pow/powr were slow (see pow.h); exp2(e * log2 a) is used for a > 0.
+ */
+#ifndef PHONG_COLOUR_H
+#define PHONG_COLOUR_H
+
+/* |x|^e for e > 0, 0 at x = 0 (the log2 argument is kept >= FLT_MIN so no -inf appears). */
+inline float3 abs_pow3(float3 x, float e)
+{
+    float3 a = fabs(x);
+    return select(exp2(e * log2(fmax(a, FLT_MIN))), (float3)(0.0f), a == (float3)(0.0f));
+}
+
+/* ---- CMY ---- */
+inline float3 rgb_to_cmy(float3 c) { return (float3)(1.0f) - c; }
+inline float3 cmy_to_rgb(float3 c) { return (float3)(1.0f) - c; }
+
+/* ---- HSV (hexcone): H in degrees [0, 360), S = C / V (0 where V <= 0), V = max ---- */
+inline float3 rgb_to_hsv(float3 c)
+{
+    float v = fmax(fmax(c.x, c.y), c.z);
+    float chroma = v - fmin(fmin(c.x, c.y), c.z);
+    float inv_chroma = chroma > 0.0f ? 1.0f / chroma : 0.0f;   /* greys: every hue term is 0 */
+    /* the hue sector of the max (R first, then G, then B on ties), as selects: all three candidates
+     * are computed, which vectorises across work-items where a branch would not */
+    float h_red = (c.y - c.z) * inv_chroma;
+    float h_green = (c.z - c.x) * inv_chroma + 2.0f;
+    float h_blue = (c.x - c.y) * inv_chroma + 4.0f;
+    float h = select(select(h_blue, h_green, v == c.y), h_red, v == c.x);
+    h = h < 0.0f ? h + 6.0f : h;
+    float hue = 60.0f * h;
+    hue = hue >= 360.0f ? hue - 360.0f : hue;                  /* -tiny + 6 can round to 6 */
+    float s = v > 0.0f ? chroma / v : 0.0f;
+    return (float3)(hue, s, v);
+}
+
+/* Branchless inverse: channel n = V - V S clamp(min(k, 4 - k), 0, 1), k = (n + H/60) mod 6,
+ * n = 5, 3, 1 for R, G, B. Any H wraps (negative or >= 360). */
+inline float3 hsv_to_rgb(float3 c)
+{
+    float3 k = (float3)(5.0f, 3.0f, 1.0f) + c.x * (1.0f / 60.0f);
+    k = k - 6.0f * floor(k * (1.0f / 6.0f));
+    float3 ramp = clamp(fmin(k, (float3)(4.0f) - k), 0.0f, 1.0f);
+    return c.z - c.z * c.y * ramp;
+}
+
+/* ---- YIQ and luma: the matrices come from the host ---- */
+inline float3 rgb_to_yiq(float3 c) { return (float3)(dot(YIQ_R0, c), dot(YIQ_R1, c), dot(YIQ_R2, c)); }
+inline float3 yiq_to_rgb(float3 c) { return (float3)(dot(RGB_Q0, c), dot(RGB_Q1, c), dot(RGB_Q2, c)); }
+inline float3 rgb_to_luma(float3 c) { return (float3)(dot(LUMA, c)); }
+
+/* ---- sRGB, extended: odd below 0, the power segment continues above 1 ---- */
+inline float3 srgb_encode(float3 x)
+{
+    float3 a = fabs(x);
+    float3 power = (1.0f + SRGB_OFFSET) * abs_pow3(a, 1.0f / SRGB_EXPONENT) - SRGB_OFFSET;
+    return copysign(select(power, SRGB_SLOPE * a, a <= (float3)(SRGB_LINEAR_BREAK)), x);
+}
+
+inline float3 srgb_decode(float3 code)
+{
+    float3 a = fabs(code);
+    float3 power = abs_pow3((a + SRGB_OFFSET) * (1.0f / (1.0f + SRGB_OFFSET)), SRGB_EXPONENT);
+    return copysign(select(power, a * (1.0f / SRGB_SLOPE), a <= (float3)(SRGB_ENCODED_BREAK)), code);
+}
+
+/* ---- plain gamma, odd below 0 ---- */
+inline float3 gamma_encode(float3 x, float inv_gamma) { return copysign(abs_pow3(x, inv_gamma), x); }
+inline float3 gamma_decode(float3 code, float gamma) { return copysign(abs_pow3(code, gamma), code); }
+
+/* ---- log: code = (log2(x / mid grey) - low) / span for x >= x0 = mid grey * 2^low, and the
+ * tangent line (slope at x0) below, so black and negatives stay finite and invertible. ---- */
+inline float3 log_encode(float3 x, float low, float inv_span, float x0, float slope)
+{
+    float3 stops = log2(fmax(x, x0) * (1.0f / LOG_MID_GREY));
+    return (stops - low) * inv_span + fmin(x - x0, 0.0f) * slope;
+}
+
+inline float3 log_decode(float3 code, float low, float span, float x0, float inv_slope)
+{
+    return LOG_MID_GREY * exp2(low + fmax(code, 0.0f) * span) + fmin(code, 0.0f) * inv_slope;
+}
+
+#endif

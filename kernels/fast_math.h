@@ -1,0 +1,166 @@
+/* fast_math.h: inline float16 approximations of rsqrt, log2 and exp2 for the fast shading kernel.
+ *
+ * Provides: any16/all16 (lane masks -> int), rsqrt_fast, log2_fast, exp2_fast, pow_fast (float16).
+ * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
+ * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
+ * lacks one of those features (e.g. 'rocketlake' has no clwb): LLVM only inlines a callee whose
+ * target features are a subset of the caller's. Every dot/sqrt/log2/exp2/fmax/select then stays a
+ * scalar call and nothing vectorises. These functions use only arithmetic, comparisons, the vector
+ * ?: operator and as_type bit casts, so they inline and vectorise on any OpenCL 1.2 implementation,
+ * whatever CPU or builtin library it has. All are reassociation-safe (rounding tricks go through
+ * bit casts), and none produces or relies on inf or NaN for finite inputs.
+ *
+ * Errors (measured over every float of the stated range, see tests/test_fast.py):
+ *   rsqrt_fast  x > 0 normal:        relative error <= RSQRT_ERR (seed 0x5f375a86 and three Newton steps)
+ *   log2_fast   x > 0 normal:        absolute error <= 4e-6, relative <= 7.6e-6 (degree-5 minimax of log2(1+f))
+ *   exp2_fast   -126 < t <= 127:     relative error <= 2.4e-7 (degree-5 minimax of 2^r, |r| <= 1/2); t <= -126 gives 0
+ *   pow_fast(x, n) = exp2(n log2 x): absolute error <= 3e-6 for x in (0, 1] and any n > 0, because
+ *                                    d(x^n) = x^n * n|ln x| * rel(log2) and x^n * n|ln x| <= 1/e.
+ */
+#ifndef PHONG_FAST_MATH_H
+#define PHONG_FAST_MATH_H
+
+/* Helpers must be inlined for the float16 code to stay in registers (PoCL does not inline a large
+ * function on its own and then spills every out-parameter to per-work-item stack arrays). */
+#ifdef __clang__
+#define FAST_INLINE inline __attribute__((always_inline))
+#else
+#define FAST_INLINE inline
+#endif
+
+/* Lane masks are -1 (true) or 0 (false), as vector comparisons give. Tree of ORs/ANDs, no calls. */
+FAST_INLINE int any16(int16 m)
+{
+    int8 a = m.lo | m.hi;
+    int4 b = a.lo | a.hi;
+    int2 c = b.lo | b.hi;
+    return (c.x | c.y) != 0;
+}
+
+FAST_INLINE int all16(int16 m)
+{
+    int8 a = m.lo & m.hi;
+    int4 b = a.lo & a.hi;
+    int2 c = b.lo & b.hi;
+    return (c.x & c.y) != 0;
+}
+
+/* Which rsqrt/reciprocal: FAST_MATH_AVX512 / FAST_MATH_AVX use the x86 estimate instructions
+ * (clang's __builtin_ia32_* on the vector bits) plus one Newton step; FAST_MATH_PORTABLE uses only
+ * arithmetic and bit casts. The default follows the target the OpenCL compiler itself reports
+ * (__AVX512F__ / __AVX__ are defined by clang-based compilers, PoCL included, from the target CPU),
+ * so the choice is right on any x86-64 CPU and falls back to portable code everywhere else. */
+#define FAST_MATH_PORTABLE 1
+#define FAST_MATH_AVX      2
+#define FAST_MATH_AVX512   3
+#ifndef FAST_MATH
+#  if defined(__clang__) && defined(__AVX512F__)
+#    define FAST_MATH FAST_MATH_AVX512
+#  elif defined(__clang__) && defined(__AVX__)
+#    define FAST_MATH FAST_MATH_AVX
+#  else
+#    define FAST_MATH FAST_MATH_PORTABLE
+#  endif
+#endif
+
+#if FAST_MATH == FAST_MATH_AVX512
+typedef float fast_v16sf __attribute__((__vector_size__(64)));
+typedef union { float16 v; fast_v16sf x; } fast_bits16;
+/* estimates with relative error <= 2^-14 */
+FAST_INLINE float16 rsqrt_estimate(float16 a)
+{
+    fast_bits16 in, zero, out;
+    in.v = a; zero.v = 0.0f;
+    out.x = __builtin_ia32_rsqrt14ps512_mask(in.x, zero.x, (unsigned short)0xffff);
+    return out.v;
+}
+FAST_INLINE float16 recip_estimate(float16 a)
+{
+    fast_bits16 in, zero, out;
+    in.v = a; zero.v = 0.0f;
+    out.x = __builtin_ia32_rcp14ps512_mask(in.x, zero.x, (unsigned short)0xffff);
+    return out.v;
+}
+#define FAST_NEWTON_STEPS 1
+#elif FAST_MATH == FAST_MATH_AVX
+typedef float fast_v8sf __attribute__((__vector_size__(32)));
+typedef union { float8 v; fast_v8sf x; } fast_bits8;
+/* estimates with relative error <= 1.5 * 2^-12, two 8-lane halves */
+FAST_INLINE float8 rsqrt_estimate8(float8 a) { fast_bits8 u; u.v = a; u.x = __builtin_ia32_rsqrtps256(u.x); return u.v; }
+FAST_INLINE float8 recip_estimate8(float8 a) { fast_bits8 u; u.v = a; u.x = __builtin_ia32_rcpps256(u.x); return u.v; }
+FAST_INLINE float16 rsqrt_estimate(float16 a) { float16 r; r.lo = rsqrt_estimate8(a.lo); r.hi = rsqrt_estimate8(a.hi); return r; }
+FAST_INLINE float16 recip_estimate(float16 a) { float16 r; r.lo = recip_estimate8(a.lo); r.hi = recip_estimate8(a.hi); return r; }
+#define FAST_NEWTON_STEPS 1
+#else
+/* bit-trick seeds: relative error <= 3.5e-2 (rsqrt), 12% (reciprocal) */
+FAST_INLINE float16 rsqrt_estimate(float16 a) { return as_float16((int16)0x5f375a86 - (as_int16(a) >> 1)); }
+FAST_INLINE float16 recip_estimate(float16 a)
+{
+    const float16 r = as_float16((int16)0x7EF311C3 - as_int16(a));
+    return r * (2.0f - a * r);
+}
+#define FAST_NEWTON_STEPS 3
+#endif
+
+/* 1/sqrt(x) for x >= 1e-30; smaller x (0 included) is taken as 1e-30, so the result is always finite
+ * (the x86 estimate of 0 would be inf). */
+FAST_INLINE float16 rsqrt_fast(float16 x)
+{
+    x = x > 1e-30f ? x : 1e-30f;
+    float16 y = rsqrt_estimate(x);
+    const float16 hx = 0.5f * x;
+    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)   /* each step: e -> 1.5 e^2 */
+        y = y * (1.5f - hx * y * y);
+    return y;
+}
+
+/* 1/x for x >= 1e-30 (smaller x is taken as 1e-30). Newton: e -> e^2. */
+FAST_INLINE float16 recip_fast(float16 x)
+{
+    x = x > 1e-30f ? x : 1e-30f;
+    float16 r = recip_estimate(x);
+    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)
+        r = r * (2.0f - x * r);
+    return r;
+}
+
+FAST_INLINE float16 log2_fast(float16 x)
+{
+    /* x = 2^e * m with m in [sqrt(1/2), sqrt(2)); log2 x = e + log2(1 + f), f = m - 1 */
+    const int16 i = as_int16(x);
+    const int16 e = (i - 0x3f3504f3) >> 23;
+    const float16 f = as_float16(i - as_int16(as_uint16(e) << 23)) - 1.0f;
+    const float16 ef = as_float16(e + 0x4B400000) - 12582912.0f;   /* int -> float through the bits */
+    float16 p = -0.20619093f;
+    p = p * f + 0.3182f;
+    p = p * f - 0.36649176f;
+    p = p * f + 0.47981185f;
+    p = p * f - 0.72120637f;
+    p = p * f + 1.4427016f;
+    return ef + f * p;
+}
+
+FAST_INLINE float16 exp2_fast(float16 t)
+{
+    const int16 keep = t > -126.0f;                                /* below: flush to zero */
+    t = keep ? t : -126.0f;
+    t = t < 127.0f ? t : 127.0f;
+    const int16 k = as_int16(t + 12582912.0f) - 0x4B400000;         /* round to nearest integer */
+    const float16 r = t - (as_float16(k + 0x4B400000) - 12582912.0f);  /* in [-1/2, 1/2] */
+    float16 p = 0.0013276471f;
+    p = p * r + 0.009675542f;
+    p = p * r + 0.05550713f;
+    p = p * r + 0.2402212f;
+    p = p * r + 0.69314694f;
+    p = p * r + 1.0000001f;
+    const float16 y = as_float16(as_int16(p) + as_int16(as_uint16(k) << 23));
+    return keep ? y : 0.0f;
+}
+
+/* x^n for x > 0, n > 0 (callers mask x <= 0 themselves). */
+FAST_INLINE float16 pow_fast(float16 x, float16 n)
+{
+    return exp2_fast(n * log2_fast(x));
+}
+
+#endif

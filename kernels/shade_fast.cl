@@ -1,0 +1,389 @@
+/* shade_fast.cl: the fast path of Phong / Blinn-Phong shading (same model as shade.cl).
+ *
+ * Provides two kernels:
+ *   shade_fast   one work-item shades FAST_PACK (16) consecutive pixels of a row as float16 lanes;
+ *                with -DCULLED it reads each 16x16 tile's list of point and spot lights (from
+ *                cull_tiles) instead of looping over every light.
+ *   cull_tiles   one work-item per 16x16 tile: the bounding box of the tile's surface points P, and
+ *                the point/spot lights whose range sphere meets that box (a conservative test: a light
+ *                left out cannot reach any pixel of the tile).
+ *   I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L,0) + ks*S_l], then fog,
+ *   S_l = (N.H)^ns (Blinn) or (V.R)^ns (Phong), 0 where N.L <= 0.
+ *
+ * Why it is written this way: explicit float16 vectors and plain x*a+b (FP_CONTRACT gives FMAs) are
+ * what PoCL turns into full-width AVX-512 code; no built-in function is called anywhere on the hot
+ * path (see fast_math.h for why and for the error bounds). Blinn uses (N.H)^ns = (c^2)^(ns/2) with
+ * c^2 = (N.L + N.V)^2 / (2 + 2 L.V), which needs no normalisation of H; Phong uses
+ * V.R = 2 (N.L)(N.V) - L.V. Packs where no lane is lit by a light skip it (lights behind the surface,
+ * out of range, outside the cone); packs where no lane's specular term can reach 2^-24 skip the pow
+ * (material threshold, host-computed). Background packs exit at once.
+ *
+ * Build-time options (-D), chosen by host/phongcl/fast.py: SPECULAR_PHONG, VIEWER_INFINITE,
+ * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID (as shade.cl), CULLED (use the tile lists).
+ *
+ * Layout: P, N, albedo and specular are the G-buffer's own interleaved (H, W, 3) float32 arrays of
+ * one band of rows (no host-side re-layout); matid (H, W) int32; out (H, W, 4) RGBA float32.
+ * A background pixel has N = (0, 0, 0). Nothing relies on inf or NaN.
+ */
+#pragma OPENCL FP_CONTRACT ON
+
+#include "phong_types.h"
+#include "shade_fast.h"
+#include "fast_math.h"
+
+typedef union { float16 v; float s[16]; } f16_lanes;
+typedef union { int16 v; int s[16]; } i16_lanes;
+
+/* 16 consecutive floats from any address (the compiler merges them into one unaligned load). */
+#define LOAD16(q) ((float16)((q)[0], (q)[1], (q)[2], (q)[3], (q)[4], (q)[5], (q)[6], (q)[7], \
+                             (q)[8], (q)[9], (q)[10], (q)[11], (q)[12], (q)[13], (q)[14], (q)[15]))
+
+/* x, y, z planes of `count` (1..16) pixels from p0 of an interleaved xyz array; a short pack
+ * repeats its last pixel so that nothing past the band is read. */
+FAST_INLINE void load_xyz(__global const float *src, int p0, int count, float16 *x, float16 *y, float16 *z)
+{
+    if (count == FAST_PACK) {
+        __global const float *q = src + 3 * p0;
+        const float16 a = LOAD16(q), b = LOAD16(q + 16), c = LOAD16(q + 32);
+        *x = (float16)(a.s0, a.s3, a.s6, a.s9, a.sc, a.sf, b.s2, b.s5, b.s8, b.sb, b.se, c.s1, c.s4, c.s7, c.sa, c.sd);
+        *y = (float16)(a.s1, a.s4, a.s7, a.sa, a.sd, b.s0, b.s3, b.s6, b.s9, b.sc, b.sf, c.s2, c.s5, c.s8, c.sb, c.se);
+        *z = (float16)(a.s2, a.s5, a.s8, a.sb, a.se, b.s1, b.s4, b.s7, b.sa, b.sd, c.s0, c.s3, c.s6, c.s9, c.sc, c.sf);
+        return;
+    }
+    f16_lanes ux, uy, uz;
+    for (int j = 0; j < FAST_PACK; ++j) {
+        const int k = 3 * (p0 + (j < count ? j : count - 1));
+        ux.s[j] = src[k];
+        uy.s[j] = src[k + 1];
+        uz.s[j] = src[k + 2];
+    }
+    *x = ux.v;
+    *y = uy.v;
+    *z = uz.v;
+}
+
+FAST_INLINE float hmin16(float16 v)
+{
+    float8 a = v.lo < v.hi ? v.lo : v.hi;
+    float4 b = a.lo < a.hi ? a.lo : a.hi;
+    float2 c = b.lo < b.hi ? b.lo : b.hi;
+    return c.x < c.y ? c.x : c.y;
+}
+
+FAST_INLINE float hmax16(float16 v)
+{
+    float8 a = v.lo > v.hi ? v.lo : v.hi;
+    float4 b = a.lo > a.hi ? a.lo : a.hi;
+    float2 c = b.lo > b.hi ? b.lo : b.hi;
+    return c.x > c.y ? c.x : c.y;
+}
+
+/* Specular term of the lanes in `lit`, 0 elsewhere and where it is below 2^-24 (`skip` from the
+ * material: c^2 < skip for Blinn, c < skip for Phong). `ns` is the exponent applied to the base. */
+FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16 exponent)
+{
+    const int16 on = lit & (base > skip);
+    if (!any16(on))
+        return 0.0f;
+    return on ? pow_fast(base, exponent) : 0.0f;
+}
+
+/* Blinn: base c^2 = (N.L + N.V)^2 / |L + V|^2 with |L + V|^2 = 2 + 2 L.V; the caller's exponent is ns/2.
+ * Phong: base V.R = 2 (N.L)(N.V) - L.V. */
+FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 ldotv)
+{
+#ifdef SPECULAR_PHONG
+    return 2.0f * ndotl * ndotv - ldotv;
+#else
+    const float16 sum = ndotl + ndotv;
+    const float16 len2 = 2.0f + 2.0f * ldotv;
+    const float16 c2 = sum * sum * recip_fast(len2);
+    return sum > 0.0f ? c2 : 0.0f;
+#endif
+}
+
+/* Attenuated contribution of one point or spot light at distance^2 d2 (vector Lv to the light). */
+#define ACCUMULATE(I, fd, fs)                          \
+    do {                                               \
+        dr += (fd) * (I).x; dg += (fd) * (I).y; db += (fd) * (I).z; \
+        sr += (fs) * (I).x; sg += (fs) * (I).y; sb += (fs) * (I).z; \
+    } while (0)
+
+__kernel void shade_fast(__constant FastParams *prm,
+                         __constant FastLight *lights,
+                         __constant FastMaterial *materials,
+                         __global const float *P,          /* band rows x width x 3 */
+                         __global const float *N,
+                         __global const float *albedo,     /* HAS_ALBEDO, else unused */
+                         __global const float *spec_plane, /* HAS_SPECULAR, else unused */
+                         __global const int *matid,        /* HAS_MATID, else unused */
+                         __global const int *tile_counts,  /* CULLED: per tile (all, point) entries */
+                         __global const ushort *tile_lists,/* CULLED: per tile, ascending cullable-light indices */
+                         __global float *out)              /* band rows x width x 4 */
+{
+    const int gx = get_global_id(0), y = get_global_id(1);
+    const int width = prm->width;
+    const int x0 = gx * FAST_PACK;
+    if (y >= prm->rows || x0 >= width)
+        return;
+    const int count = width - x0 < FAST_PACK ? width - x0 : FAST_PACK;
+    const int p0 = y * width + x0;
+    const float16 lane = (float16)(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f,
+                                   8.0f, 9.0f, 10.0f, 11.0f, 12.0f, 13.0f, 14.0f, 15.0f);
+    const int16 in_pack = lane < (float)count;
+
+    float16 nx, ny, nz;
+    load_xyz(N, p0, count, &nx, &ny, &nz);
+    const float16 nlen2 = nx * nx + ny * ny + nz * nz;
+    const int16 surface = (nlen2 > 0.0f) & in_pack;
+
+    f16_lanes cr, cg, cb, ca;
+    if (!any16(surface)) {                               /* background pack: early exit */
+        cr.v = prm->background.x; cg.v = prm->background.y; cb.v = prm->background.z; ca.v = 0.0f;
+    } else {
+        const float16 inv_n = rsqrt_fast(nlen2);
+        nx *= inv_n; ny *= inv_n; nz *= inv_n;
+        float16 px, py, pz;
+        load_xyz(P, p0, count, &px, &py, &pz);
+        const float16 ex = prm->eye.x - px, ey = prm->eye.y - py, ez = prm->eye.z - pz;
+        const float16 eye_d2 = ex * ex + ey * ey + ez * ez;
+        const float16 inv_eye = rsqrt_fast(eye_d2);
+#ifdef VIEWER_INFINITE
+        const float16 vx = prm->view_dir.x, vy = prm->view_dir.y, vz = prm->view_dir.z;
+#else
+        const float16 vx = ex * inv_eye, vy = ey * inv_eye, vz = ez * inv_eye;
+#endif
+        const float16 ndotv = nx * vx + ny * vy + nz * vz;
+
+        /* material: one table entry for the whole pack when its ids agree, else per lane */
+        float16 kdr, kdg, kdb, ksr, ksg, ksb, ber, beg, beb, ns, skip;
+#ifdef HAS_MATID
+        i16_lanes id;
+        for (int j = 0; j < FAST_PACK; ++j) {
+            int m = matid[p0 + (j < count ? j : count - 1)];
+            id.s[j] = m < 0 ? 0 : (m >= prm->n_materials ? prm->n_materials - 1 : m);
+        }
+        if (all16(id.v == (int16)id.s[0])) {
+            __constant FastMaterial *m = &materials[id.s[0]];
+#else
+        {
+            __constant FastMaterial *m = &materials[0];
+#endif
+            kdr = m->diffuse.x; kdg = m->diffuse.y; kdb = m->diffuse.z; ns = m->diffuse.w;
+            ksr = m->specular.x; ksg = m->specular.y; ksb = m->specular.z; skip = m->specular.w;
+            ber = m->base.x; beg = m->base.y; beb = m->base.z;
+        }
+#ifdef HAS_MATID
+        else {
+            f16_lanes u[11];
+            for (int j = 0; j < FAST_PACK; ++j) {
+                __constant FastMaterial *m = &materials[id.s[j]];
+                u[0].s[j] = m->diffuse.x; u[1].s[j] = m->diffuse.y; u[2].s[j] = m->diffuse.z; u[3].s[j] = m->diffuse.w;
+                u[4].s[j] = m->specular.x; u[5].s[j] = m->specular.y; u[6].s[j] = m->specular.z; u[7].s[j] = m->specular.w;
+                u[8].s[j] = m->base.x; u[9].s[j] = m->base.y; u[10].s[j] = m->base.z;
+            }
+            kdr = u[0].v; kdg = u[1].v; kdb = u[2].v; ns = u[3].v;
+            ksr = u[4].v; ksg = u[5].v; ksb = u[6].v; skip = u[7].v;
+            ber = u[8].v; beg = u[9].v; beb = u[10].v;
+        }
+#endif
+#ifdef HAS_ALBEDO
+        load_xyz(albedo, p0, count, &kdr, &kdg, &kdb);
+#endif
+#ifdef HAS_SPECULAR
+        load_xyz(spec_plane, p0, count, &ksr, &ksg, &ksb);
+#endif
+#ifdef SPECULAR_PHONG
+        const float16 exponent = ns;
+#else
+        const float16 exponent = 0.5f * ns;                  /* (c^2)^(ns/2) */
+#endif
+
+        float16 dr = 0.0f, dg = 0.0f, db = 0.0f, sr = 0.0f, sg = 0.0f, sb = 0.0f;
+
+        /* Directional lights: L constant, no attenuation, never culled. */
+        for (int l = 0; l < prm->n_dir; ++l) {
+            __constant FastLight *lt = &lights[l];
+            float16 ndotl = nx * lt->direction.x + ny * lt->direction.y + nz * lt->direction.z;
+            const int16 lit = surface & (ndotl > 0.0f);
+            if (!any16(lit))
+                continue;
+            ndotl = lit ? ndotl : 0.0f;
+#if defined(VIEWER_INFINITE) && !defined(SPECULAR_PHONG)
+            const float16 c = nx * lt->halfway.x + ny * lt->halfway.y + nz * lt->halfway.z;
+            const float16 fs = specular_term(lit & (c > 0.0f), c * c, skip, exponent);
+#else
+            const float16 ldotv = vx * lt->direction.x + vy * lt->direction.y + vz * lt->direction.z;
+            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent);
+#endif
+            ACCUMULATE(lt->color, ndotl, fs);
+        }
+
+#ifdef CULLED
+        const int tile = (y / FAST_TILE) * prm->tiles_x + gx;
+        const int n_listed = tile_counts[2 * tile], n_listed_point = tile_counts[2 * tile + 1];
+        __global const ushort *list = tile_lists + (size_t)tile * prm->list_stride;
+#define LIGHT_INDEX(e) (prm->n_dir + (int)list[e])
+        const int point_end = n_listed_point, spot_end = n_listed;
+#else
+#define LIGHT_INDEX(e) (prm->n_dir + (e))
+        const int point_end = prm->n_point, spot_end = prm->n_point + prm->n_spot;
+#endif
+
+        /* Point lights: 1/(a0 + a1 d + a2 d^2), nothing beyond the range. */
+        for (int e = 0; e < point_end; ++e) {
+            __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
+            const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
+            const float16 d2 = lx * lx + ly * ly + lz * lz;
+            const float16 ndl = nx * lx + ny * ly + nz * lz;          /* N.L times d */
+            const int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
+            if (!any16(lit))
+                continue;
+            const float16 inv_d = rsqrt_fast(d2);
+            const float16 d = d2 * inv_d;
+            const float16 ndotl = ndl * inv_d;
+            const float16 att = recip_fast(lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z));
+            const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
+            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent) * att;
+            const float16 fd = lit ? ndotl * att : 0.0f;
+            ACCUMULATE(lt->color, fd, fs);
+        }
+
+        /* Spot lights: as point lights, times the smooth-edged cone and cos^a of the angle to the axis. */
+        for (int e = point_end; e < spot_end; ++e) {
+            __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
+            const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
+            const float16 d2 = lx * lx + ly * ly + lz * lz;
+            const float16 ndl = nx * lx + ny * ly + nz * lz;
+            int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
+            if (!any16(lit))
+                continue;
+            const float16 inv_d = rsqrt_fast(d2);
+            const float16 cos_axis = -(lx * lt->direction.x + ly * lt->direction.y + lz * lt->direction.z) * inv_d;
+            float16 s;
+            if (lt->cone.y == 0.0f) {                                 /* hard edge */
+                s = 1.0f;
+                lit &= cos_axis >= lt->cone.x;
+            } else {
+                float16 t = (cos_axis - lt->cone.x) * lt->cone.y;
+                t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+                s = t * t * (3.0f - 2.0f * t);
+                lit &= s > 0.0f;
+            }
+            if (!any16(lit))
+                continue;
+            if (lt->cone.z != 0.0f)
+                s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
+            const float16 d = d2 * inv_d;
+            const float16 ndotl = ndl * inv_d;
+            const float16 att = s * recip_fast(lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z));
+            const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
+            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent) * att;
+            const float16 fd = lit ? ndotl * att : 0.0f;
+            ACCUMULATE(lt->color, fd, fs);
+        }
+#undef LIGHT_INDEX
+
+        float16 r = ber + kdr * dr + ksr * sr;
+        float16 g = beg + kdg * dg + ksg * sg;
+        float16 b = beb + kdb * db + ksb * sb;
+
+        if (prm->fog_mode != FOG_NONE) {
+            const float16 dist = prm->fog_planar ? -(ex * prm->forward.x + ey * prm->forward.y + ez * prm->forward.z)
+                                                 : eye_d2 * inv_eye;
+            float16 f;
+            if (prm->fog_mode == FOG_EXP) {
+                f = exp2_fast(-1.44269504f * prm->fog.x * dist);
+            } else if (prm->fog_mode == FOG_EXP2) {
+                const float16 t = prm->fog.x * dist;
+                f = exp2_fast(-1.44269504f * t * t);
+            } else {
+                f = (prm->fog.w - dist) * prm->fog.z;                     /* (end - r) / (end - start) */
+                f = f < 0.0f ? 0.0f : (f > 1.0f ? 1.0f : f);
+            }
+            r = f * r + (1.0f - f) * prm->fog_color.x;
+            g = f * g + (1.0f - f) * prm->fog_color.y;
+            b = f * b + (1.0f - f) * prm->fog_color.z;
+        }
+        cr.v = surface ? r : prm->background.x;
+        cg.v = surface ? g : prm->background.y;
+        cb.v = surface ? b : prm->background.z;
+        ca.v = surface ? 1.0f : 0.0f;
+    }
+
+    __global float *o = out + 4 * (size_t)p0;
+    if (count == FAST_PACK) {
+        for (int j = 0; j < FAST_PACK; ++j) {
+            o[4 * j] = cr.s[j]; o[4 * j + 1] = cg.s[j]; o[4 * j + 2] = cb.s[j]; o[4 * j + 3] = ca.s[j];
+        }
+    } else {
+        for (int j = 0; j < count; ++j) {
+            o[4 * j] = cr.s[j]; o[4 * j + 1] = cg.s[j]; o[4 * j + 2] = cb.s[j]; o[4 * j + 3] = ca.s[j];
+        }
+    }
+}
+
+/* Per 16x16 tile of the band: the box around its surface points, then every point/spot light
+ * (cull arrays: centre x, y, z and range^2, n_cull_padded each, padding has range^2 = -1) whose
+ * sphere meets the box. Writes the tile's entries in ascending order and how many are point lights. */
+__kernel void cull_tiles(__constant FastParams *prm,
+                         __global const float *P,
+                         __global const float *N,
+                         __global const float *cull_lights,   /* 4 x n_cull_padded floats, SoA */
+                         const int n_cull_padded,
+                         __global int *tile_counts,
+                         __global ushort *tile_lists)
+{
+    const int tx = get_global_id(0), ty = get_global_id(1);
+    const int tiles_y = (prm->rows + FAST_TILE - 1) / FAST_TILE;
+    if (tx >= prm->tiles_x || ty >= tiles_y)
+        return;
+    const int width = prm->width;
+    const int x0 = tx * FAST_TILE;
+    const int count = width - x0 < FAST_PACK ? width - x0 : FAST_PACK;
+    const int y1 = (ty + 1) * FAST_TILE < prm->rows ? (ty + 1) * FAST_TILE : prm->rows;
+    const float big = 1e30f;
+    float16 lox = big, loy = big, loz = big, hix = -big, hiy = -big, hiz = -big;
+    int16 any_surface = 0;
+    for (int y = ty * FAST_TILE; y < y1; ++y) {
+        float16 nx, ny, nz, px, py, pz;
+        const int p0 = y * width + x0;
+        load_xyz(N, p0, count, &nx, &ny, &nz);
+        const int16 s = (nx * nx + ny * ny + nz * nz) > 0.0f;
+        if (!any16(s))
+            continue;
+        any_surface |= s;
+        load_xyz(P, p0, count, &px, &py, &pz);
+        lox = (s & (px < lox)) ? px : lox; hix = (s & (px > hix)) ? px : hix;
+        loy = (s & (py < loy)) ? py : loy; hiy = (s & (py > hiy)) ? py : hiy;
+        loz = (s & (pz < loz)) ? pz : loz; hiz = (s & (pz > hiz)) ? pz : hiz;
+    }
+    const int tile = ty * prm->tiles_x + tx;
+    __global ushort *list = tile_lists + (size_t)tile * prm->list_stride;
+    int n = 0, n_point = 0;
+    if (any16(any_surface)) {
+        const float bx0 = hmin16(lox), bx1 = hmax16(hix), by0 = hmin16(loy), by1 = hmax16(hiy),
+                    bz0 = hmin16(loz), bz1 = hmax16(hiz);
+        for (int k = 0; k < n_cull_padded; k += 16) {
+            const float16 cx = LOAD16(cull_lights + k), cy = LOAD16(cull_lights + n_cull_padded + k),
+                          cz = LOAD16(cull_lights + 2 * n_cull_padded + k),
+                          r2 = LOAD16(cull_lights + 3 * n_cull_padded + k);
+            /* distance from the centre to the box, per axis: 0 inside the slab */
+            const float16 dx = cx < bx0 ? bx0 - cx : (cx > bx1 ? cx - bx1 : 0.0f);
+            const float16 dy = cy < by0 ? by0 - cy : (cy > by1 ? cy - by1 : 0.0f);
+            const float16 dz = cz < bz0 ? bz0 - cz : (cz > bz1 ? cz - bz1 : 0.0f);
+            i16_lanes hit;
+            hit.v = (dx * dx + dy * dy + dz * dz) <= r2;
+            if (!any16(hit.v))
+                continue;
+            for (int j = 0; j < 16; ++j) {
+                if (hit.s[j]) {
+                    list[n++] = (ushort)(k + j);
+                    n_point += k + j < prm->n_point;
+                }
+            }
+        }
+    }
+    tile_counts[2 * tile] = n;
+    tile_counts[2 * tile + 1] = n_point;
+}

@@ -1,0 +1,49 @@
+/* shade_fast.h: the structs the host hands to kernels/shade_fast.cl.
+ *
+ * Provides: FastLight, FastMaterial, FastParams and FAST_PACK (pixels per work-item).
+ * Mirrored by numpy dtypes in host/phongcl/fast.py; tests/test_fast.py checks sizes and offsets on
+ * the device. Only float4 and int members, float4s first (same layout everywhere, as phong_types.h).
+ * Everything is in the shading space (the space of the G-buffer's P and N); per-light and
+ * per-material constants are computed once on the host so the kernel does per-pixel work only.
+ */
+#ifndef PHONG_SHADE_FAST_H
+#define PHONG_SHADE_FAST_H
+
+#define FAST_PACK 16    /* pixels of one row per work-item: one float16 lane each */
+#define FAST_TILE 16    /* culling tiles are FAST_TILE x FAST_TILE pixels: one work-group of 16 packs */
+
+typedef struct {
+    float4 position;     /* xyz: position (point, spot); w: range^2 (capped at 1e30, never inf) */
+    float4 color;        /* xyz: I_l = colour * intensity */
+    float4 attenuation;  /* xyz: a0, a1, a2 of 1/(a0 + a1 d + a2 d^2) */
+    float4 direction;    /* xyz: directional: unit vector toward the light (L); spot: unit axis it travels along */
+    float4 halfway;      /* xyz: directional with an infinite viewer: constant H = normalize(L + V) */
+    float4 cone;         /* spot: x cos(cutoff), y 1/(cos(cutoff - softness) - cos(cutoff)) (0: hard edge),
+                            z exponent a of cos^a, w unused */
+} FastLight;
+
+typedef struct {
+    float4 diffuse;      /* xyz: kd; w: shininess n_s */
+    float4 specular;     /* xyz: ks; w: skip threshold: below it the specular term is < 2^-24 (see shade_fast.cl) */
+    float4 base;         /* xyz: emission + ka * I_a */
+} FastMaterial;
+
+typedef struct {
+    float4 eye;          /* xyz: camera position (local viewer) */
+    float4 view_dir;     /* xyz: unit vector toward the viewer (infinite viewer) */
+    float4 forward;      /* xyz: camera viewing axis (planar fog distance) */
+    float4 background;   /* xyz: colour of background pixels (alpha 0) */
+    float4 fog_color;    /* xyz: fog colour */
+    float4 fog;          /* x: density, y: start, z: 1/(end - start), w: end */
+    int    n_dir, n_point, n_spot;   /* lights of each kind, in this order in the light array */
+    int    n_materials;
+    int    width;        /* pixels per row (the row pitch of every plane) */
+    int    rows;         /* rows in this band */
+    int    tiles_x;      /* culling tiles per band row: ceil(width / FAST_TILE) */
+    int    list_stride;  /* entries per tile in the light lists (n_point + n_spot) */
+    int    fog_mode;     /* FOG_* of phong_types.h */
+    int    fog_planar;   /* 1: r is planar depth along `forward`; 0: radial |P - eye| */
+    int    pad0, pad1;
+} FastParams;
+
+#endif

@@ -1,0 +1,119 @@
+"""Bad G-buffer input and outputs, through the CLI: one clear message naming the file and field,
+exit status 2, and no output file left behind."""
+import numpy as np
+import pytest
+from gbuffer_files import vector, write_exr, write_multipart
+
+from phongcl import cli
+
+H, W = 4, 6
+
+
+def passes():
+    P = np.zeros((H, W, 3)); P[..., 2] = -4.0; P[..., 0] = np.linspace(-1, 1, W)
+    N = np.zeros((H, W, 3)); N[..., 2] = 1.0
+    return P, N
+
+
+def scene_file(tmp_path, gbuffer: str, camera=True, extra=""):
+    text = "format = 'phongcl/1'\n"
+    if camera:
+        text += "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, -1]\n"
+    text += f"[gbuffer]\npath = '{gbuffer}'\n{extra}\n[[lights]]\ntype = 'point'\nposition = [0, 2, 0]\n"
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    return path
+
+
+def run(tmp_path, scene, *args, output="out.exr"):
+    out = tmp_path / output
+    rc = cli.main(["shade", str(scene), "-o", str(out), *args])
+    return rc, out
+
+
+def expect_error(capsys, rc, out, *fragments):
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert not out.exists()
+    if out.parent.is_dir():
+        assert not [p for p in out.parent.iterdir() if p.name.startswith(f".{out.stem}.")]   # no temp file left
+    for f in fragments:
+        assert f in err, err
+
+
+def test_no_normals(tmp_path, capsys):
+    P, _ = passes()
+    write_exr(tmp_path / "g.exr", {**vector("P", P), "A": np.ones((H, W))})
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.exr"))
+    expect_error(capsys, rc, out, "g.exr: no normal pass", "N.X/Y/Z")
+
+
+def test_world_position_without_a_camera(tmp_path, capsys):
+    P, N = passes()
+    write_exr(tmp_path / "g.exr", {**vector("P", P), **vector("N", N)})
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.exr", camera=False))
+    expect_error(capsys, rc, out, "g.exr: a world-space position pass needs the camera", "[camera]")
+
+
+def test_depth_without_a_camera(tmp_path, capsys):
+    _, N = passes()
+    write_exr(tmp_path / "g.exr", {**vector("N", N), "Z": np.full((H, W), 4.0)})
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.exr", camera=False, extra="space = 'view'"))
+    expect_error(capsys, rc, out, "g.exr: a depth pass (no position pass) needs the camera")
+
+
+def test_channels_of_unequal_size_multipart(tmp_path, capsys):
+    P, N = passes()
+    write_multipart(tmp_path / "g.exr", [("P", vector("P", P)), ("N", vector("N", N[:2, :3]))])
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.exr"))
+    expect_error(capsys, rc, out, "g.exr: channels of unequal size", "P: 6x4", "N: 3x2")
+
+
+def test_channels_of_unequal_size_npz(tmp_path, capsys):
+    P, N = passes()
+    np.savez(tmp_path / "g.npz", P=P, N=N[:2])
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.npz"))
+    expect_error(capsys, rc, out, "g.npz: pass", "all passes must have the same size")
+
+
+@pytest.mark.parametrize("damage", ["truncated", "not_exr"])
+def test_truncated_or_not_an_exr(tmp_path, capsys, damage):
+    P, N = passes()
+    good = write_exr(tmp_path / "good.exr", {**vector("P", P), **vector("N", N)})
+    data = good.read_bytes()
+    bad = tmp_path / "g.exr"
+    bad.write_bytes(data[: len(data) // 2] if damage == "truncated" else b"format = 'not an image'\n" * 10)
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.exr"))
+    expect_error(capsys, rc, out, "g.exr: cannot read")
+
+
+def test_nan_pixels_are_counted_and_become_background(tmp_path, capsys):
+    P, N = passes()
+    N[1, 2] = np.nan
+    P[2, 3, 0] = np.nan
+    write_exr(tmp_path / "g.exr", {**vector("P", P), **vector("N", N)})
+    scene = scene_file(tmp_path, "g.exr")
+    rc, out = run(tmp_path, scene)
+    err = capsys.readouterr().err
+    assert rc == 0 and out.exists()
+    assert "g.exr: 2 pixel(s) with NaN or inf values (position 1, normal 1)" in err
+    import OpenImageIO as oiio
+    img = oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT)
+    assert img[1, 2, 3] == 0 and img[2, 3, 3] == 0 and img[0, 0, 3] == 1
+    rc, out = run(tmp_path, scene, "--strict", output="strict.exr")
+    expect_error(capsys, rc, out, "2 pixel(s) with NaN", "--strict")
+
+
+def test_unwritable_output(tmp_path, capsys):
+    P, N = passes()
+    write_exr(tmp_path / "g.exr", {**vector("P", P), **vector("N", N)})
+    scene = scene_file(tmp_path, "g.exr")
+    rc, out = run(tmp_path, scene, output="missing/out.exr")
+    expect_error(capsys, rc, out, "missing/out.exr: cannot write: folder", "does not exist")
+    (tmp_path / "adir.exr").mkdir()
+    rc = cli.main(["shade", str(scene), "-o", str(tmp_path / "adir.exr")])
+    assert rc == 2 and "is a folder" in capsys.readouterr().err
+    rc, out = run(tmp_path, scene, "--aovs", output="out.png")
+    expect_error(capsys, rc, out, "out.png: --aovs/--per-light write layers, which only EXR holds")
+    rc, out = run(tmp_path, scene, "--bits", "16", output="out.jpg")
+    expect_error(capsys, rc, out, "JPEG is 8-bit only")

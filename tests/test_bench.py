@@ -1,0 +1,170 @@
+"""The benchmark code runs, and its peers and workloads agree with the reference. No timing is
+asserted anywhere (benchmarks measure; tests assert behaviour)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from phongcl import reference, shade
+from phongcl.benchmark import flops, limits, matrix, peers, report
+from phongcl.benchmark.workload import LIGHT_KINDS, Case, make_gbuffer, make_scene, subsample
+
+W, H = 48, 32
+
+
+@pytest.fixture(scope="module")
+def gbuffer():
+    return make_gbuffer(W, H)
+
+
+def test_workload_is_deterministic_and_prefix_stable():
+    a = make_scene(Case(kind="spot", lights=16))
+    b = make_scene(Case(kind="spot", lights=16))
+    c = make_scene(Case(kind="spot", lights=4))
+    assert a.lights == b.lights
+    # light k sits in the same place whatever the count (only the intensity share changes)
+    assert [(l.position, l.direction) for l in a.lights[:4]] == [(l.position, l.direction) for l in c.lights]
+    ranged = make_scene(Case(kind="point", lights=3, ranged=True))
+    assert all(l.range < 1e29 for l in ranged.lights)
+
+
+def test_fixed_shininess_replaces_every_material(gbuffer):
+    scene = make_scene(Case(shininess=128.0, width=W, height=H), gbuffer)
+    assert {m.shininess for m in scene.materials} == {128.0}
+    assert len(scene.materials) == len(gbuffer.materials)
+
+
+@pytest.mark.parametrize("kind", LIGHT_KINDS)
+def test_workload_lights_light_the_spheres(gbuffer, kind):
+    """Every kind's lights reach some pixels, so the benchmark times real shading work."""
+    scene = make_scene(Case(kind=kind, lights=4, width=W, height=H), gbuffer)
+    ref = reference.shade(scene, gbuffer)
+    ambient_only = reference.shade(replace(scene, lights=()), gbuffer)
+    assert np.max(ref[..., :3] - ambient_only[..., :3]) > 0.05
+
+
+@pytest.mark.parametrize("name", ["numba", "drjit"])
+@pytest.mark.parametrize("kind", LIGHT_KINDS)
+@pytest.mark.parametrize("specular,viewer", [("phong", "local"), ("blinn", "local"), ("phong", "infinite"),
+                                             ("blinn", "infinite")])
+def test_peer_agrees_with_reference(gbuffer, name, kind, specular, viewer):
+    try:
+        peer = peers.make_peer(name)
+    except peers.PeerUnavailable as exc:
+        pytest.skip(str(exc))
+    scene = make_scene(Case(specular=specular, viewer=viewer, kind=kind, lights=3, width=W, height=H), gbuffer)
+    ref = reference.shade(scene, gbuffer)
+    got = peer.run(peer.prepare(scene, gbuffer))
+    assert got.shape == ref.shape
+    np.testing.assert_array_equal(got[..., 3], ref[..., 3])
+    np.testing.assert_allclose(got[..., :3], ref[..., :3], atol=2e-4 * max(1.0, float(ref[..., :3].max())))
+
+
+def test_peer_check_rejects_a_wrong_peer(gbuffer):
+    """The check before timing can fail: a peer that drops the specular term is caught."""
+    class NoSpecular(peers.NumpyPeer):
+        name = "broken"
+
+        def run(self, prepared):
+            scene, gb = prepared
+            dull = replace(scene, materials=tuple(replace(m, ks=(0.0, 0.0, 0.0)) for m in gb.materials))
+            return reference.shade(dull, gb)
+
+    scene = make_scene(Case(lights=4, width=W, height=H), gbuffer)
+    with pytest.raises(AssertionError, match="exceeds"):
+        peers.check(NoSpecular(), scene, gbuffer)
+
+
+def test_subsample_keeps_rows_and_shading(gbuffer):
+    sub = subsample(gbuffer, 4)
+    assert sub.shape == (len(range(0, H, 4)), W)
+    scene = make_scene(Case(lights=2, width=W, height=H), gbuffer)
+    np.testing.assert_allclose(shade(scene, sub), shade(scene, gbuffer)[::4], atol=1e-6)
+
+
+@pytest.mark.parametrize("impl", matrix.POW_IMPLS)
+def test_pow_kernel_accuracy(impl):
+    """Each pow of pow.h against float64 x^n: exact-function variants within float32 rounding
+    amplified by n; Schlick's approximation is not x^n, but is exact at x = 0 and 1."""
+    kernel = limits.PowKernel(impl, samples=4096, speed_items=4096)
+    for ns in (8.0, 256.0):
+        values = kernel.values(ns)
+        exact = np.power(kernel.x.astype(np.float64), ns)
+        assert values[0] == 0.0 and values[1] == pytest.approx(1.0, abs=1e-6)
+        if impl != "schlick":
+            np.testing.assert_allclose(values, exact, atol=1e-5, rtol=ns * 2e-7)
+    assert kernel.run_speed(32.0).seconds > 0
+
+
+def test_squaring_handles_non_integer_shininess(gbuffer):
+    scene = make_scene(Case(pow="squaring", shininess=12.5, width=W, height=H), gbuffer)
+    np.testing.assert_allclose(shade(scene, gbuffer), reference.shade(scene, gbuffer), atol=1e-4)
+
+
+def test_limit_kernels_do_their_work():
+    copy = limits.CopyBandwidth(nbytes=1 << 16)
+    copy.run_kernel()
+    assert copy.check()
+    peak = limits.FmaPeak(work_items=64, iterations=8)
+    assert peak.flops == 2 * 16 * limits.FMA_CHAINS * 8 * 64
+    assert peak.run().seconds > 0
+
+
+def test_flop_counts_follow_the_model():
+    f = flops.flops_per_pixel_light
+    assert f("blinn", "local", "point") == 59
+    assert f("phong", "local", "point") == 50
+    # H with a directional light and an infinite viewer is a constant: no normalize per pixel.
+    assert f("blinn", "infinite", "directional") < f("blinn", "local", "directional")
+    assert f("blinn", "local", "warn") > f("blinn", "local", "spot") > f("blinn", "local", "point")
+    assert flops.pow_flops("squaring", 256.0) == 8 and flops.pow_flops("squaring", 255.0) == 14
+    assert flops.pow_flops("squaring", 12.5) == 3
+
+
+def test_presets_cover_the_axes():
+    quick = matrix.shading_cases("quick")
+    assert {c.kind for c in quick} == set(LIGHT_KINDS)
+    assert {c.pow for c in quick} == set(matrix.POW_IMPLS)
+    full = matrix.shading_cases("full")
+    assert {(c.width, c.height) for c in full} == set(matrix.RESOLUTIONS)
+    assert {c.lights for c in full} >= set(matrix.LIGHT_COUNTS)
+    assert {c.shininess for c in full} >= set(matrix.SHININESS)
+    assert len({c.id for c in full}) == len(full)
+
+
+def test_bench_command_tiny_run_writes_report(tmp_path):
+    """`phongcl bench` end to end on the tiny preset: JSON, summary and plots written, a compare
+    against itself reads back. One timed round: the figures themselves are not looked at."""
+    json_path = tmp_path / "run.json"
+    cmd = [sys.executable, "-m", "phongcl.cli", "bench", "--preset", "tiny", "--rounds", "1", "--warm-cache",
+           "--no-progress", "--report", str(tmp_path / "report"), "--json", str(json_path)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    data = json.loads(json_path.read_text())
+    kinds = {b["extra_info"].get("kind") for b in data["benchmarks"]}
+    assert {"shading", "peer", "limit", "pow"} <= kinds
+    summary = (tmp_path / "report" / "summary.md").read_text()
+    assert "Is H (Blinn) cheaper than R (Phong)?" in summary
+    for png in ("time_vs_lights.png", "rh_ratio.png", "roofline.png", "cos_ns.png", "highlight_phong_vs_blinn.png"):
+        assert (tmp_path / "report" / png).stat().st_size > 1000
+    run = report.load(json_path)
+    assert report.compare_rows(run, run) and all(abs(x - 1.0) < 1e-12 for *_, x in report.compare_rows(run, run))
+
+
+def test_bench_command_benchmark_disable(tmp_path):
+    cmd = [sys.executable, "-m", "phongcl.cli", "bench", "--preset", "tiny", "--benchmark-disable", "--warm-cache",
+           "--no-progress", "-k", "point4 or peer or fma", "--report", str(tmp_path / "r")]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+
+
+def test_bench_command_missing_compare_file(tmp_path):
+    cmd = [sys.executable, "-m", "phongcl.cli", "bench", "--compare", str(tmp_path / "nope.json")]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert done.returncode == 2
+    assert "nope.json" in done.stderr and "--compare" in done.stderr

@@ -1,0 +1,414 @@
+"""Colour spaces and encodings: kernels (phongcl.colour) against the NumPy reference, closed forms,
+colorsys and scikit-image; round trips, monotonicity, alpha, the shading stage and `phongcl convert`."""
+from __future__ import annotations
+
+import colorsys
+import functools
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from phongcl import colour
+from phongcl.colour import reference
+from phongcl.colour_reference import ColourError
+
+SPACES_3 = ("rgb", "cmy", "hsv", "yiq", "srgb", "gamma", "log")   # three channels, invertible
+GREY_SPACES = ("y", "y709")
+TOL = 1e-5
+HUE_TOL = 1e-3                                                      # degrees
+
+
+def hue_distance(a, b):
+    d = np.abs(np.asarray(a, np.float64) - np.asarray(b, np.float64)) % 360.0
+    return np.minimum(d, 360.0 - d)
+
+
+def max_error(got, want, space):
+    """Max error per channel: absolute for |values| <= 1, relative above (float32 holds ~7 digits
+    of an HDR value); HSV hue in degrees around the circle (359.9999 vs 0 is close)."""
+    want = np.asarray(want, np.float64)
+    err = np.abs(np.asarray(got, np.float64) - want) / np.maximum(1.0, np.abs(want))
+    if space == "hsv":
+        err[..., 0] = hue_distance(got[..., 0], want[..., 0])
+    return err.reshape(-1, err.shape[-1]).max(axis=0)
+
+
+def assert_close(got, want, space, tol=TOL, hue_tol=HUE_TOL):
+    err = max_error(got, want, space)
+    limit = np.full(err.shape, tol)
+    if space == "hsv":
+        limit[0] = hue_tol
+    assert np.all(err <= limit), f"{space}: max abs error per channel {err} exceeds {limit}"
+
+
+EPS = 1e-6
+EDGE_RGB = np.array([
+    [0, 0, 0], [1, 1, 1], [0.5, 0.5, 0.5], [0.18, 0.18, 0.18], [1e-4, 1e-4, 1e-4],      # black, white, greys
+    [1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 1, 1], [1, 0, 1], [1, 1, 0],                    # primaries, secondaries
+    [1, 1e-4, 0], [1, 0, 1e-4], [1, 0, 1e-7], [1, 1e-7, 0], [0.5, 0.25, 0.25 + 1e-6],    # hue near 0 / 360
+    [1 - EPS, 1 - EPS, 1 - EPS], [1 - EPS, 0.5, 0.25], [1 + EPS, 0.5, 0.25],             # just below / above 1
+    [1 + EPS, 1 + EPS, 1 + EPS], [0.25, 1 - EPS, 1 + EPS], [0.0031308, 0.04045, 0.003],  # sRGB break
+    [0.3, 0.3, 0.2], [0.2, 0.3, 0.3], [0.3, 0.2, 0.3],                                    # ties in the max
+], dtype=np.float32)
+
+
+def rgba_image(rng, h=24, w=32):
+    """Random linear RGBA with the edge cases in the first row."""
+    img = rng.random((h, w, 4), dtype=np.float32)
+    img[0, :len(EDGE_RGB), :3] = EDGE_RGB
+    return img
+
+
+@pytest.fixture
+def convert(device):
+    """phongcl.colour.convert on the device under test (PHONGCL_TEST, see conftest.py)."""
+    return functools.partial(colour.convert, device=device)
+
+
+@pytest.fixture(scope="module")
+def rng():
+    return np.random.default_rng(20240604)
+
+
+@pytest.fixture(scope="module")
+def image(rng):
+    return rgba_image(rng)
+
+
+# ---- constants ---------------------------------------------------------------------------------
+
+def test_yiq_matrix_is_the_specified_one_and_its_exact_inverse(convert):
+    specified = np.array([[0.299, 0.587, 0.114], [0.596, -0.275, -0.321], [0.212, -0.523, 0.311]])
+    assert np.array_equal(reference.YIQ_FROM_RGB, specified)
+    assert np.allclose(reference.RGB_FROM_YIQ @ specified, np.eye(3), rtol=0, atol=1e-14)
+    # the kernel's inverse: unit Y, I and Q vectors come back as the columns of the float64 inverse
+    out = convert(np.eye(3, dtype=np.float32), "yiq", "rgb")
+    assert np.allclose(out, reference.RGB_FROM_YIQ.T, rtol=0, atol=1e-6)
+
+
+def test_luma_weights(convert):
+    assert np.array_equal(reference.LUMA_601, [0.299, 0.587, 0.114])
+    assert np.array_equal(reference.LUMA_709, [0.2126, 0.7152, 0.0722])
+    out = convert(np.eye(3, dtype=np.float32), "rgb", "y709")
+    assert np.allclose(out[:, 0], [0.2126, 0.7152, 0.0722], rtol=0, atol=1e-7)
+
+
+# ---- kernels vs the reference ------------------------------------------------------------------
+
+@pytest.mark.parametrize("dst", SPACES_3 + GREY_SPACES)
+def test_encode_matches_reference(image, dst, convert):
+    got = convert(image, "rgb", dst)
+    want = reference.convert(image, "rgb", dst)
+    assert got.shape == want.shape == image.shape[:-1] + (len(reference.CHANNELS[dst]) + 1,)
+    assert_close(got, want, dst)
+    assert np.array_equal(got[..., -1], image[..., -1]), "alpha must pass through untouched"
+
+
+def random_in_space(rng, space, shape=(24, 32)):
+    """Samples drawn in the space's own domain (not only encodings of RGB)."""
+    u = rng.random(shape + (3,))
+    if space == "hsv":
+        u[..., 0] *= 360.0
+        u[0, :6, 0] = [0.0, 1e-4, 359.9999, 360.0, 720.5, -30.0]     # hue wraps
+    elif space == "yiq":
+        u = u @ reference.YIQ_FROM_RGB.T
+    elif space == "log":
+        u = u * 1.2 - 0.1                                            # the toe below code 0 and above 1
+    return u.astype(np.float32)
+
+
+@pytest.mark.parametrize("src", SPACES_3)
+def test_decode_matches_reference(rng, src, convert):
+    img = random_in_space(rng, src)
+    assert_close(convert(img, src, "rgb"), reference.convert(img, src, "rgb"), "rgb")
+
+
+def test_any_pair_goes_through_rgb(image, convert):
+    got = convert(convert(image, "rgb", "hsv"), "hsv", "yiq")
+    want = reference.convert(image, "rgb", "yiq")
+    assert_close(got, want, "yiq")
+    direct = convert(reference.convert(image, "rgb", "log").astype(np.float32), "log", "hsv",
+                            exposure=1.0)
+    assert_close(direct, reference.convert(image, "rgb", "hsv", exposure=1.0), "hsv", tol=4e-5)
+
+
+def test_three_channel_images_and_grey_input(rng, convert):
+    rgb = rng.random((5, 7, 3), dtype=np.float32)
+    assert_close(convert(rgb, "rgb", "hsv"), reference.convert(rgb, "rgb", "hsv"), "hsv")
+    grey = rng.random((5, 7, 1), dtype=np.float32)
+    out = convert(grey, "y", "rgb")
+    assert out.shape == (5, 7, 3) and np.array_equal(out, np.repeat(grey, 3, axis=-1))
+
+
+# ---- independent libraries ---------------------------------------------------------------------
+
+def test_hsv_against_colorsys(image, convert):
+    rgb = image[..., :3].reshape(-1, 3).astype(np.float64)
+    theirs = np.array([colorsys.rgb_to_hsv(*p) for p in rgb])
+    ours = convert(rgb.astype(np.float32), "rgb", "hsv")
+    assert np.all(hue_distance(ours[:, 0], 360.0 * theirs[:, 0]) <= HUE_TOL)
+    assert np.allclose(ours[:, 1:], theirs[:, 1:], rtol=0, atol=TOL)
+
+
+def test_yiq_against_colorsys(image, convert):
+    # colorsys uses rounded coefficients (Y = 0.30 R + 0.59 G + 0.11 B, I and Q from 0.74/0.27/0.48/0.41
+    # on R-Y, B-Y), which differ from the specified matrix by up to 0.004 on [0, 1]^3: hence the tolerance.
+    rgb = image[..., :3].reshape(-1, 3).astype(np.float64)
+    theirs = np.array([colorsys.rgb_to_yiq(*p) for p in rgb])
+    ours = convert(rgb.astype(np.float32), "rgb", "yiq")
+    assert np.abs(ours - theirs).max() <= 0.0045
+    back = convert(theirs.astype(np.float32), "yiq", "rgb")
+    assert np.abs(back - np.array([colorsys.yiq_to_rgb(*p) for p in theirs])).max() <= 0.01
+
+
+def test_against_scikit_image(image, convert):
+    from skimage import color as skcolor          # a test dependency (setup.cfg [test])
+    rgb = np.ascontiguousarray(image[..., :3])
+    hsv = convert(rgb, "rgb", "hsv")
+    theirs = skcolor.rgb2hsv(rgb.astype(np.float64))
+    assert np.all(hue_distance(hsv[..., 0], 360.0 * theirs[..., 0]) <= HUE_TOL)
+    assert np.allclose(hsv[..., 1:], theirs[..., 1:], rtol=0, atol=TOL)
+    # scikit-image's YIQ rows are the inverse of a rounded inverse (0.59590059 for 0.596, ...): <= 5e-4 apart
+    assert np.abs(convert(rgb, "rgb", "yiq") - skcolor.rgb2yiq(rgb.astype(np.float64))).max() <= 1e-3
+
+
+# ---- HSV conventions, HDR and negative values ----------------------------------------------------
+
+def test_hsv_conventions(convert):
+    rgb = np.array([[0, 0, 0], [0.3, 0.3, 0.3], [1, 1, 1], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0],
+                    [1, 0, 1e-6], [1, 0, 1e-8]], np.float32)       # the last: 6 - 1e-8 rounds to 6 in float32
+    hsv = convert(rgb, "rgb", "hsv")
+    assert np.array_equal(hsv[:3, :2], np.zeros((3, 2))), "greys and black: H = 0, S = 0"
+    assert np.allclose(hsv[3:7, 0], [0, 120, 240, 60], atol=HUE_TOL)
+    assert np.all((hsv[:, 0] >= 0) & (hsv[:, 0] < 360)), "H in [0, 360)"
+    assert 359.99 < hsv[7, 0] < 360
+    wrapped = np.array([[30, 1, 1], [390, 1, 1], [-330, 1, 1], [360, 0.5, 0.8], [0, 0.5, 0.8]], np.float32)
+    back = convert(wrapped, "hsv", "rgb")
+    assert np.allclose(back[0], back[1], atol=TOL) and np.allclose(back[0], back[2], atol=TOL)
+    assert np.allclose(back[3], back[4], atol=TOL)
+    assert np.allclose(back[0], [1, 0.5, 0], atol=TOL)
+
+
+@pytest.mark.parametrize("impl", ["kernel", "reference"])
+def test_hsv_above_one_and_below_zero(impl, convert):
+    conv = convert if impl == "kernel" else reference.convert
+    rgb = np.array([[2.0, 1.0, 0.5], [16.0, 16.0, 16.0],   # HDR: V > 1, S and H keep their meaning
+                    [-0.25, 0.5, 0.25],                    # a negative channel with V > 0: S > 1, invertible
+                    [-0.5, -0.2, -0.1]], np.float32)       # V <= 0: S = 0, comes back as grey V
+    hsv = np.asarray(conv(rgb, "rgb", "hsv"))
+    assert np.allclose(hsv[0], [60 * (1 - 0.5) / 1.5, 0.75, 2.0], atol=TOL)
+    assert np.allclose(hsv[1], [0, 0, 16.0], atol=TOL)
+    assert np.allclose(hsv[2], [60 * ((0.25 + 0.25) / 0.75 + 2), 1.5, 0.5], atol=HUE_TOL)
+    assert hsv[3, 1] == 0 and hsv[3, 2] == np.float32(-0.1)
+    back = np.asarray(conv(hsv.astype(np.float32), "hsv", "rgb"))
+    assert np.allclose(back[:3], rgb[:3], rtol=1e-6, atol=TOL)
+    assert np.allclose(back[3], [-0.1, -0.1, -0.1], atol=TOL)
+
+
+# ---- encodings: closed forms, monotonicity ---------------------------------------------------------
+
+def test_srgb_closed_forms(convert):
+    x = np.array([[0, 1, 0.0031308], [0.18, 0.5, 2.0], [-0.18, -0.001, 1e-3]], np.float32)
+    code = convert(x, "rgb", "srgb")
+
+    def srgb(v):
+        a = abs(v)
+        c = 12.92 * a if a <= 0.0031308 else 1.055 * math.pow(a, 1 / 2.4) - 0.055
+        return math.copysign(c, v)
+
+    want = np.vectorize(srgb)(x.astype(np.float64))
+    assert np.allclose(code, want, rtol=0, atol=1e-6)
+    assert abs(code[0, 2] - 0.04045) < 1e-6 and code[0, 1] == pytest.approx(1.0, abs=1e-6)
+    decoded = convert(np.array([[0.5, 0.04045, 1.0]], np.float32), "srgb", "rgb")
+    assert np.allclose(decoded, [[((0.5 + 0.055) / 1.055) ** 2.4, 0.04045 / 12.92, 1.0]], atol=1e-6)
+
+
+def test_srgb_matches_display_writer(convert):
+    from phongcl.images import srgb_encode
+    x = np.linspace(0, 1, 999, dtype=np.float32).reshape(-1, 3)
+    assert np.allclose(convert(x, "rgb", "srgb"), srgb_encode(x.astype(np.float64)), rtol=0, atol=1e-6)
+
+
+def test_log_closed_forms_and_exposure(convert):
+    x = np.array([[0.18, 0.18 * 2 ** 8, 0.18 * 2 ** -8], [0.36, 0.0, -0.01]], np.float32)
+    code = convert(x, "rgb", "log")
+    black = -1.0 / (16 * math.log(2))                  # the toe's tangent line at 0
+    slope = 1.0 / (0.18 * 2 ** -8 * math.log(2) * 16)
+    want = [[0.5, 1.0, 0.0], [0.5 + 1 / 16, black, black - 0.01 * slope]]
+    assert np.allclose(code, want, rtol=0, atol=2e-6)
+    assert np.allclose(convert(x[:1], "rgb", "log", exposure=1.0)[0, 0], 0.5 + 1 / 16, atol=1e-6)
+    narrow = convert(np.float32([[0.18 * 2 ** -2, 0.18, 0.18 * 2 ** 2]]), "rgb", "log", log_stops=(-2, 2))
+    assert np.allclose(narrow, [[0, 0.5, 1]], atol=1e-6)
+
+
+def test_gamma_closed_form(convert):
+    x = np.array([[0.0, 0.25, 1.0], [2.0, -0.25, 0.5]], np.float32)
+    code = convert(x, "rgb", "gamma", gamma=2.4)
+    assert np.allclose(code, np.sign(x) * np.abs(x.astype(np.float64)) ** (1 / 2.4), rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("space", ["srgb", "gamma", "log", "y", "y709"])
+def test_encodings_are_monotonic(space, convert):
+    ramp = np.linspace(-0.5, 4.0, 3 * 1500, dtype=np.float32)
+    x = np.repeat(ramp[:, None], 3, axis=1)
+    code = convert(x, "rgb", space)[:, 0]
+    assert np.all(np.diff(code) > 0), f"{space} encoding is not increasing"
+    if space not in GREY_SPACES:
+        back = convert(np.repeat(code[:, None], 3, axis=1), space, "rgb")[:, 0]
+        assert np.all(np.diff(back) > 0), f"{space} decoding is not increasing"
+
+
+# ---- round trips --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("space", SPACES_3)
+def test_round_trip(image, space, convert):
+    there = convert(image, "rgb", space)
+    back = convert(there, space, "rgb")
+    assert_close(back, image, "rgb")
+    exposed = convert(convert(image, "rgb", space, exposure=2.5), space, "rgb", exposure=-2.5)
+    assert_close(exposed, image, "rgb")
+
+
+@pytest.mark.parametrize("space", GREY_SPACES)
+def test_grey_round_trip(rng, space, convert):
+    grey = np.repeat(rng.random((50, 1), dtype=np.float32), 3, axis=1)    # Y alone is invertible on greys
+    y = convert(grey, "rgb", space)
+    assert y.shape == (50, 1)
+    assert_close(convert(y, space, "rgb"), grey, "rgb")
+
+
+# ---- errors and device buffers ------------------------------------------------------------------
+
+def test_bad_input_is_refused(convert):
+    with pytest.raises(ColourError, match="needs 3 channels"):
+        convert(np.zeros((4, 4, 2), np.float32), "rgb", "hsv")
+    with pytest.raises(ColourError, match="unknown colour space 'lab'"):
+        convert(np.zeros((4, 4, 3), np.float32), "rgb", "lab")
+    with pytest.raises(ColourError, match="gamma"):
+        convert(np.zeros((4, 4, 3), np.float32), "rgb", "gamma", gamma=0)
+
+
+def test_converter_on_preallocated_buffers(image, device):
+    import pyopencl as cl
+    conv = colour.Converter("rgb", "yiq", alpha=True, device=device)
+    rt = conv.runtime
+    n = image.shape[0] * image.shape[1]
+    src = rt.buffer(image)
+    dst = rt.empty(n * conv.out_channels * 4)
+    assert conv.nbytes(n) == (n * 16, n * 16)
+    conv(src, dst, n).wait()
+    out = np.empty((n, conv.out_channels), np.float32)
+    cl.enqueue_copy(rt.queue, out, dst)
+    rt.queue.finish()
+    assert_close(out, reference.convert(image.reshape(n, 4), "rgb", "yiq"), "yiq")
+
+
+def _spheres_scene():
+    from phongcl import load_scene
+    return load_scene(Path(__file__).resolve().parents[1] / "scenes" / "spheres.toml")
+
+
+@pytest.mark.parametrize("space", ["yiq", "y"])
+def test_shade_with_space(space, device):
+    from phongcl import shade
+    scene = _spheres_scene()
+    rgba = shade(scene, size=(32, 24), device=device)
+    converted = shade(scene, size=(32, 24), space=space, device=device)
+    assert converted.shape == (24, 32, len(reference.CHANNELS[space]) + 1)
+    assert_close(converted, reference.convert(rgba, "rgb", space), space)
+
+
+# ---- files through `phongcl convert` ------------------------------------------------------------
+
+def _write(path, pixels, names):
+    from phongcl.images import write_channels
+    write_channels(path, pixels, names)
+
+
+def _read(path):
+    import OpenImageIO as oiio
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)       # the stored PNG values, not premultiplied
+    inp = oiio.ImageInput.open(str(path), config)
+    spec = inp.spec()
+    data = inp.read_image(0, 0, 0, spec.nchannels, "float" if str(spec.format) == "float" else "uint8")
+    inp.close()
+    return np.asarray(data), list(spec.channelnames), spec
+
+
+def test_exr_round_trip_through_cli(tmp_path, rng):
+    from phongcl.cli import main
+    img = rgba_image(rng, 6, 30)
+    src, hsv_file, back = tmp_path / "in.exr", tmp_path / "hsv.exr", tmp_path / "back.exr"
+    _write(src, img, ["R", "G", "B", "A"])
+    assert main(["convert", str(src), str(hsv_file), "--to", "hsv"]) == 0
+    data, names, spec = _read(hsv_file)
+    assert sorted(names) == ["A", "H", "S", "V"] and spec.getattribute("phongcl:colour_space") == "hsv"
+    hsv = data[..., [names.index(c) for c in "HSVA"]]
+    assert_close(hsv, reference.convert(img, "rgb", "hsv"), "hsv")
+    assert main(["convert", str(hsv_file), str(back), "--to", "rgb"]) == 0      # source found from the file
+    data, names, _ = _read(back)
+    assert_close(data[..., [names.index(c) for c in "RGBA"]], img, "rgb")
+    for space, channels in (("yiq", "YIQ"), ("cmy", "CMY")):
+        out = tmp_path / f"{space}.exr"
+        assert main(["convert", str(src), str(out), "--to", space]) == 0
+        assert set(_read(out)[1]) == set(channels) | {"A"}
+
+
+def test_png_round_trip_through_cli(tmp_path, rng):
+    from phongcl.cli import main
+    img = rgba_image(rng, 6, 30)
+    src, png, back = tmp_path / "in.exr", tmp_path / "srgb.png", tmp_path / "back.exr"
+    _write(src, img, ["R", "G", "B", "A"])
+    assert main(["convert", str(src), str(png), "--to", "srgb"]) == 0
+    data, names, spec = _read(png)
+    assert str(spec.format) == "uint8" and data.shape == img.shape
+    want = np.rint(np.clip(reference.srgb_encode(img[..., :3].astype(np.float64)), 0, 1) * 255)
+    assert np.abs(data[..., :3].astype(np.int64) - want).max() <= 1
+    assert np.abs(data[..., 3].astype(np.int64) - np.rint(img[..., 3] * 255)).max() <= 1
+    assert main(["convert", str(png), str(back), "--to", "rgb"]) == 0          # an 8-bit file is sRGB
+    out, names, _ = _read(back)
+    decoded = reference.srgb_decode(data[..., :3] / 255.0)
+    assert_close(out[..., [names.index(c) for c in "RGB"]], decoded, "rgb")
+    # HSV in a PNG: H stored as H / 360, read back in degrees
+    hsv_png, hsv_back = tmp_path / "hsv.png", tmp_path / "hsv_back.exr"
+    assert main(["convert", str(src), str(hsv_png), "--to", "hsv"]) == 0
+    assert main(["convert", str(hsv_png), str(hsv_back), "--to", "rgb", "--from", "hsv"]) == 0
+    code = _read(hsv_png)[0][..., :3] / 255.0
+    assert np.all(hue_distance(code[..., 0] * 360.0, reference.rgb_to_hsv(img[..., :3].astype(np.float64))[..., 0])
+                  <= 0.5 * 360.0 / 255 + 1e-3)
+    out, names, _ = _read(hsv_back)
+    rgb = out[..., [names.index(c) for c in "RGB"]]
+    assert_close(rgb, reference.hsv_to_rgb(code * [360.0, 1.0, 1.0]), "rgb")
+    assert np.abs(rgb - img[..., :3]).max() <= (0.5 * 6 + 1) / 255     # half an 8-bit step of H (x6), S and V
+
+
+def test_cli_refuses_one_channel_and_yiq_png(tmp_path, capsys):
+    from phongcl.cli import main
+    grey = tmp_path / "grey.exr"
+    _write(grey, np.full((4, 5, 1), 0.5, np.float32), ["Z"])
+    out = tmp_path / "out.exr"
+    assert main(["convert", str(grey), str(out), "--to", "hsv"]) == 2
+    err = capsys.readouterr().err
+    assert "grey.exr" in err and "1 channel" in err and "--from y" in err
+    assert not out.exists()
+    assert main(["convert", str(grey), str(out), "--to", "hsv", "--from", "y"]) == 0
+    rgb = tmp_path / "rgb.exr"
+    _write(rgb, np.full((4, 5, 3), 0.5, np.float32), ["R", "G", "B"])
+    assert main(["convert", str(rgb), str(tmp_path / "yiq.png"), "--to", "yiq"]) == 2
+    assert "signed" in capsys.readouterr().err and not (tmp_path / "yiq.png").exists()
+    assert main(["convert", str(rgb), str(rgb), "--to", "hsv"]) == 2
+
+
+def test_cli_shade_with_output_space(tmp_path):
+    from phongcl import shade
+    from phongcl.cli import main
+    out = tmp_path / "hsv.exr"
+    scene_file = Path(__file__).resolve().parents[1] / "scenes" / "spheres.toml"
+    assert main(["shade", str(scene_file), "-o", str(out), "--output-space", "hsv", "--size", "32x24"]) == 0
+    data, names, spec = _read(out)
+    assert sorted(names) == ["A", "H", "S", "V"] and spec.getattribute("phongcl:colour_space") == "hsv"
+    want = reference.convert(shade(_spheres_scene(), size=(32, 24)), "rgb", "hsv")
+    assert_close(data[..., [names.index(c) for c in "HSVA"]], want, "hsv")

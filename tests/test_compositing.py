@@ -1,0 +1,177 @@
+"""Coverage and premultiplication rules, AOV/per-light layers adding up to the beauty, EXR headers,
+display encodings. Expected values come from the NumPy reference or closed forms."""
+import json
+
+import numpy as np
+import OpenImageIO as oiio
+from gbuffer_files import vector, write_exr
+
+from phongcl import reference
+from phongcl.compositing import Render, display_pixels, fog_factor, render, tonemap_reinhard, write_output
+from phongcl.gbuffer import finalize, load_gbuffer, read_gbuffer
+from phongcl.scene import Camera, GBufferSpec, parse_scene
+
+LIGHTS = [
+    {"type": "directional", "direction": [-0.3, -1.0, -0.5], "color": [1.0, 0.9, 0.8], "intensity": 0.7},
+    {"type": "point", "position": [-2.0, 1.5, -4.0], "color": [1.0, 0.5, 0.2], "intensity": 4.0,
+     "attenuation": [1.0, 0.2, 0.1]},
+    {"type": "spot", "position": [0.0, 3.0, -4.0], "direction": [0.0, -1.0, -0.6], "intensity": 3.0,
+     "exponent": 4.0, "cutoff": 40.0, "softness": 5.0, "attenuation": [1.0, 0.0, 0.05]},
+    {"type": "warn", "position": [0.0, 2.5, -1.0], "direction": [0.0, -0.1, -1.0], "intensity": 5.0,
+     "cone": 50.0, "flaps": {"x": [-2.0, 2.0], "y": [-1.2, 1.2]}, "attenuation": [1.0, 0.0, 0.05]},
+]
+
+
+def studio_scene(tmp_path, **extra):
+    data = {"camera": {"position": [0.0, 0.6, 2.0], "look_at": [0.0, 0.2, -6.0], "fov_y": 50.0},
+            "gbuffer": {"procedural": "studio", "width": 40, "height": 24},
+            "shading": {"ambient": [0.1, 0.1, 0.12], "background": [0.2, 0.1, 0.05]},
+            "materials": [{"kd": [0.5, 0.5, 0.5], "ks": [0.1, 0.1, 0.1], "shininess": 8.0},
+                          {"kd": [0.7, 0.7, 0.7], "emission": [0.05, 0.0, 0.02]},
+                          {"kd": [0.7, 0.15, 0.1], "ks": [0.6, 0.6, 0.6], "shininess": 64.0}],
+            "fog": {"mode": "exp", "density": 0.08, "color": [0.5, 0.55, 0.6]},
+            "lights": LIGHTS}
+    data.update(extra)
+    return parse_scene(data, tmp_path / "studio.toml")
+
+
+def with_edge(gb):
+    """Give the G-buffer an anti-aliased column: coverage 0.25 on every surface pixel of column 5."""
+    gb.alpha = gb.alpha.copy()
+    gb.alpha[:, 5] = np.where(gb.alpha[:, 5] > 0, 0.25, 0.0)
+    return gb
+
+
+def test_aovs_add_up_to_the_beauty(tmp_path, device):
+    scene = studio_scene(tmp_path)
+    gb = with_edge(load_gbuffer(scene, device=device))
+    r = render(scene, gb, aovs=True, per_light=True, device=device)
+    assert list(r.passes) == ["ambient", "emission", "diffuse", "specular", "fog", "background"]
+    assert list(r.lights) == ["light0_directional", "light1_point", "light2_spot", "light3_warn"]
+    beauty = r.beauty
+    total = sum(r.passes[k].astype(np.float64) for k in r.passes)
+    np.testing.assert_allclose(total, beauty[..., :3], rtol=1e-5, atol=1e-6)
+    lights = sum(v.astype(np.float64) for v in r.lights.values())
+    np.testing.assert_allclose(lights, r.passes["diffuse"] + r.passes["specular"], rtol=1e-5, atol=1e-6)
+    assert np.all(r.passes["emission"][gb.matid == 1][:, [0, 2]] > 0)   # the wall glows (emission 0.05, 0, 0.02)
+
+
+def test_beauty_and_layers_match_the_numpy_reference(tmp_path, device):
+    scene = studio_scene(tmp_path)
+    gb = with_edge(load_gbuffer(scene, device=device))
+    r = render(scene, gb, aovs=True, per_light=True, device=device)
+    ref = reference.shade(scene, gb).astype(np.float64)
+    a = gb.alpha[..., None].astype(np.float64)
+    bg = np.array(scene.shading.background)
+    np.testing.assert_allclose(r.beauty[..., :3], a * ref[..., :3] + (1 - a) * bg, atol=2e-4, rtol=1e-4)
+    np.testing.assert_allclose(r.beauty[..., 3], gb.alpha)
+    # fog factor in closed form, f = exp(-k |P - eye|)
+    f = np.exp(-0.08 * np.linalg.norm(gb.position - np.array([0.0, 0.6, 2.0]), axis=-1))[..., None]
+    np.testing.assert_allclose(fog_factor(scene, gb)[gb.hit], f[gb.hit][..., 0], rtol=1e-6)
+    for k, light in enumerate(scene.lights):
+        alone = parse_scene({"camera": {"position": [0.0, 0.6, 2.0], "look_at": [0.0, 0.2, -6.0], "fov_y": 50.0},
+                             "gbuffer": {"procedural": "studio", "width": 40, "height": 24},
+                             "shading": {"ambient": [0, 0, 0]},
+                             "materials": [{"kd": [0.5, 0.5, 0.5], "ks": [0.1, 0.1, 0.1], "shininess": 8.0},
+                                           {"kd": [0.7, 0.7, 0.7]},
+                                           {"kd": [0.7, 0.15, 0.1], "ks": [0.6, 0.6, 0.6], "shininess": 64.0}],
+                             "lights": [LIGHTS[k]]}, tmp_path / "one.toml")
+        ref_k = reference.shade(alone, gb)[..., :3].astype(np.float64)
+        expected = np.where(gb.hit[..., None], a * f * ref_k, 0.0)
+        np.testing.assert_allclose(r.lights[f"light{k}_{light.type}"], expected, atol=2e-4, rtol=1e-4)
+
+
+def test_antialiased_edge_rules():
+    """A Blender-style silhouette pixel at 4 spp: alpha 0.25, N and kd averaged with misses as 0,
+    P and depth single-sample (missed: P = 0, depth 1e10). Rules: N renormalised, kd divided by
+    alpha, P taken from the neighbour; shaded colour composited with alpha."""
+    h, w = 3, 4
+    n = np.array([0.0, 0.0, 1.0])
+    P = np.zeros((h, w, 3)); P[..., 2] = -5.0; P[..., 0] = np.arange(w)[None, :] * 0.1
+    N = np.broadcast_to(n, (h, w, 3)).copy()
+    kd = np.full((h, w, 3), [0.6, 0.3, 0.1])
+    alpha = np.ones((h, w)); depth = np.full((h, w), 5.0)
+    alpha[:, 3] = 0; N[:, 3] = 0; kd[:, 3] = 0; P[:, 3] = 0; depth[:, 3] = 1e10      # background column
+    alpha[:, 2] = 0.25; N[:, 2] *= 0.25; kd[:, 2] *= 0.25; P[:, 2] = 0; depth[:, 2] = 1e10   # edge column
+    gb = finalize(P, N, space="view", alpha=alpha, depth=depth, albedo=kd)
+    assert gb.meta["edge_filled"] == h and gb.meta["fractional_pixels"] == h
+    np.testing.assert_allclose(gb.alpha[:, 2], 0.25)
+    np.testing.assert_allclose(gb.normal[:, 2], np.broadcast_to(n, (h, 3)), atol=1e-7)
+    np.testing.assert_allclose(gb.albedo[:, 2], np.broadcast_to([0.6, 0.3, 0.1], (h, 3)), atol=1e-6)
+    np.testing.assert_allclose(gb.position[:, 2], gb.position[:, 1])
+    assert not gb.hit[:, 3].any()
+
+    scene = parse_scene({"camera": {}, "gbuffer": {"procedural": "plane"}, "shading": {"viewer": "infinite"},
+                         "lights": [{"type": "directional", "direction": [0, 0, -1]}]})
+    r = Render(colour=reference.shade(scene, gb)[..., :3], alpha=gb.alpha)
+    expected = 0.1 + np.array([0.6, 0.3, 0.1]) * 1.0 + 0.5 * 1.0       # ka Ia + kd (N.L = 1) + ks (N.H = 1)
+    np.testing.assert_allclose(r.beauty[:, 1, :3], np.broadcast_to(expected, (h, 3)), rtol=1e-6)
+    np.testing.assert_allclose(r.beauty[:, 2, :3], np.broadcast_to(0.25 * expected, (h, 3)), rtol=1e-6)
+    np.testing.assert_allclose(r.beauty[:, 3], 0.0)
+
+
+def test_normals_facing_away_are_bent_or_flipped(tmp_path):
+    h, w = 1, 3
+    P = np.zeros((h, w, 3)); P[..., 2] = -5.0                 # straight ahead of a camera at the origin
+    V = np.array([0.0, 0.0, 1.0])
+    slight = np.array([0.0, np.sqrt(1 - 0.01 ** 2), -0.01])   # N.V = -0.01: a smooth silhouette
+    N = np.array([[[0.0, 0.0, 1.0], slight, [0.0, 0.0, -1.0]]])
+    path = write_exr(tmp_path / "f.exr", {**vector("P", P), **vector("N", N)})
+    gb = read_gbuffer(path, GBufferSpec(path="x", space="view"), Camera())
+    assert gb.meta["faced_viewer"] == 2
+    np.testing.assert_allclose(gb.normal[0, 0], [0, 0, 1])
+    np.testing.assert_allclose(gb.normal[0, 1], [0, 1, 0], atol=1e-6)      # bent to N.V = 0
+    np.testing.assert_allclose(gb.normal[0, 2], [0, 0, 1])                 # a back face: flipped
+    assert np.all(gb.normal @ V >= -1e-7)
+
+
+# --- files -----------------------------------------------------------------------------------
+
+def test_exr_output_keeps_window_aspect_metadata_and_adds_settings(tmp_path, device):
+    h, w = 6, 8
+    P = np.zeros((h, w, 3)); P[..., 2] = -4.0
+    N = np.zeros((h, w, 3)); N[..., 2] = 1.0
+    src = write_exr(tmp_path / "in.exr", {**vector("P", P), **vector("N", N), "A": np.ones((h, w))},
+                    window=(3, 2, 16, 12), attributes={"studio:shot": "A01", "PixelAspectRatio": 1.0})
+    scene = parse_scene({"camera": {}, "gbuffer": {"path": "in.exr", "space": "view"},
+                         "lights": [{"type": "point", "position": [0, 1, 0]}]}, tmp_path / "s.toml")
+    (tmp_path / "s.toml").write_text("format = 'phongcl/1'\n")
+    gb = load_gbuffer(scene)
+    r = render(scene, gb, aovs=True, per_light=True, device=device)
+    write_output(tmp_path / "out.exr", r, scene=scene, gbuffer=gb, half=True, compression="piz")
+    inp = oiio.ImageInput.open(str(tmp_path / "out.exr"))
+    spec = inp.spec()
+    pixels = inp.read_image(0, 0, 0, spec.nchannels, "float")
+    inp.close()
+    assert (spec.x, spec.y, spec.width, spec.height) == (3, 2, w, h)
+    assert (spec.full_width, spec.full_height) == (16, 12)
+    assert spec.getattribute("studio:shot") == "A01"
+    assert spec.getattribute("compression") == "piz" and str(spec.format) == "half"
+    assert spec.get_float_attribute("PixelAspectRatio") == 1.0
+    settings = json.loads(spec.getattribute("phongcl:settings"))
+    assert settings["lights"][0]["position"] == [0, 1, 0] and settings["output"]["half"] is True
+    assert spec.getattribute("phongcl:sceneText") == "format = 'phongcl/1'\n"
+    names = list(spec.channelnames)
+    for layer in ("ambient", "emission", "diffuse", "specular", "light0_point"):
+        assert f"{layer}.R" in names and f"{layer}.B" in names
+    rgb = pixels[..., [names.index(c) for c in "RGB"]]
+    layers = sum(pixels[..., [names.index(f"{k}.{c}") for c in "RGB"]] for k in ("ambient", "emission", "diffuse", "specular"))
+    np.testing.assert_allclose(layers, rgb, rtol=3e-3)                   # half precision per layer
+
+
+def test_display_exposure_tonemap_bits_alpha(tmp_path):
+    colour = np.array([[[0.2, 0.1, 0.05], [3.0, 1.0, 0.5]]], np.float32)
+    r = Render(colour=colour, alpha=np.array([[1.0, 0.5]], np.float32))
+    enc = display_pixels(r, exposure=1.0)
+    decode = lambda v: np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)  # noqa: E731
+    np.testing.assert_allclose(decode(enc[0, 0, :3]), 2 * colour[0, 0], rtol=1e-6)
+    np.testing.assert_allclose(enc[0, :, 3], [1.0, 0.5])                    # straight alpha kept
+    lum = 0.2126 * 3.0 + 0.7152 * 1.0 + 0.0722 * 0.5
+    np.testing.assert_allclose(tonemap_reinhard(colour[0, 1].astype(np.float64)), colour[0, 1] / (1 + lum), rtol=1e-6)
+    write_output(tmp_path / "o16.png", r, bits=16, tonemap="reinhard")
+    buf = oiio.ImageBuf(str(tmp_path / "o16.png"))
+    assert str(buf.spec().format) == "uint16" and buf.spec().nchannels == 4
+    write_output(tmp_path / "o.jpg", r)
+    assert oiio.ImageBuf(str(tmp_path / "o.jpg")).spec().nchannels == 3
+    write_output(tmp_path / "o.tif", r, bits=16)
+    assert str(oiio.ImageBuf(str(tmp_path / "o.tif")).spec().format) == "uint16"

@@ -1,0 +1,214 @@
+"""Layout detection by channel name, on small files each test writes in a renderer's naming.
+
+Every check compares what phongcl read with the arrays the test wrote (or a closed form)."""
+import math
+
+import numpy as np
+import pytest
+from gbuffer_files import synthetic, vector, write_exr, write_multipart
+
+from phongcl.gbuffer import GBufferError, read_gbuffer
+from phongcl.inspect import inspect_file
+from phongcl.layouts import detect, read_passes
+from phongcl.scene import Camera, ChannelMap, GBufferSpec, parse_scene
+
+VIEW = GBufferSpec(path="x", space="view")     # synthetic passes are in view space (camera at the origin)
+CAM = Camera()                                  # at the origin, looking down -Z, fov_y 60
+
+
+def blender_channels(d, layer="ViewLayer"):
+    ch = {}
+    ch.update(vector(f"{layer}.Position", d["P"]))
+    ch.update(vector(f"{layer}.Normal", d["N"]))
+    ch[f"{layer}.Depth.Z"] = d["depth"]
+    ch.update(vector(f"{layer}.DiffCol", d["kd"], "RGB"))
+    ch.update(vector(f"{layer}.GlossCol", d["ks"], "RGB"))
+    ch[f"{layer}.IndexMA.X"] = d["matid"]
+    ch[f"{layer}.IndexOB.X"] = d["matid"]
+    ch.update(vector(f"{layer}.Combined", d["kd"], "RGB"))
+    ch[f"{layer}.Combined.A"] = d["alpha"]
+    return ch
+
+
+def check_passes(gb, d, *, albedo=True, specular=False, matid=False):
+    hit = d["alpha"] > 0
+    assert np.array_equal(gb.hit, hit)
+    np.testing.assert_allclose(gb.position[hit], d["P"][hit], atol=1e-5)
+    np.testing.assert_allclose(gb.normal[hit], d["N"][hit], atol=1e-6)
+    if albedo:
+        np.testing.assert_allclose(gb.albedo[hit], d["kd"][hit], atol=1e-3)   # half-float tolerance
+    if specular:
+        np.testing.assert_allclose(gb.specular[hit], d["ks"][hit], atol=1e-3)
+    if matid:
+        assert np.array_equal(gb.matid[hit], d["matid"][hit].astype(int))
+
+
+def test_blender_multilayer_with_any_layer_name_and_mixed_types(tmp_path):
+    d = synthetic()
+    ch = blender_channels(d, layer="RenderLayer")
+    types = {n: "half" for n in ch if any(k in n for k in ("DiffCol", "GlossCol", "Combined"))}
+    path = write_exr(tmp_path / "b.exr", ch, types=types)
+    gb = read_gbuffer(path, VIEW, CAM)
+    layout = gb.meta["layout"]
+    assert layout.name == "blender" and layout.layer == "RenderLayer"
+    assert gb.meta["types"]["albedo"] == ("half",) * 3 and gb.meta["types"]["position"] == ("float",) * 3
+    check_passes(gb, d, specular=True, matid=True)
+
+
+def test_blender_several_view_layers_need_layer(tmp_path):
+    a, b = synthetic(seed=1), synthetic(seed=2)
+    path = write_exr(tmp_path / "two.exr", {**blender_channels(a, "Front"), **blender_channels(b, "Back")})
+    with pytest.raises(GBufferError, match=r"several view layers \(.*Front.*Back|Back.*Front"):
+        read_gbuffer(path, VIEW, CAM)
+    gb = read_gbuffer(path, GBufferSpec(path="x", space="view", layer="Back"), CAM)
+    check_passes(gb, b)
+    with pytest.raises(GBufferError, match="gbuffer.layer: no view layer 'Side'"):
+        read_gbuffer(path, GBufferSpec(path="x", space="view", layer="Side"), CAM)
+
+
+@pytest.mark.parametrize("naming", ["arnold_xyz", "arnold_rgb", "nuke_red_green_blue", "lowercase"])
+def test_arnold_and_nuke_names(tmp_path, naming):
+    d = synthetic()
+    comps = {"arnold_xyz": ("X", "Y", "Z"), "arnold_rgb": ("R", "G", "B"),
+             "nuke_red_green_blue": ("red", "green", "blue"), "lowercase": ("x", "y", "z")}[naming]
+    colour = ("red", "green", "blue") if naming.startswith("nuke") else ("R", "G", "B")
+    ch = {**vector("P", d["P"], comps), **vector("N", d["N"], comps)}
+    if naming.startswith("nuke"):
+        ch.update(vector("albedo", d["kd"], colour))
+        ch["depth.Z"] = d["depth"]
+        ch["rgba.alpha"] = d["alpha"]
+    else:
+        ch.update(vector("diffuse_albedo", d["kd"], colour))
+        ch["Z"] = d["depth"]
+        ch["A"] = d["alpha"]
+    ch.update(vector("specular", d["ks"] * 3.0, colour))    # Arnold's specular *lighting*: not ks
+    gb = read_gbuffer(write_exr(tmp_path / "a.exr", ch), VIEW, CAM)
+    assert gb.meta["layout"].name == "arnold/nuke"
+    assert gb.specular is None
+    check_passes(gb, d)
+
+
+def test_canonical_names_take_specular_as_ks(tmp_path):
+    d = synthetic()
+    ch = {**vector("P", d["P"]), **vector("N", d["N"]), **vector("albedo", d["kd"], "RGB"),
+          **vector("specular", d["ks"], "RGB"), "matid": d["matid"], "A": d["alpha"]}
+    gb = read_gbuffer(write_exr(tmp_path / "c.exr", ch), VIEW, CAM)
+    assert gb.meta["layout"].name == "canonical"
+    check_passes(gb, d, specular=True, matid=True)
+
+
+def test_explicit_channel_table_mitsuba_style(tmp_path):
+    d = synthetic()
+    ch = {**vector("nn", d["N"]), "dd.y.T": d["depth"], **vector("alb", d["kd"], "RGB"), "si.I": d["matid"],
+          "A": d["alpha"], **vector("pp", d["P"])}
+    path = write_exr(tmp_path / "m.exr", ch)
+    scene = parse_scene({"gbuffer": {"path": "m.exr", "space": "view", "channels": {
+        "normal": "nn", "depth": "dd.y.T", "albedo": "alb", "matid": "si.I", "alpha": "A"}}},
+        tmp_path / "s.toml")
+    gb = read_gbuffer(path, scene.gbuffer, CAM)
+    # no position entry: P is rebuilt from planar depth dd.y.T with the camera
+    assert set(gb.meta["layout"].explicit) == {"normal", "depth", "albedo", "matid", "alpha"}
+    hit = d["alpha"] > 0
+    h, w = d["depth"].shape
+    t = math.tan(math.radians(30.0))
+    i, j = np.meshgrid(np.arange(w), np.arange(h))
+    x = (2 * (i + 0.5) / w - 1) * t * w / h
+    y = (1 - 2 * (j + 0.5) / h) * t
+    expected = np.stack([x, y, -np.ones_like(x)], -1) * d["depth"][..., None]
+    np.testing.assert_allclose(gb.position[hit], expected[hit], atol=1e-5)
+    np.testing.assert_allclose(gb.normal[hit], d["N"][hit], atol=1e-6)
+    assert np.array_equal(gb.matid[hit], d["matid"][hit].astype(int))
+
+
+def test_explicit_table_overrides_detection_and_takes_lists(tmp_path):
+    d = synthetic()
+    path = write_exr(tmp_path / "b.exr", blender_channels(d))
+    spec = GBufferSpec(path="x", space="view", channels=ChannelMap(
+        albedo="ViewLayer.GlossCol", normal=("ViewLayer.Normal.X", "ViewLayer.Normal.Y", "ViewLayer.Normal.Z")))
+    gb = read_gbuffer(path, spec, CAM)
+    assert gb.meta["layout"].name == "blender" and set(gb.meta["layout"].explicit) == {"albedo", "normal"}
+    hit = d["alpha"] > 0
+    np.testing.assert_allclose(gb.albedo[hit], d["ks"][hit], atol=1e-6)
+
+
+def test_explicit_entry_naming_a_missing_channel(tmp_path):
+    path = write_exr(tmp_path / "b.exr", blender_channels(synthetic()))
+    spec = GBufferSpec(path="x", channels=ChannelMap(normal="nrm"))
+    with pytest.raises(GBufferError, match=r"b\.exr: gbuffer\.channels\.normal = 'nrm': expected channels nrm\.X/Y/Z"):
+        read_gbuffer(path, spec, CAM)
+
+
+def test_multipart_exr(tmp_path):
+    d = synthetic()
+    parts = [("rgba", {"R": d["kd"][..., 0], "G": d["kd"][..., 1], "B": d["kd"][..., 2], "A": d["alpha"]}),
+             ("normal", {"R": d["N"][..., 0], "G": d["N"][..., 1], "B": d["N"][..., 2]}),   # same bare names
+             ("P", vector("P", d["P"])),
+             ("depth", {"Z": d["depth"]})]
+    path = write_multipart(tmp_path / "mp.exr", parts)
+    passes, info = read_passes(path, VIEW)
+    assert info["image"].parts == ["rgba", "normal", "P", "depth"]
+    assert info["layout"].passes["normal"] == ("normal.R", "normal.G", "normal.B")
+    gb = read_gbuffer(path, VIEW, CAM)
+    check_passes(gb, d, albedo=False)
+
+
+def test_npz_layout(tmp_path):
+    d = synthetic()
+    np.savez(tmp_path / "g.npz", position=d["P"], normal=d["N"], albedo=d["kd"], specular=d["ks"],
+             matid=d["matid"].astype(np.int32), alpha=d["alpha"])
+    gb = read_gbuffer(tmp_path / "g.npz", VIEW, CAM)
+    assert gb.meta["layout"].name == "npz"
+    check_passes(gb, d, specular=True, matid=True)
+
+
+def test_layer_prefix_on_a_non_blender_file(tmp_path):
+    d = synthetic()
+    ch = {**vector("beauty.P", d["P"]), **vector("beauty.N", d["N"]), "beauty.A": d["alpha"],
+          **vector("other.N", -d["N"])}
+    gb = read_gbuffer(write_exr(tmp_path / "l.exr", ch), GBufferSpec(path="x", space="view", layer="beauty"), CAM)
+    check_passes(gb, d, albedo=False)
+
+
+def test_detect_unknown_names():
+    layout = detect(["foo.R", "bar"], source="f.exr")
+    assert layout.name == "unknown" and layout.passes == {}
+
+
+# --- camera: Blender lens --------------------------------------------------------------------
+
+def test_blender_focal_length_and_sensor_fit():
+    # 35 mm lens on a 36 mm sensor, 640x360 (the values of the shared Blender sidecar)
+    cam = Camera(focal_length=35.0, sensor_width=36.0, sensor_fit="HORIZONTAL")
+    tx, ty = cam.tan_half_fov(640, 360)
+    assert tx == pytest.approx(0.5142857212923012, abs=1e-7) and ty == pytest.approx(0.2892857182269194, abs=1e-7)
+    auto = Camera(focal_length=50.0, sensor_width=36.0)                 # AUTO: width spans the larger side
+    assert auto.tan_half_fov(300, 600)[1] == pytest.approx(36.0 / 100.0)
+    assert auto.tan_half_fov(600, 300)[0] == pytest.approx(36.0 / 100.0)
+    vertical = Camera(focal_length=50.0, sensor_height=24.0, sensor_fit="VERTICAL")
+    assert vertical.tan_half_fov(640, 360)[1] == pytest.approx(0.24)
+
+
+def test_focal_length_and_fov_y_together_is_an_error():
+    from phongcl.scene import SceneError
+
+    with pytest.raises(SceneError, match="camera.focal_length: expected either focal_length"):
+        parse_scene({"camera": {"focal_length": 35.0, "fov_y": 40.0}, "gbuffer": {"procedural": "plane"}})
+
+
+# --- inspect ----------------------------------------------------------------------------------
+
+def test_inspect_reports_layout_passes_coverage(tmp_path):
+    d = synthetic()
+    d["alpha"][:, 1] = 0.5                    # one fractional column
+    d["N"][:, 1] *= 0.5
+    ch = blender_channels(d)
+    ch["ViewLayer.Normal.X"] = ch["ViewLayer.Normal.X"].copy()
+    ch["ViewLayer.Normal.X"][2, 3] = np.nan
+    text = inspect_file(write_exr(tmp_path / "b.exr", ch, types={"ViewLayer.DiffCol.R": "half"}), VIEW)
+    h, w = d["alpha"].shape
+    assert "layout: blender (view layer 'ViewLayer')" in text
+    assert "albedo    ViewLayer.DiffCol.R, ViewLayer.DiffCol.G, ViewLayer.DiffCol.B  [float/half]" in text
+    assert f"coverage: {h * w} pixels: {h * (w - 2) - 1} hit (alpha 1), {h + 1} background, {h} fractional" in text
+    assert "normal length on surface pixels: 0.50000 .. 1.00000" in text
+    assert "NaN/inf: 1 pixel(s) (normal 1)" in text
+    assert "depth >= 1e+09" in text and "alpha == 0 (ViewLayer.Combined.A)" in text
