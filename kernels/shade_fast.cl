@@ -31,8 +31,14 @@
 #include "shade_fast.h"
 #include "fast_math.h"
 
-typedef union { float16 v; float s[16]; } f16_lanes;
-typedef union { int16 v; int s[16]; } i16_lanes;
+/* Per-lane code without private arrays (PoCL copies a private array once per work-item of the
+ * group and keeps it in memory): M(c, k) is expanded for every lane, c its component letter
+ * (v.s##c) and k its index. */
+#define FOR_LANES(M) M(0, 0) M(1, 1) M(2, 2) M(3, 3) M(4, 4) M(5, 5) M(6, 6) M(7, 7) \
+                     M(8, 8) M(9, 9) M(a, 10) M(b, 11) M(c, 12) M(d, 13) M(e, 14) M(f, 15)
+#define VEC_OF_LANES(E) ((float16)(E(0, 0), E(1, 1), E(2, 2), E(3, 3), E(4, 4), E(5, 5), E(6, 6), E(7, 7), \
+                                   E(8, 8), E(9, 9), E(a, 10), E(b, 11), E(c, 12), E(d, 13), E(e, 14), E(f, 15)))
+#define LANE_INDEX (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
 
 /* 16 consecutive floats from any address (the compiler merges them into one unaligned load). */
 #define LOAD16(q) ((float16)((q)[0], (q)[1], (q)[2], (q)[3], (q)[4], (q)[5], (q)[6], (q)[7], \
@@ -50,16 +56,16 @@ FAST_INLINE void load_xyz(__global const float *src, int p0, int count, float16 
         *z = (float16)(a.s2, a.s5, a.s8, a.sb, a.se, b.s1, b.s4, b.s7, b.sa, b.sd, c.s0, c.s3, c.s6, c.s9, c.sc, c.sf);
         return;
     }
-    f16_lanes ux, uy, uz;
-    for (int j = 0; j < FAST_PACK; ++j) {
-        const int k = 3 * (p0 + (j < count ? j : count - 1));
-        ux.s[j] = src[k];
-        uy.s[j] = src[k + 1];
-        uz.s[j] = src[k + 2];
-    }
-    *x = ux.v;
-    *y = uy.v;
-    *z = uz.v;
+    const int16 idx = 3 * (p0 + (LANE_INDEX < count ? LANE_INDEX : (int16)(count - 1)));
+#define TAIL_X(c, k) src[idx.s##c]
+#define TAIL_Y(c, k) src[idx.s##c + 1]
+#define TAIL_Z(c, k) src[idx.s##c + 2]
+    *x = VEC_OF_LANES(TAIL_X);
+    *y = VEC_OF_LANES(TAIL_Y);
+    *z = VEC_OF_LANES(TAIL_Z);
+#undef TAIL_X
+#undef TAIL_Y
+#undef TAIL_Z
 }
 
 FAST_INLINE float hmin16(float16 v)
@@ -137,9 +143,9 @@ __kernel void shade_fast(__constant FastParams *prm,
     const float16 nlen2 = nx * nx + ny * ny + nz * nz;
     const int16 surface = (nlen2 > 0.0f) & in_pack;
 
-    f16_lanes cr, cg, cb, ca;
+    float16 out_r, out_g, out_b, out_a;
     if (!any16(surface)) {                               /* background pack: early exit */
-        cr.v = prm->background.x; cg.v = prm->background.y; cb.v = prm->background.z; ca.v = 0.0f;
+        out_r = prm->background.x; out_g = prm->background.y; out_b = prm->background.z; out_a = 0.0f;
     } else {
         const float16 inv_n = rsqrt_fast(nlen2);
         nx *= inv_n; ny *= inv_n; nz *= inv_n;
@@ -158,13 +164,16 @@ __kernel void shade_fast(__constant FastParams *prm,
         /* material: one table entry for the whole pack when its ids agree, else per lane */
         float16 kdr, kdg, kdb, ksr, ksg, ksb, ber, beg, beb, ns, skip;
 #ifdef HAS_MATID
-        i16_lanes id;
-        for (int j = 0; j < FAST_PACK; ++j) {
-            int m = matid[p0 + (j < count ? j : count - 1)];
-            id.s[j] = m < 0 ? 0 : (m >= prm->n_materials ? prm->n_materials - 1 : m);
-        }
-        if (all16(id.v == (int16)id.s[0])) {
-            __constant FastMaterial *m = &materials[id.s[0]];
+        int16 id;
+#define MATID_LANE(c, k) matid[p0 + (k < count ? k : count - 1)]
+        id = (int16)(MATID_LANE(0, 0), MATID_LANE(1, 1), MATID_LANE(2, 2), MATID_LANE(3, 3), MATID_LANE(4, 4),
+                     MATID_LANE(5, 5), MATID_LANE(6, 6), MATID_LANE(7, 7), MATID_LANE(8, 8), MATID_LANE(9, 9),
+                     MATID_LANE(a, 10), MATID_LANE(b, 11), MATID_LANE(c, 12), MATID_LANE(d, 13), MATID_LANE(e, 14),
+                     MATID_LANE(f, 15));
+#undef MATID_LANE
+        id = id < 0 ? 0 : (id >= prm->n_materials ? (int16)(prm->n_materials - 1) : id);
+        if (all16(id == (int16)id.s0)) {
+            __constant FastMaterial *m = &materials[id.s0];
 #else
         {
             __constant FastMaterial *m = &materials[0];
@@ -174,17 +183,21 @@ __kernel void shade_fast(__constant FastParams *prm,
             ber = m->base.x; beg = m->base.y; beb = m->base.z;
         }
 #ifdef HAS_MATID
-        else {
-            f16_lanes u[11];
-            for (int j = 0; j < FAST_PACK; ++j) {
-                __constant FastMaterial *m = &materials[id.s[j]];
-                u[0].s[j] = m->diffuse.x; u[1].s[j] = m->diffuse.y; u[2].s[j] = m->diffuse.z; u[3].s[j] = m->diffuse.w;
-                u[4].s[j] = m->specular.x; u[5].s[j] = m->specular.y; u[6].s[j] = m->specular.z; u[7].s[j] = m->specular.w;
-                u[8].s[j] = m->base.x; u[9].s[j] = m->base.y; u[10].s[j] = m->base.z;
-            }
-            kdr = u[0].v; kdg = u[1].v; kdb = u[2].v; ns = u[3].v;
-            ksr = u[4].v; ksg = u[5].v; ksb = u[6].v; skip = u[7].v;
-            ber = u[8].v; beg = u[9].v; beb = u[10].v;
+        else {                                           /* mixed pack (silhouettes): per lane */
+#define M_KDR(c, k) materials[id.s##c].diffuse.x
+#define M_KDG(c, k) materials[id.s##c].diffuse.y
+#define M_KDB(c, k) materials[id.s##c].diffuse.z
+#define M_NS(c, k) materials[id.s##c].diffuse.w
+#define M_KSR(c, k) materials[id.s##c].specular.x
+#define M_KSG(c, k) materials[id.s##c].specular.y
+#define M_KSB(c, k) materials[id.s##c].specular.z
+#define M_SKIP(c, k) materials[id.s##c].specular.w
+#define M_BER(c, k) materials[id.s##c].base.x
+#define M_BEG(c, k) materials[id.s##c].base.y
+#define M_BEB(c, k) materials[id.s##c].base.z
+            kdr = VEC_OF_LANES(M_KDR); kdg = VEC_OF_LANES(M_KDG); kdb = VEC_OF_LANES(M_KDB); ns = VEC_OF_LANES(M_NS);
+            ksr = VEC_OF_LANES(M_KSR); ksg = VEC_OF_LANES(M_KSG); ksb = VEC_OF_LANES(M_KSB); skip = VEC_OF_LANES(M_SKIP);
+            ber = VEC_OF_LANES(M_BER); beg = VEC_OF_LANES(M_BEG); beb = VEC_OF_LANES(M_BEB);
         }
 #endif
 #ifdef HAS_ALBEDO
@@ -305,22 +318,22 @@ __kernel void shade_fast(__constant FastParams *prm,
             g = f * g + (1.0f - f) * prm->fog_color.y;
             b = f * b + (1.0f - f) * prm->fog_color.z;
         }
-        cr.v = surface ? r : prm->background.x;
-        cg.v = surface ? g : prm->background.y;
-        cb.v = surface ? b : prm->background.z;
-        ca.v = surface ? 1.0f : 0.0f;
+        out_r = surface ? r : prm->background.x;
+        out_g = surface ? g : prm->background.y;
+        out_b = surface ? b : prm->background.z;
+        out_a = surface ? 1.0f : 0.0f;
     }
 
     __global float *o = out + 4 * (size_t)p0;
+#define STORE_LANE(c, k) o[4 * k] = out_r.s##c; o[4 * k + 1] = out_g.s##c; o[4 * k + 2] = out_b.s##c; o[4 * k + 3] = out_a.s##c;
+#define STORE_LANE_IF(c, k) if (k < count) { STORE_LANE(c, k) }
     if (count == FAST_PACK) {
-        for (int j = 0; j < FAST_PACK; ++j) {
-            o[4 * j] = cr.s[j]; o[4 * j + 1] = cg.s[j]; o[4 * j + 2] = cb.s[j]; o[4 * j + 3] = ca.s[j];
-        }
+        FOR_LANES(STORE_LANE)
     } else {
-        for (int j = 0; j < count; ++j) {
-            o[4 * j] = cr.s[j]; o[4 * j + 1] = cg.s[j]; o[4 * j + 2] = cb.s[j]; o[4 * j + 3] = ca.s[j];
-        }
+        FOR_LANES(STORE_LANE_IF)
     }
+#undef STORE_LANE
+#undef STORE_LANE_IF
 }
 
 /* Per 16x16 tile of the band: the box around its surface points, then every point/spot light
@@ -372,16 +385,12 @@ __kernel void cull_tiles(__constant FastParams *prm,
             const float16 dx = cx < bx0 ? bx0 - cx : (cx > bx1 ? cx - bx1 : 0.0f);
             const float16 dy = cy < by0 ? by0 - cy : (cy > by1 ? cy - by1 : 0.0f);
             const float16 dz = cz < bz0 ? bz0 - cz : (cz > bz1 ? cz - bz1 : 0.0f);
-            i16_lanes hit;
-            hit.v = (dx * dx + dy * dy + dz * dz) <= r2;
-            if (!any16(hit.v))
+            const int16 hit = (dx * dx + dy * dy + dz * dz) <= r2;
+            if (!any16(hit))
                 continue;
-            for (int j = 0; j < 16; ++j) {
-                if (hit.s[j]) {
-                    list[n++] = (ushort)(k + j);
-                    n_point += k + j < prm->n_point;
-                }
-            }
+#define TAKE_LANE(c, j) if (hit.s##c) { list[n++] = (ushort)(k + j); n_point += k + j < prm->n_point; }
+            FOR_LANES(TAKE_LANE)
+#undef TAKE_LANE
         }
     }
     tile_counts[2 * tile] = n;

@@ -5,7 +5,6 @@ import os
 import numpy as np
 import pytest
 
-import phongcl
 from phongcl.runtime import get_runtime, list_devices, select_device
 
 

@@ -52,7 +52,6 @@ def cmd_devices(args) -> int:
 
 def cmd_shade(args) -> int:
     from .gbuffer import load_gbuffer
-    from .images import write_image
     from .runtime import get_runtime
     from .scene import load_scene
     from .shading import ShadeStats, shade

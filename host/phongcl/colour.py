@@ -11,7 +11,6 @@ device buffers (interleaved float32 pixels), so a pipeline stage or a benchmark 
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ import pyopencl as cl
 from . import colour_reference as reference
 from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACES, ColourError, check_options,
                                check_space)
+from .images import read_image
 from .runtime import Runtime, get_runtime
 
 __all__ = ["CHANNELS", "SPACES", "ColourError", "Converter", "convert", "convert_buffer", "convert_file",
@@ -137,25 +137,6 @@ CODE_FORMATS = {".png", ".jpg", ".jpeg"}      # 8-bit (PNG: or 16-bit) code valu
 HUE_SCALE = 360.0                              # H is stored as H / 360 in integer files
 
 
-def _open_spec(path):
-    import OpenImageIO as oiio
-
-    from .images import OutputError
-
-    config = oiio.ImageSpec()
-    config.attribute("oiio:UnassociatedAlpha", 1)   # PNG alpha is unassociated: keep colour as stored
-    inp = oiio.ImageInput.open(str(path), config)
-    if inp is None:
-        raise OutputError(f"{path}: cannot read: {oiio.geterror()}")
-    spec = inp.spec()
-    data = inp.read_image(0, 0, 0, spec.nchannels, "float")
-    inp.close()
-    if data is None:
-        raise OutputError(f"{path}: cannot read pixels")
-    pixels = np.asarray(data, np.float32).reshape(spec.height, spec.width, spec.nchannels)
-    return pixels, list(spec.channelnames), spec
-
-
 def guess_space(names: list[str], stored: str | None, is_float: bool) -> str:
     """A file's colour space: its phongcl:colour_space attribute, else its channel names (H S V,
     Y I Q, C M Y), else linear rgb for float files and sRGB for integer (display) files."""
@@ -175,7 +156,7 @@ def read_space_image(path, src: str | None = None) -> tuple[np.ndarray, str]:
     """An image file as (H, W, channels of the space [+ A]) float32 and its space (given or guessed).
     Channels are picked by name where the file names them, else by position; H is rescaled from
     [0, 1] to degrees in integer files."""
-    pixels, names, spec = _open_spec(path)
+    pixels, names, spec = read_image(path, with_spec=True)
     is_float = str(spec.format) in ("float", "half", "double")
     space = check_space(src) if src else guess_space(names, spec.getattribute("phongcl:colour_space"), is_float)
     want = CHANNELS[space]

@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import DISPLAY_FORMATS, OutputError, _atomic, srgb_encode
+from .images import DISPLAY_FORMATS, OutputError, atomic_write, srgb_encode
 from .scene import Fog, Scene
 
 EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
@@ -147,18 +147,6 @@ def check_output(path, *, bits: int = 8, layers: bool = False) -> None:
         raise OutputError(f"{path}: cannot write: {'is a folder' if path.is_dir() else 'the file is read-only'}")
 
 
-def _atomic_write(path: Path, write) -> None:
-    try:
-        _atomic(path, write)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(path, 0o666 & ~umask)               # mkstemp made it 0600; give it the usual mode
-    except OutputError:
-        raise
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-
-
 def _open_write(oiio, tmp, spec, path):
     out = oiio.ImageOutput.create(tmp)
     if out is None or not out.open(tmp, spec):
@@ -235,7 +223,7 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
         if not ok:
             raise OutputError(f"{path}: cannot write: {out.geterror()}")
 
-    _atomic_write(path, write)
+    atomic_write(path, write)
 
 
 def tonemap_reinhard(rgb: np.ndarray) -> np.ndarray:
@@ -290,7 +278,7 @@ def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str =
         if not ok:
             raise OutputError(f"{path}: cannot write: {out.geterror()}")
 
-    _atomic_write(path, write)
+    atomic_write(path, write)
 
 
 def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=None, exposure: float = 0.0,

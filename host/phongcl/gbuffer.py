@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Camera, GBufferSpec, Material, SceneError
+from .scene import Camera, GBufferSpec, Material
 
 DEPTH_SENTINEL = 1e9  # depth at or beyond this is background
 

@@ -21,14 +21,14 @@ bilinear interpolation in (gamma, C).
 from __future__ import annotations
 
 import math
-import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
+
+from .images import atomic_write
 
 VERSIONS = {"IESNA:LM-63-2002": "LM-63-2002", "IESNA:LM-63-1995": "LM-63-1995", "IESNA91": "LM-63-1991"}
 PHOTOMETRIC_TYPES = {1: "C", 2: "B", 3: "A"}
@@ -409,24 +409,10 @@ def format_ies(vertical, horizontal, candela, *, keywords: dict | None = None, v
     return "\n".join(lines) + "\n"
 
 
-def _atomic_write(path: Path, write: Callable[[str], None]) -> None:
-    """Write through a temporary file in the same folder, then rename: no half-written output."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent or ".")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_ies(path: str | Path, vertical, horizontal, candela, **header) -> None:
     """Write an LM-63 file atomically (see format_ies for the header keywords)."""
     text = format_ies(vertical, horizontal, candela, **header)
-    _atomic_write(Path(path), lambda tmp: Path(tmp).write_text(text))
+    atomic_write(Path(path), lambda tmp: Path(tmp).write_text(text))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -557,7 +543,7 @@ def plot_polar(path: str | Path, output: str | Path) -> Path:
     fig.text(0.03, 0.03, "C180 / C270 side", ha="left", fontsize=9)
     fmt = output.suffix.lstrip(".").lower() or "png"
     try:
-        _atomic_write(output, lambda tmp: fig.savefig(tmp, format=fmt, dpi=110))
+        atomic_write(output, lambda tmp: fig.savefig(tmp, format=fmt, dpi=110))
     except (OSError, ValueError) as exc:
         raise IESError(f"{output}: cannot write the plot: {exc}") from None
     finally:

@@ -1,4 +1,5 @@
-"""Writing images: EXR (linear float) and display formats (sRGB-encoded PNG etc.), atomically.
+"""Image files: atomic writing, EXR channels, reading; the sRGB transfer function.
+(Display outputs with exposure and tone mapping are in compositing.py.)
 
 Every writer renders into a temporary file beside the target and renames it into place, so a
 failed run never leaves a half-written output and an existing file is replaced in one step.
@@ -25,16 +26,30 @@ def srgb_encode(linear: np.ndarray) -> np.ndarray:
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
 
 
-def _atomic(path: Path, write) -> None:
+def atomic_write(path, write) -> None:
+    """Call write(tmp) on a temporary file beside `path`, then rename it into place with the usual
+    file mode; on any failure the temporary file is removed and `path` is left as it was."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=directory)
-    os.close(fd)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=directory)
+        os.close(fd)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     try:
         write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)                # mkstemp makes 0600; give the output the usual mode
         os.replace(tmp, path)
+    except OSError as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        if isinstance(exc, OutputError):
+            raise
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -67,57 +82,17 @@ def write_channels(path, pixels: np.ndarray, names: list[str], *, attributes: di
         if not ok:
             raise OutputError(f"{path}: cannot write: {out.geterror()}")
 
-    _atomic(Path(path), write)
+    atomic_write(path, write)
 
 
-def write_display(path, rgba: np.ndarray, *, bits: int = 8, attributes: dict | None = None) -> None:
-    """Write linear RGBA as an sRGB-encoded 8- or 16-bit image (PNG, JPEG, TIFF); alpha stays linear."""
+def read_image(path, *, with_spec: bool = False):
+    """An image file as float32 (H, W, C) plus its channel names (and its ImageSpec with_spec).
+    Alpha is read unassociated: colour values come back as stored, not divided or multiplied."""
     import OpenImageIO as oiio
 
-    path = Path(path)
-    rgba = np.asarray(rgba, dtype=np.float32)
-    encoded = np.concatenate([srgb_encode(rgba[..., :3]), np.clip(rgba[..., 3:4], 0.0, 1.0)], axis=-1)
-    if path.suffix.lower() in (".jpg", ".jpeg"):
-        encoded = encoded[..., :3]            # JPEG has no alpha
-    scale = 255.0 if bits == 8 else 65535.0
-    data = np.rint(encoded * scale).astype(np.uint8 if bits == 8 else np.uint16)
-    h, w, c = data.shape
-
-    def write(tmp):
-        spec = oiio.ImageSpec(w, h, c, "uint8" if bits == 8 else "uint16")
-        spec.channelnames = ("R", "G", "B", "A")[:c]
-        if c == 4:
-            spec.alpha_channel = 3
-        spec.attribute("oiio:ColorSpace", "sRGB")
-        for key, value in (attributes or {}).items():
-            spec.attribute(key, value)
-        out = oiio.ImageOutput.create(tmp)
-        if out is None or not out.open(tmp, spec):
-            raise OutputError(f"{path}: cannot write: {oiio.geterror()}")
-        ok = out.write_image(data)
-        out.close()
-        if not ok:
-            raise OutputError(f"{path}: cannot write: {out.geterror()}")
-
-    _atomic(path, write)
-
-
-def write_image(path, rgba: np.ndarray, *, attributes: dict | None = None) -> None:
-    """EXR: float RGBA, linear. PNG/JPEG/TIFF: 8-bit sRGB of the clamped result."""
-    suffix = Path(path).suffix.lower()
-    if suffix == ".exr":
-        write_channels(path, rgba, ["R", "G", "B", "A"], attributes=attributes)
-    elif suffix in DISPLAY_FORMATS:
-        write_display(path, rgba, attributes=attributes)
-    else:
-        raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .png, .jpg or .tif")
-
-
-def read_image(path) -> tuple[np.ndarray, list[str]]:
-    """An image file as float32 (H, W, C) plus its channel names."""
-    import OpenImageIO as oiio
-
-    inp = oiio.ImageInput.open(str(path))
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(path), config)
     if inp is None:
         raise OutputError(f"{path}: cannot read: {oiio.geterror()}")
     spec = inp.spec()
@@ -125,4 +100,5 @@ def read_image(path) -> tuple[np.ndarray, list[str]]:
     inp.close()
     if data is None:
         raise OutputError(f"{path}: cannot read pixels")
-    return np.asarray(data, np.float32).reshape(spec.height, spec.width, spec.nchannels), list(spec.channelnames)
+    pixels = np.asarray(data, np.float32).reshape(spec.height, spec.width, spec.nchannels)
+    return (pixels, list(spec.channelnames), spec) if with_spec else (pixels, list(spec.channelnames))
