@@ -12,8 +12,10 @@
  *
  * Errors (measured over every float of the stated range, see tests/test_fast.py):
  *   rsqrt_fast  x > 0 normal:        relative error <= RSQRT_ERR (seed 0x5f375a86 and three Newton steps)
- *   log2_fast   x > 0 normal:        absolute error <= 4e-6, relative <= 7.6e-6 (degree-5 minimax of log2(1+f))
- *   exp2_fast   -126 < t <= 127:     relative error <= 2.4e-7 (degree-5 minimax of 2^r, |r| <= 1/2); t <= -126 gives 0
+ *   log2_fast   x > 0 normal:        absolute error <= 7.5e-6, relative <= 7.7e-6 (degree-5 minimax of log2(1+f),
+ *                                    f in [sqrt(1/2) - 1, sqrt(2) - 1] or, AVX-512, [-1/4, 1/2])
+ *   exp2_fast   -126 < t <= 127:     relative error <= 2.4e-7 (degree-5 minimax of 2^r, |r| <= 1/2); t <= -126
+ *                                    gives 0 (or, AVX-512, a value below 2^-126 that flush-to-zero makes 0)
  *   pow_fast(x, n) = exp2(n log2 x): absolute error <= 3e-6 for x in (0, 1] and any n > 0, because
  *                                    d(x^n) = x^n * n|ln x| * rel(log2) and x^n * n|ln x| <= 1/e.
  */
@@ -124,6 +126,44 @@ FAST_INLINE float16 recip_fast(float16 x)
     return r;
 }
 
+#if FAST_MATH == FAST_MATH_AVX512
+/* x = m 2^e with m in [3/4, 3/2) (vgetmantps) and e from vgetexpps, one more where m was halved. */
+FAST_INLINE float16 log2_fast(float16 x)
+{
+    fast_bits16 in, zero, mant, expo;
+    in.v = x; zero.v = 0.0f;
+    mant.x = __builtin_ia32_getmantps512_mask(in.x, 3, zero.x, (unsigned short)0xffff, 4);
+    expo.x = __builtin_ia32_getexpps512_mask(in.x, zero.x, (unsigned short)0xffff, 4);
+    const float16 e = mant.v < 1.0f ? expo.v + 1.0f : expo.v;
+    const float16 f = mant.v - 1.0f;
+    float16 p = -0.15224721f;
+    p = p * f + 0.29514375f;
+    p = p * f - 0.36952305f;
+    p = p * f + 0.48124748f;
+    p = p * f - 0.7211709f;
+    p = p * f + 1.4426913f;
+    return e + f * p;
+}
+
+/* 2^t = 2^r 2^k, k = round(t) (vrndscaleps), 2^k applied by vscalefps, which also gives 0 for
+ * t far below -126 (with denormals flushed), so no clamping is needed. */
+FAST_INLINE float16 exp2_fast(float16 t)
+{
+    fast_bits16 in, zero, k, y;
+    in.v = t; zero.v = 0.0f;
+    k.x = __builtin_ia32_rndscaleps_mask(in.x, 8, zero.x, (unsigned short)0xffff, 4);
+    const float16 r = t - k.v;
+    float16 p = 0.0013276471f;
+    p = p * r + 0.009675542f;
+    p = p * r + 0.05550713f;
+    p = p * r + 0.2402212f;
+    p = p * r + 0.69314694f;
+    p = p * r + 1.0000001f;
+    y.v = p;
+    y.x = __builtin_ia32_scalefps512_mask(y.x, k.x, zero.x, (unsigned short)0xffff, 4);
+    return y.v;
+}
+#else
 FAST_INLINE float16 log2_fast(float16 x)
 {
     /* x = 2^e * m with m in [sqrt(1/2), sqrt(2)); log2 x = e + log2(1 + f), f = m - 1 */
@@ -156,6 +196,7 @@ FAST_INLINE float16 exp2_fast(float16 t)
     const float16 y = as_float16(as_int16(p) + as_int16(as_uint16(k) << 23));
     return keep ? y : 0.0f;
 }
+#endif
 
 /* x^n for x > 0, n > 0 (callers mask x <= 0 themselves). */
 FAST_INLINE float16 pow_fast(float16 x, float16 n)

@@ -169,3 +169,4 @@ def test_changed_header_or_option_rebuilds(tmp_path, monkeypatch, device):
     assert run(EXTRA=10) == 12
     n_builds = len(rt.builds)
     assert run(EXTRA=10) == 12 and len(rt.builds) == n_builds, "unchanged source and options reuse the program"
+    assert all(runtime.CL_STD in b.options for b in rt.builds), "every program is built as OpenCL C 1.2"

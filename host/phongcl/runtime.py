@@ -23,6 +23,7 @@ import numpy as np
 import pyopencl as cl
 
 ENV_DEVICE = "PHONGCL_DEVICE"
+CL_STD = "-cl-std=CL1.2"
 
 
 class DeviceError(RuntimeError):
@@ -148,7 +149,9 @@ class Runtime:
 
     def program(self, source_name: str, defines: dict | None = None, options: tuple[str, ...] = ()) -> cl.Program:
         """Build (or fetch) kernels/SOURCE_NAME with -D defines and extra options."""
-        opts = list(options)
+        # OpenCL C 1.2 everywhere, so a kernel that builds here builds on any 1.2+ implementation
+        # (PoCL would otherwise accept 2.0/3.0 features that older GPU drivers reject).
+        opts = list(options) if any(o.startswith("-cl-std=") for o in options) else [CL_STD, *options]
         for key, value in sorted((defines or {}).items()):
             opts.append(f"-D{key}" if value is None else f"-D{key}={value}")
         source = load_source(source_name)

@@ -430,7 +430,8 @@ def plot_time_vs_lights(run: Run, path: Path) -> bool:
                 ax.set_xlabel("lights")
             if j == 0:
                 ax.set_ylabel("kernel ms (median)")
-            ax.legend(fontsize=8)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=8)
     fig.suptitle(f"Kernel time vs lights, {size[0]}x{size[1]} spheres G-buffer")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
