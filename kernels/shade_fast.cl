@@ -108,6 +108,23 @@ FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 ldotv)
 #endif
 }
 
+/* The specular base of a point/spot light and its attenuation 1/att_den, sharing one reciprocal
+ * for Blinn (1/(att_den |L+V|^2) gives both 1/att_den and 1/|L+V|^2). */
+FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 ldotv, float16 att_den, float16 *att)
+{
+#ifdef SPECULAR_PHONG
+    *att = recip_fast(att_den);
+    return 2.0f * ndotl * ndotv - ldotv;
+#else
+    const float16 sum = ndotl + ndotv;
+    float16 len2 = 2.0f + 2.0f * ldotv;
+    len2 = len2 > 1e-20f ? len2 : 1e-20f;
+    const float16 q = recip_fast(att_den * len2);
+    *att = len2 * q;
+    return sum > 0.0f ? sum * sum * (att_den * q) : 0.0f;
+#endif
+}
+
 /* Attenuated contribution of one point or spot light at distance^2 d2 (vector Lv to the light). */
 #define ACCUMULATE(I, fd, fs)                          \
     do {                                               \
@@ -255,9 +272,11 @@ __kernel void shade_fast(__constant FastParams *prm,
             const float16 inv_d = rsqrt_fast(d2);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 att = recip_fast(lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z));
             const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
-            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent) * att;
+            float16 att;
+            const float16 base = spec_base_att(ndotl, ndotv, ldotv,
+                                               lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
+            const float16 fs = specular_term(lit, base, skip, exponent) * att;
             const float16 fd = lit ? ndotl * att : 0.0f;
             ACCUMULATE(lt->color, fd, fs);
         }
@@ -289,9 +308,12 @@ __kernel void shade_fast(__constant FastParams *prm,
                 s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 att = s * recip_fast(lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z));
             const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
-            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent) * att;
+            float16 att;
+            const float16 base = spec_base_att(ndotl, ndotv, ldotv,
+                                               lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
+            att *= s;
+            const float16 fs = specular_term(lit, base, skip, exponent) * att;
             const float16 fd = lit ? ndotl * att : 0.0f;
             ACCUMULATE(lt->color, fd, fs);
         }

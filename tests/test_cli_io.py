@@ -82,7 +82,7 @@ def test_gbuffer_file_round_trip_shades_like_procedural(tmp_path, device):
     gb_path = tmp_path / "g.exr"
     assert cli.main(["gbuffer", "spheres", "-o", str(gb_path), "--size", "48x27"]) == 0
     scene = tmp_path / "s.toml"
-    scene.write_text(SCENE.format(gbuffer='path = "g.exr"') + "[[materials]]\nkd = [0.5, 0.5, 0.5]\n" * 25)
+    scene.write_text(SCENE.format(gbuffer='path = "g.exr"'))   # no [[materials]]: the file's own table
     sc = load_scene(scene)
     from_file = phongcl.shade(sc, device=device)
     proc = phongcl.procedural("spheres", 48, 27, phongcl.scene.Camera(), device=device)

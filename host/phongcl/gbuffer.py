@@ -16,13 +16,15 @@ specular.R/G/B, matid, A. Half or float. Coverage and real-data rules: see final
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import json
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from .scene import Camera, GBufferSpec, Material
 
+MATERIALS_ATTRIBUTE = "phongcl:materials"  # JSON material table in a written G-buffer's header
 DEPTH_SENTINEL = 1e9  # depth at or beyond this is background
 
 
@@ -203,24 +205,6 @@ CANONICAL = {
 }
 
 
-def read_exr_channels(path: Path) -> dict[str, np.ndarray]:
-    """All channels of an image file as float32 (H, W) arrays keyed by channel name."""
-    import OpenImageIO as oiio
-
-    inp = oiio.ImageInput.open(str(path))
-    if inp is None:
-        raise GBufferError(f"{path}: cannot read as an image: {oiio.geterror() or 'unknown format'}")
-    try:
-        spec = inp.spec()
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, "float")
-        if pixels is None:
-            raise GBufferError(f"{path}: cannot read pixels (truncated or corrupt?): {inp.geterror()}")
-    finally:
-        inp.close()
-    pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
-    return {name: pixels[..., k] for k, name in enumerate(spec.channelnames)}
-
-
 def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, window=None,
                 meta=None) -> GBuffer:
     """Build a GBuffer from named passes (position or depth, normal, optional ones).
@@ -263,11 +247,21 @@ def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera | None) -> 
     passes, info = read_passes(path, spec)
     image = info["image"]
     window = None if image is None else (image.data_window[:2] + image.display_window)
-    return load_passes(passes, spec, camera, path, window=window, meta=info)
+    gb = load_passes(passes, spec, camera, path, window=window, meta=info)
+    stored = image.spec.getattribute(MATERIALS_ATTRIBUTE) if image is not None and image.spec is not None else None
+    if stored:  # a table written by write_gbuffer_exr (procedural G-buffers carry one)
+        try:
+            gb.materials = tuple(Material(**{k: tuple(v) if isinstance(v, list) else v for k, v in m.items()})
+                                 for m in json.loads(stored))
+        except (ValueError, TypeError) as exc:
+            raise GBufferError(f"{path}: header attribute {MATERIALS_ATTRIBUTE}: expected a JSON list of "
+                               f"materials ({exc})") from None
+    return gb
 
 
 def write_gbuffer_exr(gb: GBuffer, path: str | Path) -> None:
-    """Write a G-buffer with canonical channel names (float32 EXR), atomically."""
+    """Write a G-buffer with canonical channel names (float32 EXR), atomically. Its own material
+    table (procedural G-buffers) goes into the header, so the file shades as the procedural one does."""
     from .images import write_channels
 
     h, w = gb.shape
@@ -281,8 +275,10 @@ def write_gbuffer_exr(gb: GBuffer, path: str | Path) -> None:
         names += ["matid"]
     planes.append(gb.alpha[..., None])
     names += ["A"]
-    write_channels(path, np.concatenate(planes, axis=-1).astype(np.float32), names,
-                   attributes={"phongcl:space": gb.space})
+    attributes = {"phongcl:space": gb.space}
+    if gb.materials:
+        attributes[MATERIALS_ATTRIBUTE] = json.dumps([asdict(m) for m in gb.materials])
+    write_channels(path, np.concatenate(planes, axis=-1).astype(np.float32), names, attributes=attributes)
 
 
 # --- procedural -----------------------------------------------------------------------------
