@@ -11,7 +11,8 @@
  * bit casts), and none produces or relies on inf or NaN for finite inputs.
  *
  * Errors (measured over every float of the stated range, see tests/test_fast.py):
- *   rsqrt_fast  x > 0 normal:        relative error <= RSQRT_ERR (seed 0x5f375a86 and three Newton steps)
+ *   rsqrt_fast, recip_fast  x >= 1e-30: relative error <= 1.4e-7 (AVX-512: 14-bit estimate + 1 Newton step),
+ *                                    2.7e-7 (AVX: 12-bit estimate + 1 step), 1.4e-7 (portable: bit-trick seed + 3 steps)
  *   log2_fast   x > 0 normal:        absolute error <= 7.5e-6, relative <= 7.7e-6 (degree-5 minimax of log2(1+f),
  *                                    f in [sqrt(1/2) - 1, sqrt(2) - 1] or, AVX-512, [-1/4, 1/2])
  *   exp2_fast   -126 < t <= 127:     relative error <= 2.4e-7 (degree-5 minimax of 2^r, |r| <= 1/2); t <= -126
@@ -30,23 +31,6 @@
 #define FAST_INLINE inline
 #endif
 
-/* Lane masks are -1 (true) or 0 (false), as vector comparisons give. Tree of ORs/ANDs, no calls. */
-FAST_INLINE int any16(int16 m)
-{
-    int8 a = m.lo | m.hi;
-    int4 b = a.lo | a.hi;
-    int2 c = b.lo | b.hi;
-    return (c.x | c.y) != 0;
-}
-
-FAST_INLINE int all16(int16 m)
-{
-    int8 a = m.lo & m.hi;
-    int4 b = a.lo & a.hi;
-    int2 c = b.lo & b.hi;
-    return (c.x & c.y) != 0;
-}
-
 /* Which rsqrt/reciprocal: FAST_MATH_AVX512 / FAST_MATH_AVX use the x86 estimate instructions
  * (clang's __builtin_ia32_* on the vector bits) plus one Newton step; FAST_MATH_PORTABLE uses only
  * arithmetic and bit casts. The default follows the target the OpenCL compiler itself reports
@@ -63,6 +47,43 @@ FAST_INLINE int all16(int16 m)
 #  else
 #    define FAST_MATH FAST_MATH_PORTABLE
 #  endif
+#endif
+
+/* Lane masks are -1 (true) or 0 (false), as vector comparisons give. any16/all16 test them: with
+ * AVX-512 through the mask register (vpmovd2m folds into the compare, then kortest), elsewhere by
+ * a tree of ORs/ANDs. Neither calls a built-in. */
+#if FAST_MATH == FAST_MATH_AVX512
+typedef int fast_v16si __attribute__((__vector_size__(64)));
+typedef union { int16 v; fast_v16si x; } fast_ibits16;
+FAST_INLINE int any16(int16 m)
+{
+    fast_ibits16 u;
+    u.v = m;
+    return __builtin_ia32_cvtd2mask512(u.x) != 0;
+}
+FAST_INLINE int all16(int16 m)
+{
+    fast_ibits16 u;
+    u.v = m;
+    return __builtin_ia32_cvtd2mask512(u.x) == (unsigned short)0xffff;
+}
+#else
+FAST_INLINE int any16(int16 m)
+{
+    int8 a = m.lo | m.hi;
+    int4 b = a.lo | a.hi;
+    int2 c = b.lo | b.hi;
+    return (c.x | c.y) != 0;
+}
+
+FAST_INLINE int all16(int16 m)
+{
+    int8 a = m.lo & m.hi;
+    int4 b = a.lo & a.hi;
+    int2 c = b.lo & b.hi;
+    return (c.x & c.y) != 0;
+}
+
 #endif
 
 #if FAST_MATH == FAST_MATH_AVX512

@@ -21,8 +21,9 @@
  * Build-time options (-D), chosen by host/phongcl/fast.py: SPECULAR_PHONG, VIEWER_INFINITE,
  * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID (as shade.cl), CULLED (use the tile lists).
  *
- * Layout: P, N, albedo and specular are the G-buffer's own interleaved (H, W, 3) float32 arrays of
- * one band of rows (no host-side re-layout); matid (H, W) int32; out (H, W, 4) RGBA float32.
+ * Layout: P, N, albedo and specular are the G-buffer's own (H, W, 3) float32 arrays, interleaved or
+ * planar as they are in memory (FastParams.stride_*; no host-side re-layout); matid (H, W) int32;
+ * out (H, W, 4) RGBA float32. A band is rows [row0, row0 + rows) of these buffers.
  * A background pixel has N = (0, 0, 0). Nothing relies on inf or NaN.
  */
 #pragma OPENCL FP_CONTRACT ON
@@ -44,10 +45,31 @@
 #define LOAD16(q) ((float16)((q)[0], (q)[1], (q)[2], (q)[3], (q)[4], (q)[5], (q)[6], (q)[7], \
                              (q)[8], (q)[9], (q)[10], (q)[11], (q)[12], (q)[13], (q)[14], (q)[15]))
 
-/* x, y, z planes of `count` (1..16) pixels from p0 of an interleaved xyz array; a short pack
- * repeats its last pixel so that nothing past the band is read. */
-FAST_INLINE void load_xyz(__global const float *src, int p0, int count, float16 *x, float16 *y, float16 *z)
+/* x, y, z of `count` (1..16) pixels from pixel p0 of an xyz source: planar (three planes `stride`
+ * floats apart) or, stride 0, interleaved; a short pack repeats its last pixel so that nothing past
+ * the band is read. */
+FAST_INLINE void load_xyz(__global const float *src, int stride, int p0, int count, float16 *x, float16 *y, float16 *z)
 {
+    if (stride != 0) {
+        if (count == FAST_PACK) {
+            __global const float *q = src + p0;
+            *x = LOAD16(q);
+            *y = LOAD16(q + stride);
+            *z = LOAD16(q + 2 * stride);
+        } else {
+            const int16 idx = p0 + (LANE_INDEX < count ? LANE_INDEX : (int16)(count - 1));
+#define PLANE_X(c, k) src[idx.s##c]
+#define PLANE_Y(c, k) src[idx.s##c + stride]
+#define PLANE_Z(c, k) src[idx.s##c + 2 * stride]
+            *x = VEC_OF_LANES(PLANE_X);
+            *y = VEC_OF_LANES(PLANE_Y);
+            *z = VEC_OF_LANES(PLANE_Z);
+#undef PLANE_X
+#undef PLANE_Y
+#undef PLANE_Z
+        }
+        return;
+    }
     if (count == FAST_PACK) {
         __global const float *q = src + 3 * p0;
         const float16 a = LOAD16(q), b = LOAD16(q + 16), c = LOAD16(q + 32);
@@ -84,13 +106,23 @@ FAST_INLINE float hmax16(float16 v)
     return c.x > c.y ? c.x : c.y;
 }
 
+/* Early exits of a pack: skip a light no lane sees. -DFAST_NO_SKIP turns them off (benchmarks: the
+ * same kernel shading every light at every pixel). */
+#ifdef FAST_NO_SKIP
+#define SKIP_IF_NONE(mask) ((void)0)
+#else
+#define SKIP_IF_NONE(mask) if (!any16(mask)) continue
+#endif
+
 /* Specular term of the lanes in `lit`, 0 elsewhere and where it is below 2^-24 (`skip` from the
  * material: c^2 < skip for Blinn, c < skip for Phong). `ns` is the exponent applied to the base. */
 FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16 exponent)
 {
     const int16 on = lit & (base > skip);
+#ifndef FAST_NO_SKIP
     if (!any16(on))
         return 0.0f;
+#endif
     return on ? pow_fast(base, exponent) : 0.0f;
 }
 
@@ -117,8 +149,7 @@ FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 ldotv, f
     return 2.0f * ndotl * ndotv - ldotv;
 #else
     const float16 sum = ndotl + ndotv;
-    float16 len2 = 2.0f + 2.0f * ldotv;
-    len2 = len2 > 1e-20f ? len2 : 1e-20f;
+    const float16 len2 = 2.0f + 2.0f * ldotv;        /* 0 only for L = -V exactly: recip_fast keeps it finite */
     const float16 q = recip_fast(att_den * len2);
     *att = len2 * q;
     return sum > 0.0f ? sum * sum * (att_den * q) : 0.0f;
@@ -150,13 +181,13 @@ __kernel void shade_fast(__constant FastParams *prm,
     if (y >= prm->rows || x0 >= width)
         return;
     const int count = width - x0 < FAST_PACK ? width - x0 : FAST_PACK;
-    const int p0 = y * width + x0;
+    const int p0 = (prm->row0 + y) * width + x0;
     const float16 lane = (float16)(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f,
                                    8.0f, 9.0f, 10.0f, 11.0f, 12.0f, 13.0f, 14.0f, 15.0f);
     const int16 in_pack = lane < (float)count;
 
     float16 nx, ny, nz;
-    load_xyz(N, p0, count, &nx, &ny, &nz);
+    load_xyz(N, prm->stride_N, p0, count, &nx, &ny, &nz);
     const float16 nlen2 = nx * nx + ny * ny + nz * nz;
     const int16 surface = (nlen2 > 0.0f) & in_pack;
 
@@ -167,7 +198,7 @@ __kernel void shade_fast(__constant FastParams *prm,
         const float16 inv_n = rsqrt_fast(nlen2);
         nx *= inv_n; ny *= inv_n; nz *= inv_n;
         float16 px, py, pz;
-        load_xyz(P, p0, count, &px, &py, &pz);
+        load_xyz(P, prm->stride_P, p0, count, &px, &py, &pz);
         const float16 ex = prm->eye.x - px, ey = prm->eye.y - py, ez = prm->eye.z - pz;
         const float16 eye_d2 = ex * ex + ey * ey + ez * ez;
         const float16 inv_eye = rsqrt_fast(eye_d2);
@@ -218,10 +249,10 @@ __kernel void shade_fast(__constant FastParams *prm,
         }
 #endif
 #ifdef HAS_ALBEDO
-        load_xyz(albedo, p0, count, &kdr, &kdg, &kdb);
+        load_xyz(albedo, prm->stride_albedo, p0, count, &kdr, &kdg, &kdb);
 #endif
 #ifdef HAS_SPECULAR
-        load_xyz(spec_plane, p0, count, &ksr, &ksg, &ksb);
+        load_xyz(spec_plane, prm->stride_specular, p0, count, &ksr, &ksg, &ksb);
 #endif
 #ifdef SPECULAR_PHONG
         const float16 exponent = ns;
@@ -236,8 +267,7 @@ __kernel void shade_fast(__constant FastParams *prm,
             __constant FastLight *lt = &lights[l];
             float16 ndotl = nx * lt->direction.x + ny * lt->direction.y + nz * lt->direction.z;
             const int16 lit = surface & (ndotl > 0.0f);
-            if (!any16(lit))
-                continue;
+            SKIP_IF_NONE(lit);
             ndotl = lit ? ndotl : 0.0f;
 #if defined(VIEWER_INFINITE) && !defined(SPECULAR_PHONG)
             const float16 c = nx * lt->halfway.x + ny * lt->halfway.y + nz * lt->halfway.z;
@@ -267,8 +297,7 @@ __kernel void shade_fast(__constant FastParams *prm,
             const float16 d2 = lx * lx + ly * ly + lz * lz;
             const float16 ndl = nx * lx + ny * ly + nz * lz;          /* N.L times d */
             const int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
-            if (!any16(lit))
-                continue;
+            SKIP_IF_NONE(lit);
             const float16 inv_d = rsqrt_fast(d2);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
@@ -288,8 +317,7 @@ __kernel void shade_fast(__constant FastParams *prm,
             const float16 d2 = lx * lx + ly * ly + lz * lz;
             const float16 ndl = nx * lx + ny * ly + nz * lz;
             int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
-            if (!any16(lit))
-                continue;
+            SKIP_IF_NONE(lit);
             const float16 inv_d = rsqrt_fast(d2);
             const float16 cos_axis = -(lx * lt->direction.x + ly * lt->direction.y + lz * lt->direction.z) * inv_d;
             float16 s;
@@ -302,8 +330,7 @@ __kernel void shade_fast(__constant FastParams *prm,
                 s = t * t * (3.0f - 2.0f * t);
                 lit &= s > 0.0f;
             }
-            if (!any16(lit))
-                continue;
+            SKIP_IF_NONE(lit);
             if (lt->cone.z != 0.0f)
                 s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
             const float16 d = d2 * inv_d;
@@ -382,13 +409,13 @@ __kernel void cull_tiles(__constant FastParams *prm,
     int16 any_surface = 0;
     for (int y = ty * FAST_TILE; y < y1; ++y) {
         float16 nx, ny, nz, px, py, pz;
-        const int p0 = y * width + x0;
-        load_xyz(N, p0, count, &nx, &ny, &nz);
+        const int p0 = (prm->row0 + y) * width + x0;
+        load_xyz(N, prm->stride_N, p0, count, &nx, &ny, &nz);
         const int16 s = (nx * nx + ny * ny + nz * nz) > 0.0f;
         if (!any16(s))
             continue;
         any_surface |= s;
-        load_xyz(P, p0, count, &px, &py, &pz);
+        load_xyz(P, prm->stride_P, p0, count, &px, &py, &pz);
         lox = (s & (px < lox)) ? px : lox; hix = (s & (px > hix)) ? px : hix;
         loy = (s & (py < loy)) ? py : loy; hiy = (s & (py > hiy)) ? py : hiy;
         loz = (s & (pz < loz)) ? pz : loz; hiz = (s & (pz > hiz)) ? pz : hiz;

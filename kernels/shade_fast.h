@@ -43,7 +43,11 @@ typedef struct {
     int    list_stride;  /* entries per tile in the light lists (n_point + n_spot) */
     int    fog_mode;     /* FOG_* of phong_types.h */
     int    fog_planar;   /* 1: r is planar depth along `forward`; 0: radial |P - eye| */
-    int    pad0, pad1;
+    int    row0;         /* row of the buffers where this band starts (0 when the buffers hold the band only) */
+    int    stride_P, stride_N, stride_albedo, stride_specular;
+                         /* layout of each xyz source: 0 interleaved (rows x width x 3), else planar with this
+                            many floats from one plane to the next */
+    int    pad0;
 } FastParams;
 
 #endif

@@ -3,21 +3,30 @@ import numpy as np
 import pytest
 
 import phongcl
+from phongcl import fast
 from phongcl.gbuffer import finalize
 from testscenes import FOGS, LIGHTS, scene, synthetic_gbuffer
 
 
+@pytest.mark.parametrize("engine", ["simple", "fast"])
 @pytest.mark.parametrize("material", ["uniform", "albedo+matid"])
 @pytest.mark.parametrize("fog", sorted(FOGS))
 @pytest.mark.parametrize("kind", sorted(LIGHTS))
 @pytest.mark.parametrize("viewer", ["local", "infinite"])
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
-def test_kernel_matches_reference(device, close, specular, viewer, kind, fog, material):
+def test_kernel_matches_reference(device, close, specular, viewer, kind, fog, material, engine):
+    """Both engines: the readable kernel (shade.cl) and the fast path (shade_fast.cl)."""
     with_passes = material == "albedo+matid"
     sc = scene(LIGHTS[kind], specular=specular, viewer=viewer, fog=FOGS[fog])
     gb = synthetic_gbuffer(albedo=with_passes, matid=with_passes)
+    if engine == "fast":
+        why_not = fast.unsupported(sc, gb, runtime=device)
+        if kind == "warn":
+            assert why_not is not None
+            pytest.skip(f"the fast path falls back to the readable kernel for {why_not}")
+        assert why_not is None, why_not
     expected = phongcl.reference.shade(sc, gb)
-    actual = phongcl.shade(sc, gb, device=device)
+    actual = phongcl.shade(sc, gb, device=device, engine=engine)
     lit = expected[..., :3] - phongcl.reference.shade(scene([], specular=specular, fog=FOGS[fog]), gb)[..., :3]
     assert np.abs(lit).max() > 1e-3, "the lights must actually reach some pixels"
     close(actual, expected)

@@ -57,7 +57,8 @@ def cmd_shade(args) -> int:
     from .shading import ShadeStats, shade
 
     t0 = time.perf_counter()
-    scene = load_scene(args.scene).with_overrides(specular=args.specular, viewer=args.viewer, pow=args.pow)
+    scene = load_scene(args.scene).with_overrides(specular=args.specular, viewer=args.viewer, pow=args.pow,
+                                                  engine=getattr(args, "engine", None))
     inputs = [Path(args.scene)] + ([scene.resolve(scene.gbuffer.path)] if scene.gbuffer.path else [])
     _refuse_overwrite(Path(args.output), inputs)
     space = getattr(args, "space", None)
@@ -184,6 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--specular", choices=("phong", "blinn"), help="override [shading].specular")
     s.add_argument("--viewer", choices=("local", "infinite"), help="override [shading].viewer")
     s.add_argument("--pow", choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"), help="override [shading].pow")
+    s.add_argument("--engine", choices=("auto", "fast", "simple"),
+                   help="override [shading].engine: fast (tiled culling, phongcl.fast), simple (readable kernel)")
     s.add_argument("--size", type=parse_size, help="WxH for procedural G-buffers")
     s.add_argument("--device", help="device index or name (see 'phongcl devices'); default PHONGCL_DEVICE or PoCL CPU")
     s.add_argument("-v", "--verbose", action="store_true", help="report build, upload, kernel, download times")

@@ -36,7 +36,7 @@ SUPPORTED_KINDS = ("directional", "point", "spot")
 MAX_LIGHTS = 512          # 96 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has
 DEFAULT_BAND_PIXELS = 1 << 21   # ~2 M pixels per band: 1080p in one band, 8K in 16
 BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
-LOCAL_SIZE = (1, FAST_TILE)     # one work-group = one 16x16 tile (16 packs of 16 pixels)
+LOCAL_SIZE = None     # the driver's choice: on PoCL as fast as any shape tried, and (1, 16) was 1.5x slower
 SPEC_FLOOR = 2.0 ** -24         # specular terms below this are skipped (absolute error < 6e-8 * ks * I)
 
 _F4 = (np.float32, 4)
@@ -48,7 +48,9 @@ fast_params_dtype = np.dtype([("eye", _F4), ("view_dir", _F4), ("forward", _F4),
                               ("n_dir", np.int32), ("n_point", np.int32), ("n_spot", np.int32),
                               ("n_materials", np.int32), ("width", np.int32), ("rows", np.int32),
                               ("tiles_x", np.int32), ("list_stride", np.int32), ("fog_mode", np.int32),
-                              ("fog_planar", np.int32), ("pad0", np.int32), ("pad1", np.int32)], align=True)
+                              ("fog_planar", np.int32), ("row0", np.int32), ("stride_P", np.int32),
+                              ("stride_N", np.int32), ("stride_albedo", np.int32), ("stride_specular", np.int32),
+                              ("pad0", np.int32)], align=True)
 FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
 
 
@@ -58,8 +60,8 @@ def threshold_range(light, threshold: float) -> float:
     """Distance where att * max(colour * intensity) falls to `threshold` (UNBOUNDED if it never does).
 
     Solves a0 + a1 d + a2 d^2 = I_max / threshold for d >= 0."""
-    if threshold <= 0 or light.type == "directional":
-        return UNBOUNDED
+    if threshold <= 0 or light.type not in ("point", "spot", "warn"):
+        return UNBOUNDED                              # directional: no distance; goniometric: candela table
     a0, a1, a2 = light.attenuation
     k = max(light.color) * light.intensity / threshold
     if k <= a0:
@@ -180,50 +182,41 @@ def program(rt: Runtime, scene: Scene, gbuffer: GBuffer, culled: bool, defines: 
 
 # --- running ----------------------------------------------------------------------------------
 
-def _f32(a: np.ndarray | None) -> np.ndarray | None:
-    """The array itself when it already is C-contiguous float32/int32 (the usual case): no copy."""
+def _source(a: np.ndarray | None, dtype) -> tuple[np.ndarray | None, int]:
+    """(array to hand to the device, plane stride in elements) for an (H, W, 3) or (H, W) pass, with
+    no copy when it already is float32/int32 and either interleaved-contiguous (stride 0) or planar
+    in memory (np.moveaxis(a, -1, 0) contiguous, as procedural G-buffers are: stride H*W)."""
     if a is None:
-        return None
-    dtype = np.int32 if a.dtype.kind in "iu" else np.float32
-    return np.ascontiguousarray(a, dtype=dtype)
+        return None, 0
+    if a.dtype == dtype and a.flags.c_contiguous:
+        return a, 0
+    if a.ndim == 3 and a.dtype == dtype:
+        planes = np.moveaxis(a, -1, 0)
+        if planes.flags.c_contiguous:
+            return planes, a.shape[0] * a.shape[1]
+    return np.ascontiguousarray(a, dtype=dtype), 0
 
 
-class _Buffers:
-    """Device buffers for slices of host arrays: wrapping them where the device shares host memory."""
-
-    def __init__(self, rt: Runtime):
-        self.rt = rt
-        self.zero_copy = bool(rt.device.host_unified_memory)
-        self.dummy = rt.empty(16)
-
-    def input(self, a: np.ndarray | None) -> cl.Buffer:
-        if a is None:
-            return self.dummy
-        flags = cl.mem_flags.READ_ONLY | (cl.mem_flags.USE_HOST_PTR if self.zero_copy else cl.mem_flags.COPY_HOST_PTR)
-        return cl.Buffer(self.rt.context, flags, hostbuf=a)
-
-    def output(self, a: np.ndarray) -> cl.Buffer:
-        if self.zero_copy:
-            return cl.Buffer(self.rt.context, cl.mem_flags.WRITE_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=a)
-        return cl.Buffer(self.rt.context, cl.mem_flags.WRITE_ONLY, size=a.nbytes)
-
-    def fetch(self, buf: cl.Buffer, a: np.ndarray) -> None:
-        """Make the kernel's output visible in `a` (a map/unmap where the buffer wraps it)."""
-        if self.zero_copy:
-            mapped, _ = cl.enqueue_map_buffer(self.rt.queue, buf, cl.map_flags.READ, 0, a.shape, a.dtype)
-            mapped.base.release(self.rt.queue)
-        else:
-            cl.enqueue_copy(self.rt.queue, a, buf)
+def _band(a: np.ndarray, stride: int, r0: int, r1: int) -> np.ndarray:
+    """Rows r0..r1 of a source as a contiguous array (a copy only for planar sources)."""
+    if stride:
+        return np.ascontiguousarray(a[:, r0:r1])
+    return a[r0:r1]
 
 
 def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | None = None,
           band_pixels: int | None = None, local_size: tuple[int, int] | None = LOCAL_SIZE,
-          defines: dict | None = None) -> np.ndarray:
+          defines: dict | None = None, zero_copy: bool | None = None) -> np.ndarray:
     """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade.
 
     cull: None = `should_cull(scene)`; band_pixels: most pixels per band (rows are whole, a band is a
     multiple of 16 rows unless it is the last); local_size: work-group shape (None: the driver's);
-    defines: extra -D options (e.g. {"FAST_MATH": "FAST_MATH_PORTABLE"} to test the portable math)."""
+    defines: extra -D options (e.g. {"FAST_MATH": "FAST_MATH_PORTABLE"} to test the portable math);
+    zero_copy: None = where the device shares host memory; False forces band copies (tests).
+
+    Memory: on a device sharing host memory the buffers wrap the G-buffer's arrays and the output
+    array (nothing is copied) and only the tile lists of one band are extra; elsewhere each band is
+    copied in and out, so the device holds one band of inputs, outputs and lists."""
     import time
 
     culled = should_cull(scene) if cull is None else bool(cull)
@@ -234,6 +227,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     builds_before = rt.build_seconds
     prog = program(rt, scene, gbuffer, culled, defines)
     stats.build += rt.build_seconds - builds_before
+    shade_kernel = cl.Kernel(prog, "shade_fast")
+    cull_kernel = cl.Kernel(prog, "cull_tiles") if culled else None
 
     h, w = gbuffer.shape
     band_rows = max(FAST_TILE, (int(band_pixels or DEFAULT_BAND_PIXELS) // w) // FAST_TILE * FAST_TILE)
@@ -244,10 +239,14 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     params["list_stride"] = max(n_cull, 1)
 
     t0 = time.perf_counter()
-    planes = {"P": _f32(gbuffer.position), "N": _f32(gbuffer.normal), "albedo": _f32(gbuffer.albedo),
-              "specular": _f32(gbuffer.specular), "matid": _f32(gbuffer.matid)}
+    names = ("P", "N", "albedo", "specular")
+    sources = dict(zip(names, (_source(a, np.float32) for a in
+                               (gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.specular))))
+    matid, _ = _source(gbuffer.matid, np.int32)
     out = np.empty((h, w, 4), np.float32)
-    bufs = _Buffers(rt)
+    zero_copy = bool(rt.device.host_unified_memory) if zero_copy is None else bool(zero_copy)
+    mf = cl.mem_flags
+    dummy = rt.empty(16)
     lights_buf = rt.buffer(lights)
     mats_buf = rt.buffer(mats)
     if culled:
@@ -260,9 +259,18 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         soa_buf = rt.buffer(soa)
         max_tiles = -(-band_rows // FAST_TILE) * tiles_x
         counts_buf = rt.empty(max_tiles * 2 * 4)
-        lists_buf = rt.empty(max_tiles * params["list_stride"][0] * 2)
+        lists_buf = rt.empty(max_tiles * int(params["list_stride"][0]) * 2)
     else:
-        counts_buf = lists_buf = bufs.dummy
+        counts_buf = lists_buf = dummy
+    if zero_copy:
+        # The device reads the host arrays in place and writes into `out`: bands only pick rows.
+        wrap = lambda a: dummy if a is None else cl.Buffer(rt.context, mf.READ_ONLY | mf.USE_HOST_PTR, hostbuf=a)  # noqa: E731
+        whole = [wrap(sources[k][0]) for k in names] + [wrap(matid)]
+        out_buf = cl.Buffer(rt.context, mf.WRITE_ONLY | mf.USE_HOST_PTR, hostbuf=out)
+        for k in names:
+            params[f"stride_{k}"] = sources[k][1]
+    else:
+        out_buf = rt.empty(band_rows * w * 16)
     stats.upload += time.perf_counter() - t0
 
     kernel_s = cull_s = 0.0
@@ -271,28 +279,71 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         rows = r1 - r0
         t0 = time.perf_counter()
         params["rows"] = rows
+        if zero_copy:
+            params["row0"] = r0
+            ins = whole
+        else:
+            params["row0"] = 0
+            ins = []
+            for k in names:
+                a, stride = sources[k]
+                params[f"stride_{k}"] = rows * w if stride else 0
+                ins.append(dummy if a is None else rt.buffer(_band(a, stride, r0, r1)))
+            ins.append(dummy if matid is None else rt.buffer(matid[r0:r1]))
         params_buf = rt.buffer(params)
-        band = {k: (None if a is None else a[r0:r1]) for k, a in planes.items()}
-        ins = [bufs.input(band[k]) for k in ("P", "N", "albedo", "specular", "matid")]
-        out_band = out[r0:r1]
-        out_buf = bufs.output(out_band)
         stats.upload += time.perf_counter() - t0
 
         if culled:
             tiles_y = -(-rows // FAST_TILE)
-            ev = prog.cull_tiles(rt.queue, (tiles_x, tiles_y), None, params_buf, ins[0], ins[1], soa_buf,
-                                 np.int32(padded), counts_buf, lists_buf)
-            cull_s += event_seconds(ev)
+            cull_kernel.set_args(params_buf, ins[0], ins[1], soa_buf, np.int32(padded), counts_buf, lists_buf)
+            cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, cull_kernel, (tiles_x, tiles_y), None))
+        shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf)
         global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
-        ev = prog.shade_fast(rt.queue, global_size, local_size, params_buf, lights_buf, mats_buf, *ins,
-                             counts_buf, lists_buf, out_buf)
-        kernel_s += event_seconds(ev)
+        kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, local_size))
 
+        if not zero_copy:
+            t0 = time.perf_counter()
+            cl.enqueue_copy(rt.queue, out[r0:r1], out_buf)
+            rt.queue.finish()
+            stats.download += time.perf_counter() - t0
+    if zero_copy:
         t0 = time.perf_counter()
-        bufs.fetch(out_buf, out_band)
+        mapped, _ = cl.enqueue_map_buffer(rt.queue, out_buf, cl.map_flags.READ, 0, out.shape, out.dtype)
+        mapped.base.release(rt.queue)                  # the kernel wrote into `out`; the map makes it visible
         rt.queue.finish()
         stats.download += time.perf_counter() - t0
     stats.kernel += kernel_s + cull_s
     if culled:
         stats.extra["cull (in kernel)"] = stats.extra.get("cull (in kernel)", 0.0) + cull_s
     return out
+
+
+def shade_to_space(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, space: str | None = None,
+                   colour_options: dict | None = None, **options) -> np.ndarray:
+    """`shade`, then (space other than rgb) the colour conversion of phongcl.colour on the device,
+    reading the shaded image in place where the device shares host memory."""
+    out = shade(scene, gbuffer, rt, stats, **options)
+    if space is None or space == "rgb":
+        return out
+    import time
+
+    from .colour import Converter
+
+    builds_before = rt.build_seconds
+    converter = Converter("rgb", space, alpha=True, device=rt, **(colour_options or {}))
+    stats.build += rt.build_seconds - builds_before
+    h, w = gbuffer.shape
+    n = h * w
+    mf = cl.mem_flags
+    t0 = time.perf_counter()
+    in_buf = cl.Buffer(rt.context, mf.READ_ONLY | (mf.USE_HOST_PTR if rt.device.host_unified_memory else mf.COPY_HOST_PTR),
+                       hostbuf=out)
+    space_buf = rt.empty(n * converter.out_channels * 4)
+    stats.upload += time.perf_counter() - t0
+    stats.extra["colour"] = event_seconds(converter(in_buf, space_buf, n))
+    t0 = time.perf_counter()
+    converted = np.empty((h, w, converter.out_channels), np.float32)
+    cl.enqueue_copy(rt.queue, converted, space_buf)
+    rt.queue.finish()
+    stats.download += time.perf_counter() - t0
+    return converted

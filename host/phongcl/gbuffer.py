@@ -17,7 +17,7 @@ specular.R/G/B, matid, A. Half or float. Coverage and real-data rules: see final
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -357,11 +357,12 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
     cl.enqueue_copy(rt.queue, planes, planes_buf)
     cl.enqueue_copy(rt.queue, matid, matid_buf)
     rt.queue.finish()
-    position = np.moveaxis(planes[:3], 0, -1)
     normal = np.moveaxis(planes[3:], 0, -1)
-    alpha = (np.abs(normal).sum(-1) > 0).astype(np.float32)
-    return replace(finalize(position, normal, space="world", alpha=alpha, matid=matid, source=f"procedural:{name}"),
-                   materials=layout.materials)
+    # The ray caster already follows the background rule (misses: P = N = 0, everything finite),
+    # so finalize()'s clean-up passes over the arrays are skipped: they cost more than the kernel.
+    return GBuffer(position=np.moveaxis(planes[:3], 0, -1), normal=normal,
+                   alpha=(normal != 0).any(-1).astype(np.float32), space="world", matid=matid,
+                   materials=layout.materials, source=f"procedural:{name}")
 
 
 def load_gbuffer(scene, *, size: tuple[int, int] | None = None, device=None) -> GBuffer:

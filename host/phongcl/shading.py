@@ -17,7 +17,7 @@ import pyopencl as cl
 from . import structs
 from .gbuffer import GBuffer, GBufferError, load_gbuffer
 from .runtime import Runtime, event_seconds, get_runtime
-from .scene import Material, Scene
+from .scene import Material, Scene, SceneError
 
 POW_DEFINES = {"pow": "POW_POW", "powr": "POW_POWR", "native_powr": "POW_NATIVE", "exp2": "POW_EXP2",
                "schlick": "POW_SCHLICK", "squaring": "POW_SQUARING"}
@@ -176,15 +176,26 @@ def gbuffer_planes(gbuffer: GBuffer) -> np.ndarray:
 
 def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: ShadeStats | None = None,
           aovs: bool = False, size: tuple[int, int] | None = None, space: str | None = None,
-          colour_options: dict | None = None):
+          colour_options: dict | None = None, engine: str | None = None):
     """Shade a G-buffer on an OpenCL device. Returns (H, W, 4) float32 linear RGBA (alpha 1 on
     surfaces, 0 on background); with aovs=True also a dict of (H, W, 3) passes. With `space`
     (a phongcl.colour space, options in colour_options) the image is converted on the device as the
-    last stage: (H, W, channels of the space + alpha)."""
+    last stage: (H, W, channels of the space + alpha). `engine` overrides [shading] engine: the fast
+    path (phongcl.fast) where it supports the scene, else this readable kernel."""
     rt: Runtime = get_runtime(device)
     stats = stats if stats is not None else ShadeStats()
     if gbuffer is None:
         gbuffer = load_gbuffer(scene, size=size, device=rt)
+    from . import fast
+    scene = fast.threshold_ranges(scene)             # [shading] light_threshold -> finite ranges, every engine
+    engine = engine or scene.shading.engine
+    if engine != "simple":
+        why_not = fast.unsupported(scene, gbuffer, aovs=aovs, runtime=rt)
+        if why_not is None:
+            return fast.shade_to_space(scene, gbuffer, rt, stats, space=space, colour_options=colour_options)
+        if engine == "fast":
+            raise SceneError(f"{scene.source or 'scene'}: [shading] engine = 'fast' cannot shade {why_not}; "
+                             "use engine 'auto' or 'simple'")
     materials = scene_materials(scene, gbuffer)
     params, to_space = pack_params(scene, gbuffer, len(materials), [0, 0, 0, 0])
     lights, counts = pack_lights(scene, to_space, params["view_dir"][0, :3].astype(np.float64))

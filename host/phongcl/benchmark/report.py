@@ -594,12 +594,20 @@ def write_report(json_path: str | Path, out_dir: str | Path, *, compare_path: st
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     plots = []
+    try:
+        _plt()
+    except ImportError:              # matplotlib is a `bench` extra: the tables still get written
+        plots_wanted = ()
+    else:
+        plots_wanted = None
     for name, fn in (("time_vs_lights.png", lambda p: plot_time_vs_lights(run, p)),
                      ("rh_ratio.png", lambda p: plot_rh_ratio(run, p)),
                      ("throughput_vs_resolution.png", lambda p: plot_resolution(run, p)),
                      ("roofline.png", lambda p: plot_roofline(run, p)),
                      ("cos_ns.png", plot_cos_curves),
                      ("highlight_phong_vs_blinn.png", lambda p: plot_highlight(p, device=device))):
+        if plots_wanted is not None:
+            break
         tmp = out / (name + ".tmp.png")
         if fn(tmp):
             tmp.replace(out / name)

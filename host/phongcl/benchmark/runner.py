@@ -51,7 +51,12 @@ def run_bench(*, preset: str = "quick", rounds: int = 5, json_path: str | None =
               report_dir: str | None = "phongcl-bench-report", device=None, keyword: str | None = None,
               progress: bool = True, disable: bool = False, warm_cache: bool = False, verbose: bool = False) -> int:
     """Run a preset; returns pytest's exit status (0: every case ran and every check passed)."""
-    import pytest
+    try:
+        import pytest
+        import pytest_benchmark  # noqa: F401  (the suite's `benchmark` fixture)
+    except ImportError as exc:
+        raise BenchError(f"phongcl bench needs pytest and pytest-benchmark ({exc.name} is missing): "
+                         "pip install 'phongcl[bench]'") from None
 
     from . import report
 

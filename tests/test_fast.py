@@ -1,0 +1,253 @@
+"""The fast path (kernels/shade_fast.cl, phongcl.fast) against the float64 NumPy reference.
+
+Error bound of the fast path, stated once and used by every comparison below:
+    |fast - reference| <= 1e-4 where |reference| <= 1, and <= 1e-4 * |reference| above 1
+(the same bound the readable kernel is held to). It comes from fast_math.h's approximations:
+1/sqrt and 1/x to ~1.3e-7 (float rounding), log2 to 1.1e-5 relative, which bounds the specular
+term's absolute error by 1.1e-5/e per unit of ks * I_l * att whatever the shininess (see
+fast_math.h), exp2 to 2.4e-7; specular terms below 2^-24 are skipped.
+Culling and bands must not change the image at all: they are compared bit for bit.
+"""
+from dataclasses import replace
+
+import numpy as np
+import pyopencl as cl
+import pytest
+
+import testscenes as ts
+from conftest import assert_close
+from phongcl import fast, reference
+from phongcl.benchmark.workload import light_dicts
+from phongcl.gbuffer import finalize, procedural
+from phongcl.runtime import load_source
+from phongcl.scene import SceneError, parse_scene
+from phongcl.shading import ShadeStats
+from phongcl.shading import shade as shade_any
+
+ATOL = RTOL = 1e-4
+LIGHTS = ts.LIGHTS["directional"] + ts.LIGHTS["point"] + ts.LIGHTS["spot"]
+
+
+def run_fast(scene, gbuffer, device, **options):
+    return fast.shade(scene, gbuffer, device, ShadeStats(), **options)
+
+
+def check(scene, gbuffer, device, **options):
+    got = run_fast(scene, gbuffer, device, **options)
+    assert np.isfinite(got).all()
+    assert_close(got, reference.shade(scene, gbuffer), atol=ATOL, rtol_above_one=RTOL)
+    return got
+
+
+# --- structs and math ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("struct_name", sorted(fast.FAST_STRUCTS))
+def test_struct_matches_header(device, struct_name):
+    """Each 4-byte slot of each field read back through the C struct, and sizeof."""
+    dtype = fast.FAST_STRUCTS[struct_name]
+    rec = np.zeros(1, dtype)
+    reads, flat = [], []
+    for name in dtype.names:
+        sub, _ = dtype.fields[name]
+        count = int(np.prod(sub.shape)) if sub.shape else 1
+        values = np.arange(len(flat) + 1, len(flat) + 1 + count)
+        rec[name] = values.reshape(sub.shape) if sub.shape else values[0]
+        flat += list(values)
+        reads += [f"(float)s->{name}.s{k}" for k in range(4)] if sub.shape == (4,) else [f"(float)s->{name}"]
+    body = "\n".join(f"    out[{k}] = {expr};" for k, expr in enumerate(reads))
+    source = (load_source("shade_fast.h") +
+              f"\n__kernel void probe(__global const {struct_name} *s, __global float *out, __global uint *size)\n"
+              f"{{\n{body}\n    size[0] = (uint)sizeof({struct_name});\n}}\n")
+    prog = cl.Program(device.context, source).build()
+    out = np.zeros(len(reads), np.float32)
+    size = np.zeros(1, np.uint32)
+    mf = cl.mem_flags
+    s_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=rec)
+    o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
+    z_buf = cl.Buffer(device.context, mf.WRITE_ONLY, 4)
+    prog.probe(device.queue, (1,), None, s_buf, o_buf, z_buf)
+    cl.enqueue_copy(device.queue, out, o_buf)
+    cl.enqueue_copy(device.queue, size, z_buf)
+    device.queue.finish()
+    assert size[0] == dtype.itemsize
+    np.testing.assert_array_equal(out, np.array(flat, np.float32))
+
+
+MATH_PROBE = """
+__kernel void probe(__global const float *x, __global const float *n, __global float *out)
+{
+    const int i = get_global_id(0);
+    const float16 v = LOAD(x, i), e = LOAD(n, i);
+    STORE(out, 0, i, rsqrt_fast(v));
+    STORE(out, 1, i, recip_fast(v));
+    STORE(out, 2, i, log2_fast(v));
+    STORE(out, 3, i, exp2_fast(-v));
+    STORE(out, 4, i, (v <= 1.0f) ? pow_fast(v, e) : 0.0f);
+}
+"""
+
+
+@pytest.mark.parametrize("math", [None, "FAST_MATH_PORTABLE"], ids=["default", "portable"])
+def test_math_error_bounds(device, math):
+    """The bounds fast_math.h states, over float values spread log-uniformly (1e-30 .. 1e30) and
+    densely around 1 (where log2 and pow matter most); pow over exponents 0.5 .. 256."""
+    rng = np.random.default_rng(3)
+    x = np.concatenate([np.geomspace(1e-30, 1e30, 1 << 14), rng.uniform(0.5, 2.0, 1 << 14),
+                        rng.uniform(1e-3, 125.0, 1 << 14)]).astype(np.float32)
+    n = np.exp2(rng.uniform(-1, 8, x.size)).astype(np.float32)
+    loads = ("#define LOAD(p, i) ((float16)(" + ", ".join(f"(p)[16 * (i) + {k}]" for k in range(16)) + "))\n"
+             "#define STORE(p, f, i, v) do { float16 t_ = (v); " +
+             " ".join(f"(p)[(f) * get_global_size(0) * 16 + 16 * (i) + {k}] = t_.s{k:x};" for k in range(16)) +
+             " } while (0)\n")
+    defines = f"#define FAST_MATH {math}\n" if math else ""
+    src = defines + load_source("fast_math.h") + loads + MATH_PROBE
+    prog = cl.Program(device.context, src).build(options=["-cl-denorms-are-zero"])
+    mf = cl.mem_flags
+    out = np.empty((5, x.size), np.float32)
+    bufs = [cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=a) for a in (x, n)]
+    o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
+    prog.probe(device.queue, (x.size // 16,), None, *bufs, o_buf)
+    cl.enqueue_copy(device.queue, out, o_buf)
+    device.queue.finish()
+    x64, n64 = x.astype(np.float64), n.astype(np.float64)
+    assert np.max(np.abs(out[0] * np.sqrt(x64) - 1)) <= 5e-7
+    assert np.max(np.abs(out[1] * x64 - 1)) <= 5e-7
+    log2 = np.log2(x64)
+    assert np.max(np.abs(out[2] - log2) / np.maximum(np.abs(log2), 1.0)) <= 1.2e-5
+    normal = x64 < 125.0                                 # 2^-x stays a normal float
+    assert np.max(np.abs(out[3][normal] * np.exp2(x64[normal]) - 1)) <= 3e-7
+    assert np.all(out[3][x64 > 127.0] <= 2.0 ** -126)     # flushed (0, or below the normal range)
+    unit = x64 <= 1.0
+    assert np.max(np.abs(out[4][unit] - x64[unit] ** n64[unit])) <= 5e-6
+
+
+# --- shading against the reference --------------------------------------------------------------
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+@pytest.mark.parametrize("viewer", ["local", "infinite"])
+def test_spheres_match_reference(device, specular, viewer):
+    """Procedural spheres (whole packs share a material), every supported light kind."""
+    scene = ts.scene(LIGHTS, specular=specular, viewer=viewer, materials=[{}])
+    gb = procedural("spheres", 61, 37, scene.camera, device=device)
+    check(replace(scene, materials=None), gb, device, cull=False)
+
+
+@pytest.mark.parametrize("fog", sorted(ts.FOGS))
+def test_synthetic_mixed_materials_and_fog(device, fog):
+    """Random points and normals, a material id per pixel (mixed packs), background pixels, fog."""
+    scene = ts.scene(LIGHTS, fog=ts.FOGS[fog])
+    check(scene, ts.synthetic_gbuffer(37, 23, matid=True), device)
+
+
+def test_albedo_and_specular_passes(device):
+    gb = ts.synthetic_gbuffer(33, 17, albedo=True, seed=5)
+    rng = np.random.default_rng(8)
+    gb = replace(gb, specular=np.where(gb.hit[..., None], rng.uniform(0, 1, gb.position.shape), 0).astype(np.float32))
+    check(ts.scene(LIGHTS, specular="phong"), gb, device)
+
+
+@pytest.mark.parametrize("size", [(1, 1), (3, 2), (17, 1), (16, 16), (1, 19)])
+def test_tiny_images(device, size):
+    w, h = size
+    check(ts.scene(LIGHTS), ts.synthetic_gbuffer(w, h, seed=w * 31 + h, background_fraction=0.3), device, cull=True)
+
+
+def test_all_background(device):
+    gb = ts.synthetic_gbuffer(20, 5, background_fraction=1.0)
+    scene = ts.scene(LIGHTS, background=[0.25, 0.5, 0.75])
+    got = check(scene, gb, device)
+    np.testing.assert_array_equal(got, np.broadcast_to([0.25, 0.5, 0.75, 0.0], got.shape).astype(np.float32))
+
+
+def test_portable_math_matches_reference(device):
+    """The implementation-independent code path (what a GPU or non-x86 CPU runs)."""
+    check(ts.scene(LIGHTS), ts.synthetic_gbuffer(29, 11, matid=True), device,
+          defines={"FAST_MATH": "FAST_MATH_PORTABLE"})
+
+
+# --- culling, bands, layouts: the same image ----------------------------------------------------
+
+def ranged_scene(count, width, height, specular="blinn"):
+    data = {"camera": {"position": [0.0, 0.0, 0.0], "look_at": [0.0, -0.15, -1.0], "fov_y": 60.0},
+            "gbuffer": {"procedural": "spheres", "width": width, "height": height},
+            "shading": {"specular": specular, "ambient": [0.05, 0.05, 0.05]},
+            "lights": light_dicts("point", count // 2, ranged=True) + light_dicts("spot", count - count // 2,
+                                                                               ranged=True)}
+    return parse_scene(data)
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_256_ranged_lights_culled_equals_brute_force(device, specular):
+    scene = ranged_scene(256, 70, 40, specular)
+    gb = procedural("spheres", 70, 40, scene.camera, device=device)
+    culled = check(scene, gb, device, cull=True)
+    brute = run_fast(scene, gb, device, cull=False)
+    np.testing.assert_array_equal(culled, brute)          # a culled light contributes exactly nothing
+    assert fast.should_cull(scene)
+
+
+def test_bands_and_copies_do_not_change_the_image(device):
+    scene = ranged_scene(40, 45, 70)
+    gb = procedural("spheres", 45, 70, scene.camera, device=device)
+    whole = run_fast(scene, gb, device)
+    for band_pixels, zero_copy in ((16 * 45, None), (32 * 45, False), (1 << 20, False)):
+        np.testing.assert_array_equal(run_fast(scene, gb, device, band_pixels=band_pixels, zero_copy=zero_copy), whole)
+
+
+def test_planar_and_interleaved_layouts_agree(device):
+    scene = ts.scene(LIGHTS)
+    gb = procedural("spheres", 40, 24, scene.camera, device=device)
+    planar_view = finalize(np.moveaxis(np.ascontiguousarray(np.moveaxis(gb.position, -1, 0)), 0, -1),
+                           np.moveaxis(np.ascontiguousarray(np.moveaxis(gb.normal, -1, 0)), 0, -1),
+                           space="world", alpha=gb.alpha, matid=gb.matid)
+    interleaved = replace(gb, position=np.ascontiguousarray(gb.position), normal=np.ascontiguousarray(gb.normal))
+    assert fast._source(interleaved.position, np.float32)[1] == 0
+    scene = replace(scene, materials=gb.materials)
+    a = run_fast(scene, interleaved, device)
+    b = run_fast(scene, replace(planar_view, materials=gb.materials), device)
+    np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)   # same values; the compiler may fuse differently
+
+
+# --- scene rules and the engine choice ----------------------------------------------------------
+
+def test_threshold_range_closed_form():
+    light = parse_scene({"lights": [{"type": "point", "intensity": 3.0, "color": [1.0, 0.5, 0.2],
+                                     "attenuation": [1.0, 0.5, 0.25]}], "gbuffer": {"procedural": "plane"}}).lights[0]
+    d = fast.threshold_range(light, 0.01)
+    assert 3.0 / (1.0 + 0.5 * d + 0.25 * d * d) == pytest.approx(0.01, rel=1e-9)
+    assert fast.threshold_range(light, 0.0) == fast.UNBOUNDED
+
+
+def test_light_threshold_shades_like_reference_of_thresholded_scene(device):
+    scene = ts.scene(LIGHTS, light_threshold=0.05)
+    cut = fast.threshold_ranges(scene)
+    assert any(l.range < fast.UNBOUNDED for l in cut.lights if l.type == "point")
+    gb = ts.synthetic_gbuffer(31, 13)
+    got = shade_any(scene, gb, device=device)
+    assert_close(got, reference.shade(cut, gb), atol=ATOL, rtol_above_one=RTOL)
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+@pytest.mark.parametrize("viewer", ["local", "infinite"])
+def test_both_engines_match_reference(device, specular, viewer):
+    """The readable kernel stays tested now that 'auto' picks the fast one for such scenes."""
+    scene = ts.scene(LIGHTS, specular=specular, viewer=viewer, fog=ts.FOGS["exp"])
+    gb = ts.synthetic_gbuffer(23, 9, matid=True, seed=11)
+    expected = reference.shade(scene, gb)
+    for engine in ("simple", "fast"):
+        assert_close(shade_any(scene, gb, device=device, engine=engine), expected, atol=ATOL, rtol_above_one=RTOL)
+
+
+def test_engine_choice(device):
+    gb = ts.synthetic_gbuffer(18, 7)
+    supported = ts.scene(LIGHTS)
+    assert fast.unsupported(supported, gb) is None
+    assert "AOV" in fast.unsupported(supported, gb, aovs=True)
+    warn = ts.scene(ts.LIGHTS["warn"] + LIGHTS)
+    assert "warn" in fast.unsupported(warn, gb)
+    for engine in ("auto", "fast", "simple"):
+        assert_close(shade_any(supported, gb, device=device, engine=engine), reference.shade(supported, gb),
+                     atol=ATOL, rtol_above_one=RTOL)
+    assert_close(shade_any(warn, gb, device=device), reference.shade(warn, gb), atol=ATOL, rtol_above_one=RTOL)
+    with pytest.raises(SceneError, match="engine = 'fast'"):
+        shade_any(warn, gb, device=device, engine="fast")
