@@ -147,7 +147,7 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(json_path.read_text())
     kinds = {b["extra_info"].get("kind") for b in data["benchmarks"]}
-    assert {"shading", "peer", "limit", "pow"} <= kinds
+    assert {"shading", "rh_pair", "peer", "limit", "pow"} <= kinds
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "Is H (Blinn) cheaper than R (Phong)?" in summary
     for png in ("time_vs_lights.png", "rh_ratio.png", "roofline.png", "cos_ns.png", "highlight_phong_vs_blinn.png"):
@@ -168,3 +168,14 @@ def test_bench_command_missing_compare_file(tmp_path):
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert done.returncode == 2
     assert "nope.json" in done.stderr and "--compare" in done.stderr
+
+
+def test_lobe_fractions_blinn_base_is_positive_on_the_lit_side():
+    """N.H > 0 wherever N.L > 0 and N.V > 0 (H lies between L and V); V.R > 0 fails on part of the
+    lit side, which is where the kernels skip x^ns for Phong."""
+    from phongcl.benchmark.workload import lobe_fractions
+
+    f = lobe_fractions(Case(kind="directional", viewer="infinite", lights=4, width=W, height=H), step=1)
+    assert f["lit"] > 0
+    assert f["blinn_positive"] > 0.99
+    assert f["phong_positive"] < f["blinn_positive"]

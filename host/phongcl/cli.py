@@ -248,7 +248,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmark the shading and colour kernels against peers and device limits")
     b.add_argument("--full", action="store_true", help="the whole matrix (hours on a 2-core CPU); same as --preset full")
     b.add_argument("--preset", default="quick", choices=("tiny", "quick", "results", "full"),
-                   help="which cases: quick (default, < 3 min on 2 cores), results (bench/RESULTS.md, ~15 min), "
+                   help="which cases: quick (default, < 3 min on 2 cores), results (bench/RESULTS.md, ~10 min), "
                         "full, tiny (seconds, for tests)")
     b.add_argument("--rounds", type=int, default=5, help="timed rounds per case after one warm-up (default 5)")
     b.add_argument("--json", metavar="FILE", help="keep pytest-benchmark's JSON of the run in FILE")

@@ -3,15 +3,19 @@ specular {phong, blinn} x viewer {local, infinite} x light kind {directional, po
 x lights {1, 4, 16, 64, 256} x resolution {512x512, 1920x1080, 3840x2160} x shininess
 {8, 32, 128, 256} x pow {pow, powr, native_powr, exp2, squaring, schlick}: 5760 cases, days on a
 2-core CPU. The presets cover it with sweeps that each vary a few axes around a fixed centre
-(1920x1080 or 512x512, 16 point lights, local viewer, exp2, the G-buffer's mixed shininess):
+(1920x1080 or 512x512, 16 point lights, local viewer, exp2, the G-buffer's mixed shininess,
+[shading] engine "auto": phongcl.fast where it supports the case, else the readable kernel):
+R/H pairs (both models in alternating rounds) answer "is H cheaper?" for both engines.
 
     tiny     a few cases at 48x32, for the test suite (seconds)
     quick    `phongcl bench`: every model x viewer x kind at 512x512 with 1, 16, 64 lights, the
              pow and shininess sweeps at 512x512, 1080p, the peers (< 3 minutes on 2 cores)
-    results  what bench/RESULTS.md records (~15 minutes on 2 cores): the model x viewer x kind x
-             lights {1, 4, 16, 64, 256} sweep at 512x512, every model x viewer x kind at 1080p with
+    results  what bench/RESULTS.md records (~10 minutes on 2 cores): the model x viewer x kind x
+             lights {1, 4, 16, 64, 256} sweep at 512x512 (default engine, and the readable "simple"
+             kernel), every model x viewer x kind at 1080p with
              16 lights, resolutions up to 4K, pow x shininess at 1080p, ranged lights, peers at 1080p
-    full     `phongcl bench --full`: model x viewer x kind x lights x resolution (240 cases), then
+    full     `phongcl bench --full`: model x viewer x kind x lights x resolution, for the default
+             engine and the simple kernel (420 cases), then
              model x pow x shininess at 1080p, ranged lights 16..256 at 1080p, peers at 1080p
 """
 from __future__ import annotations
@@ -27,6 +31,7 @@ RESOLUTIONS = ((512, 512), (1920, 1080), (3840, 2160))
 SHININESS = (8.0, 32.0, 128.0, 256.0)
 POW_IMPLS = ("pow", "powr", "native_powr", "exp2", "squaring", "schlick")
 PRESETS = ("tiny", "quick", "results", "full")
+ENGINES = ("simple", "auto")
 PEER_NAMES = ("numpy", "numba", "drjit")
 
 
@@ -44,9 +49,11 @@ def _models_viewers_kinds(lights, sizes, **fixed):
             for (w, h), n, k, v, s in product(sizes, lights, LIGHT_KINDS, VIEWERS, SPECULARS)]
 
 
-def _pow_shininess(size, pows, shininess):
+def _pow_shininess(size, pows, shininess, engine="simple"):
+    """Point lights, 16 of them: the pow sweep runs on the readable kernel (engine "simple"), the only
+    one with every pow implementation, so the implementations compare on the same kernel."""
     w, h = size
-    return [Case(specular=s, kind="point", lights=16, width=w, height=h, shininess=ns, pow=p)
+    return [Case(specular=s, kind="point", lights=16, width=w, height=h, shininess=ns, pow=p, engine=engine)
             for p, ns, s in product(pows, shininess, SPECULARS)]
 
 
@@ -62,18 +69,45 @@ def shading_cases(preset: str) -> list[Case]:
                        + _pow_shininess((512, 512), ("exp2",), SHININESS))
     if preset == "results":
         return _unique(_models_viewers_kinds(LIGHT_COUNTS, [(512, 512)])
+                       + [c for c in _models_viewers_kinds(LIGHT_COUNTS, [(512, 512)], engine="simple")
+                          if c.kind != "warn"]
                        + _models_viewers_kinds((16,), [(1920, 1080)])
                        + [Case(specular=s, width=w, height=h) for (w, h), s in product(RESOLUTIONS, SPECULARS)]
                        + _pow_shininess((1920, 1080), POW_IMPLS, (32.0,))
                        + _pow_shininess((1920, 1080), ("exp2", "squaring"), SHININESS)
-                       + [Case(specular=s, lights=n, width=1920, height=1080, ranged=True)
-                          for n, s in product((16, 256), SPECULARS)])
+                       + _pow_shininess((1920, 1080), ("exp2",), SHININESS, engine="auto")
+                       + [Case(specular=s, lights=n, width=1920, height=1080, ranged=r)
+                          for n, s, r in product((16, 256), SPECULARS, (True, False))])
     if preset == "full":
         return _unique(_models_viewers_kinds(LIGHT_COUNTS, RESOLUTIONS)
+                       + [c for c in _models_viewers_kinds(LIGHT_COUNTS, RESOLUTIONS, engine="simple")
+                          if c.kind != "warn"]
                        + _pow_shininess((1920, 1080), POW_IMPLS, SHININESS)
+                       + _pow_shininess((1920, 1080), ("exp2",), SHININESS, engine="auto")
                        + [Case(specular=s, lights=n, width=1920, height=1080, ranged=True)
                           for n, s in product((16, 64, 256), SPECULARS)])
     raise ValueError(f"unknown preset {preset!r}: expected one of {', '.join(PRESETS)}")
+
+
+def pair_cases(preset: str) -> list[Case]:
+    """Cases run as R/H pairs in alternating rounds (measure.paired_case): the answer table, for
+    the readable kernel (engine "simple") and for what users get by default (engine "auto": the
+    fast path where it supports the lights, which Warn lights are not)."""
+    if preset == "tiny":
+        sizes, lights = [(48, 32)], (4,)
+    elif preset == "quick":
+        sizes, lights = [(512, 512)], (16,)
+    elif preset == "results":
+        return _pairs([(1920, 1080)], (16,)) + _pairs([(512, 512)], (64,))
+    else:
+        sizes, lights = [(1920, 1080)], (16, 256)
+    return _pairs(sizes, lights)
+
+
+def _pairs(sizes, lights) -> list[Case]:
+    return [Case(specular="blinn", viewer=v, kind=k, lights=n, width=w, height=h, engine=e)
+            for (w, h), n, e, k, v in product(sizes, lights, ENGINES, LIGHT_KINDS, VIEWERS)
+            if not (e == "auto" and k == "warn")]          # auto runs the simple kernel for Warn lights
 
 
 def peer_cases(preset: str) -> list[tuple[str, Case]]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -29,6 +30,17 @@ def _median(values) -> float:
     return float(statistics.median(values)) if values else float("nan")
 
 
+def engine_used(scene, gbuffer, rt) -> str:
+    """Which kernel shading.shade runs for a scene: "fast" (kernels/shade_fast.cl) or "simple"."""
+    if scene.shading.engine == "simple":
+        return "simple"
+    try:
+        from .. import fast
+    except ImportError:          # a phongcl without the fast path
+        return "simple"
+    return "fast" if fast.unsupported(scene, gbuffer, runtime=rt) is None else "simple"
+
+
 def opencl_case(benchmark, case: Case, rounds: int, *, device=None, check: bool = False) -> dict:
     """Benchmark phongcl.shade on a case; returns the extra_info it recorded."""
     rt = get_runtime(device)
@@ -43,7 +55,7 @@ def opencl_case(benchmark, case: Case, rounds: int, *, device=None, check: bool 
     first_call = time.perf_counter() - t0
     new_builds = rt.builds[n_before:]
     if new_builds:
-        _BUILDS[variant] = (sum(b.seconds for b in new_builds), [" ".join(b.options) for b in new_builds])
+        _BUILDS[variant] = (sum(b.seconds for b in new_builds), [f"{b.source}: {' '.join(b.options)}" for b in new_builds])
     build_seconds, build_options = _BUILDS.get(variant, (float("nan"), []))
 
     rounds_stats: list[ShadeStats] = []
@@ -63,7 +75,7 @@ def opencl_case(benchmark, case: Case, rounds: int, *, device=None, check: bool 
     k_med = _median(kernel)
     info = {
         "kind": "shading", "impl": "opencl", "case": case.as_dict(), "case_id": case.id,
-        "device": rt.info.label, "rounds": len(kernel),
+        "device": rt.info.label, "rounds": len(kernel), "engine_used": engine_used(scene, gbuffer, rt),
         "kernel_s": kernel, "kernel_median_s": k_med,
         "e2e_s": walls, "e2e_median_s": _median(walls),
         "upload_median_s": _median([s.upload for s in rounds_stats]),
@@ -79,6 +91,40 @@ def opencl_case(benchmark, case: Case, rounds: int, *, device=None, check: bool 
         absolute, relative = max_error(got, reference.shade(scene, sub))
         info["max_error"] = absolute
         info["max_error_relative"] = relative
+    benchmark.extra_info.update(info)
+    return info
+
+
+def paired_case(benchmark, case: Case, rounds: int, *, device=None) -> dict:
+    """R and H on the same case in alternating rounds (R H, H R, R H, ...), so that a change in the
+    machine's background load hits both alike: the answer to "is H cheaper than R?" comes from
+    these per-round ratios. pytest-benchmark times each pair of calls end to end."""
+    rt = get_runtime(device)
+    gbuffer = make_gbuffer(case.width, case.height, device=rt)
+    scenes = {spec: make_scene(replace(case, specular=spec), gbuffer) for spec in ("phong", "blinn")}
+    for scene in scenes.values():
+        shade(scene, gbuffer, device=rt)                     # builds; not a round
+    kernel = {"phong": [], "blinn": []}
+    order = [("phong", "blinn"), ("blinn", "phong")]
+
+    def one_round():
+        for spec in order[len(kernel["phong"]) % 2]:
+            st = ShadeStats()
+            shade(scenes[spec], gbuffer, device=rt, stats=st)
+            kernel[spec].append(st.kernel)
+
+    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    per_round = [r / h for r, h in zip(kernel["phong"], kernel["blinn"])]
+    quartiles = np.percentile(per_round, [25, 75]) if per_round else [float("nan")] * 2
+    info = {
+        "kind": "rh_pair", "impl": "opencl", "case": replace(case, specular="blinn").as_dict(),
+        "case_id": replace(case, specular="blinn").id, "rounds": len(per_round),
+        "engine_used": engine_used(scenes["blinn"], gbuffer, rt),
+        "kernel_phong_s": kernel["phong"], "kernel_blinn_s": kernel["blinn"],
+        "kernel_phong_median_s": _median(kernel["phong"]), "kernel_blinn_median_s": _median(kernel["blinn"]),
+        "ratio_rounds": per_round, "ratio_median": _median(per_round),
+        "ratio_q1": float(quartiles[0]), "ratio_q3": float(quartiles[1]),
+    }
     benchmark.extra_info.update(info)
     return info
 

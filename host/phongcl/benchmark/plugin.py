@@ -34,6 +34,9 @@ def pytest_generate_tests(metafunc):
     if "case" in metafunc.fixturenames:
         cases = matrix.shading_cases(preset)
         metafunc.parametrize("case", cases, ids=[c.id for c in cases])
+    if "pair_case" in metafunc.fixturenames:
+        pairs = matrix.pair_cases(preset)
+        metafunc.parametrize("pair_case", pairs, ids=[c.id.replace("blinn-", "RH-", 1) for c in pairs])
     if "peer_case" in metafunc.fixturenames:
         pairs = matrix.peer_cases(preset)
         metafunc.parametrize("peer_case", pairs, ids=[f"{p}-{c.id}" for p, c in pairs])
@@ -88,17 +91,29 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+_START: dict = {}
+
+
+def _now() -> str:
+    return datetime.datetime.now().astimezone().isoformat(timespec="seconds")
+
+
+def pytest_sessionstart(session):
+    _START.update(date=_now(), load_average=os.getloadavg() if hasattr(os, "getloadavg") else None)
+
+
 def pytest_benchmark_update_machine_info(config, machine_info):
     from ..runtime import get_runtime
 
     rt = get_runtime(config.getoption("--phongcl-device"))
     dev = rt.device
     machine_info["phongcl"] = {
-        "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+        "date": _START.get("date", _now()), "finished": _now(),
         "preset": config.getoption("--phongcl-preset"),
         "rounds": config.getoption("--phongcl-rounds"),
         "cpu": cpu_model(), "cores": os.cpu_count(),
-        "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
+        "load_average": _START.get("load_average"),
+        "load_average_end": os.getloadavg() if hasattr(os, "getloadavg") else None,
         "device": rt.info.label, "device_version": dev.version.strip(), "platform_version": dev.platform.version.strip(),
         "driver_version": dev.driver_version.strip(), "compute_units": dev.max_compute_units,
         "versions": versions(),

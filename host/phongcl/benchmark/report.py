@@ -10,6 +10,7 @@ import json
 import math
 import statistics
 from collections import defaultdict
+from itertools import product
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -108,31 +109,81 @@ def verdict(ratios: list[float]) -> str:
     return f"no measurable difference (R/H = {mid:.2f}, within {SAME:.0%})"
 
 
-def answers(run: Run) -> list[tuple[str, str, str, list]]:
-    """(kind, viewer, verdict, [(lights, size, ratio)]) from the main sweep (default pow, mixed ns,
-    unbounded ranges), over cases with at least 4 lights (1-light cases are launch-overhead bound)."""
+ENGINE_ORDER = ("fast", "simple")
+
+
+def engine_of(rec) -> str:
+    """The kernel a record ran: "fast" (phongcl.fast) or "simple" (the readable shade.cl)."""
+    return rec.get("engine_used") or "simple"
+
+
+def answers(run: Run) -> list[tuple[str, str, str, str, list]]:
+    """(engine, kind, viewer, verdict, [(lights, size, R/H, q1, q3)]).
+
+    From the R/H pairs (Phong and Blinn in alternating rounds, the per-round ratio's median and
+    quartiles) where the run has them; otherwise from the separate cases of the main sweep (default
+    pow, mixed ns, unbounded ranges) over those with at least 4 lights (1-light cases are
+    launch-overhead bound), with no quartiles."""
     by = defaultdict(list)
-    for case, r, h in rh_pairs(run):
-        if case.pow == "exp2" and case.shininess is None and not case.ranged:
-            by[(case.kind, case.viewer)].append((case.lights, f"{case.width}x{case.height}", ratio(r, h)))
+    paired = run.of("rh_pair")
+    if paired:
+        for rec in paired:
+            case = _case(rec)
+            by[(engine_of(rec), case.kind, case.viewer)].append(
+                (case.lights, f"{case.width}x{case.height}", rec["ratio_median"], rec["ratio_q1"], rec["ratio_q3"]))
+    else:
+        for case, r, h in rh_pairs(run):
+            if case.pow == "exp2" and case.shininess is None and not case.ranged:
+                by[(engine_of(h), case.kind, case.viewer)].append(
+                    (case.lights, f"{case.width}x{case.height}", ratio(r, h), None, None))
     out = []
-    for kind in LIGHT_KINDS:
-        for viewer in ("local", "infinite"):
-            rows = sorted(by.get((kind, viewer), []))
-            main = [x for n, _, x in rows if n >= 4] or [x for _, _, x in rows]
-            out.append((kind, viewer, verdict(main), rows))
+    for engine in ENGINE_ORDER:
+        for kind in LIGHT_KINDS:
+            for viewer in ("local", "infinite"):
+                rows = sorted(by.get((engine, kind, viewer), []), key=lambda row: (row[0], row[1]))
+                if not rows:
+                    continue
+                main = [row[2] for row in rows if paired or row[0] >= 4] or [row[2] for row in rows]
+                out.append((engine, kind, viewer, verdict(main), rows))
     return out
 
 
+def _ratio_text(row) -> str:
+    n, size, x, q1, q3 = row
+    spread = f" [{q1:.2f}-{q3:.2f}]" if q1 is not None else ""
+    return f"{n} @ {size}: {x:.2f}{spread}"
+
+
+def pairs_md(run: Run) -> str:
+    rows = []
+    for rec in sorted(run.of("rh_pair"), key=lambda r: (engine_of(r), r["case"]["width"] * r["case"]["height"],
+                                                         r["case"]["lights"], LIGHT_KINDS.index(r["case"]["kind"]),
+                                                         r["case"]["viewer"])):
+        c = _case(rec)
+        fr = flops_mod.flops_per_pixel_light("phong", c.viewer, c.kind, c.pow, c.shininess)
+        fh = flops_mod.flops_per_pixel_light("blinn", c.viewer, c.kind, c.pow, c.shininess)
+        rows.append((engine_of(rec), c.kind, c.viewer, c.lights, f"{c.width}x{c.height}",
+                     _fmt_ms(rec["kernel_phong_median_s"]),
+                     _fmt_ms(rec["kernel_blinn_median_s"]), f"{rec['ratio_median']:.2f}",
+                     f"{rec['ratio_q1']:.2f}-{rec['ratio_q3']:.2f}", rec["rounds"], f"{fr}/{fh} = {fr / fh:.2f}"))
+    return _table(["kernel", "lights", "viewer", "n", "size", "R kernel ms", "H kernel ms", "R/H per round, median",
+                   "quartiles", "rounds", "FLOPs R/H"], rows) if rows else "(no R/H pairs in this run)"
+
+
 # --- Markdown --------------------------------------------------------------------------------
+
+def _loads(values) -> str:
+    return "n/a" if not values else " ".join(f"{v:.2f}" for v in values)
+
 
 def environment_md(run: Run) -> str:
     info = run.info
     v = info.get("versions", {})
     lines = [
-        f"- date: {info.get('date', run.datetime)}; preset `{info.get('preset')}`, {info.get('rounds')} timed rounds "
-        "per case after one warm-up (medians)",
-        f"- CPU: {info.get('cpu')}, {info.get('cores')} cores; load average at start {info.get('load_average')}",
+        f"- date: {info.get('date', run.datetime)} to {info.get('finished', '?')}; preset `{info.get('preset')}`, "
+        f"{info.get('rounds')} timed rounds per case after one warm-up (medians)",
+        f"- CPU: {info.get('cpu')}, {info.get('cores')} cores; load average at start {_loads(info.get('load_average'))}, "
+        f"at the end {_loads(info.get('load_average_end'))} (the run itself keeps the cores busy)",
         f"- OpenCL device: {info.get('device')} ({info.get('device_version')}); platform {info.get('platform_version')}",
         f"- pocl-binary-distribution {v.get('pocl-binary-distribution')}, pyopencl {v.get('pyopencl')}, "
         f"numpy {v.get('numpy')}, numba {v.get('numba')}, drjit {v.get('drjit')}, opencv {v.get('opencv')}, "
@@ -152,7 +203,7 @@ def build_md(run: Run) -> str:
     if not seen:
         return "(no builds recorded)"
     rows = [(f"`{o or '(none)'}`", _fmt_ms(s)) for o, s in sorted(seen.items())]
-    return _table(["build options of shade.cl", "build ms (first in process)"], rows)
+    return _table(["program: build options", "build ms (first in process)"], rows)
 
 
 def limits_md(run: Run) -> str:
@@ -176,16 +227,17 @@ def limits_md(run: Run) -> str:
 def rh_md(run: Run) -> str:
     rows = []
     peak = run.limit("fma_flops")
-    for case, r, h in sorted(rh_pairs(run), key=lambda t: (t[0].pow, t[0].shininess or 0, t[0].width * t[0].height,
-                                                            LIGHT_KINDS.index(t[0].kind), t[0].viewer, t[0].lights)):
+    for case, r, h in sorted(rh_pairs(run), key=lambda t: (engine_of(t[2]), t[0].pow, t[0].shininess or 0,
+                                                            t[0].width * t[0].height, LIGHT_KINDS.index(t[0].kind),
+                                                            t[0].viewer, t[0].lights)):
         if case.pow != "exp2" or case.shininess is not None:
             continue
         pct = lambda rec: f"{100 * rec['gflops'] * 1e9 / peak:.1f}" if math.isfinite(peak) else "n/a"  # noqa: E731
-        rows.append((case.kind + (" (ranged)" if case.ranged else ""), case.viewer, case.lights,
+        rows.append((engine_of(h), case.kind + (" (ranged)" if case.ranged else ""), case.viewer, case.lights,
                      f"{case.width}x{case.height}", _fmt_ms(r["kernel_median_s"]), _fmt_ms(h["kernel_median_s"]),
                      f"{ratio(r, h):.2f}", _fmt_ms(r["e2e_median_s"]), _fmt_ms(h["e2e_median_s"]),
                      _fmt_g(h["pixel_lights_per_s"]), pct(r), pct(h)))
-    return _table(["lights", "viewer", "n", "size", "R kernel ms", "H kernel ms", "R/H", "R e2e ms", "H e2e ms",
+    return _table(["kernel", "lights", "viewer", "n", "size", "R kernel ms", "H kernel ms", "R/H", "R e2e ms", "H e2e ms",
                    "H G pl/s", "R % peak", "H % peak"], rows)
 
 
@@ -194,7 +246,7 @@ def pow_md(run: Run) -> str:
     shading = defaultdict(dict)
     for rec in run.of("shading"):
         case = _case(rec)
-        if case.shininess == 32.0 and case.kind == "point" and case.lights == 16:
+        if case.shininess == 32.0 and case.kind == "point" and case.lights == 16 and engine_of(rec) == "simple":
             shading[case.pow][case.specular] = rec
     rows = []
     for impl in ("pow", "powr", "native_powr", "exp2", "squaring", "schlick"):
@@ -208,7 +260,9 @@ def pow_md(run: Run) -> str:
                      _fmt_ms(s["blinn"]["kernel_median_s"]) if "blinn" in s else "n/a",
                      f"{max(img):.1e}" if img else "n/a"))
     size = next((f"{_case(r).width}x{_case(r).height}" for d in shading.values() for r in d.values()), "?")
-    return (_table(["pow", "ns per x^n (alone)", "max abs error of x^n, ns = 8, 32, 128, 256",
+    return ("Speed alone: kernels/bench_pow.cl, x^32 of 16 bases per work-item; in the shading kernel: the "
+            "readable kernel (engine simple), the one that has every implementation.\n\n" +
+            _table(["pow", "ns per x^n (alone)", "max abs error of x^n, ns = 8, 32, 128, 256",
                     f"R kernel ms ({size}, 16 point, ns 32)", "H kernel ms", "image max error / image max"], rows))
 
 
@@ -217,11 +271,13 @@ def shininess_md(run: Run) -> str:
     for rec in run.of("shading"):
         case = _case(rec)
         if case.shininess is not None and case.pow in ("exp2", "squaring") and case.kind == "point":
-            cells[(case.shininess, case.pow)][case.specular] = rec["kernel_median_s"]
-    rows = [(f"{ns:g}", impl, _fmt_ms(d.get("phong")), _fmt_ms(d.get("blinn")),
+            cells[(engine_of(rec), case.pow, case.shininess, f"{case.width}x{case.height}")][case.specular] = \
+                rec["kernel_median_s"]
+    rows = [(engine, impl, f"{ns:g}", size, _fmt_ms(d.get("phong")), _fmt_ms(d.get("blinn")),
              f"{d['phong'] / d['blinn']:.2f}" if "phong" in d and "blinn" in d else "n/a")
-            for (ns, impl), d in sorted(cells.items())]
-    return _table(["ns", "pow", "R kernel ms", "H kernel ms", "R/H"], rows) if rows else "(not measured)"
+            for (engine, impl, ns, size), d in sorted(cells.items())]
+    return _table(["kernel", "pow", "ns", "size", "R kernel ms", "H kernel ms", "R/H"], rows) if rows \
+        else "(not measured)"
 
 
 def resolution_md(run: Run) -> str:
@@ -229,7 +285,7 @@ def resolution_md(run: Run) -> str:
     for rec in run.of("shading"):
         case = _case(rec)
         if case.kind == "point" and case.lights == 16 and case.viewer == "local" and case.pow == "exp2" \
-                and case.shininess is None and not case.ranged:
+                and case.shininess is None and not case.ranged and case.engine == "auto":
             cells[(case.width, case.height)][case.specular] = rec
     rows = [(f"{w}x{h}", _fmt_g(d["phong"]["pixel_lights_per_s"]) if "phong" in d else "n/a",
              _fmt_g(d["blinn"]["pixel_lights_per_s"]) if "blinn" in d else "n/a")
@@ -302,18 +358,30 @@ def roofline_md(run: Run) -> str:
         variants.setdefault((case.specular, case.viewer, case.kind, case.pow), rec["flops_per_pixel_light"])
     for (spec, viewer, kind, impl), fpl in sorted(variants.items()):
         rows.append((spec, viewer, kind, impl, fpl, f"{peak / fpl / 1e9:.2f}"))
-    return _table(["model", "viewer", "lights", "pow", "FLOPs per pixel-light", "compute roof G pixel-lights/s"], rows)
+    best = defaultdict(float)
+    for rec in run.of("shading"):
+        case = _case(rec)
+        if case.ranged:          # culled lights are not computed: the count of pixel-lights overstates work
+            continue
+        best[(case.specular, case.viewer, case.kind, case.pow)] = max(best[(case.specular, case.viewer, case.kind,
+                                                                            case.pow)], rec["gflops"] * 1e9)
+    rows = [row + (f"{100 * best[row[:4]] / peak:.1f}%",) for row in rows]
+    return _table(["model", "viewer", "lights", "pow", "FLOPs per pixel-light", "compute roof G pixel-lights/s",
+                   "best case of the run, % of roof"], rows)
 
 
 def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
     parts = ["# phongcl bench report", "", environment_md(run), "",
              "## Is H (Blinn) cheaper than R (Phong)?", "",
-             f"Ratio of kernel medians R/H; verdict from the median over the cases with >= 4 lights "
-             f"(1-light cases are dominated by launch overhead); within {SAME:.0%} counts as no difference.", ""]
-    parts.append(_table(["light kind", "viewer", "answer", "R/H by (lights, size)"],
-                        [(k, v, a, ", ".join(f"{n}@{s}: {x:.2f}" for n, s, x in rows))
-                         for k, v, a, rows in answers(run)]))
-    parts += ["", "## Kernel and end-to-end times", "", rh_md(run), "",
+             "R/H = Phong's kernel time over Blinn's (> 1: H is cheaper). From the R/H pairs (both models "
+             "in alternating rounds of one test, so background load hits both alike: median of the per-round "
+             "ratios, quartiles in brackets) where the run has them, else from separate cases with >= 4 lights. "
+             f"The verdict is the median over the listed cases; within {SAME:.0%} of 1 counts as no difference.", ""]
+    parts.append(_table(["kernel", "light kind", "viewer", "answer", "R/H by (lights @ size) [quartiles]"],
+                        [(e, k, v, a, ", ".join(_ratio_text(row) for row in rows))
+                         for e, k, v, a, rows in answers(run)]))
+    parts += ["", "### R/H pairs (Phong and Blinn in alternating rounds of one test)", "", pairs_md(run), "",
+              "## Kernel and end-to-end times (separate cases)", "", rh_md(run), "",
               "## Device limits (measured in this run)", "", limits_md(run), "",
               "## Compute roofline per variant (hand-counted FLOPs, see phongcl/benchmark/flops.py)", "",
               roofline_md(run), "", "## pow implementations", "", pow_md(run), "",
@@ -366,9 +434,9 @@ def compare_md(new: Run, old: Run) -> str:
 def terminal_summary(run: Run, compare: "Run | None" = None) -> str:
     lines = [f"device: {run.info.get('device')} | {run.info.get('platform_version')}",
              f"FMA peak {run.limit('fma_flops') / 1e9:.1f} GFLOP/s, copy {run.limit('copy_bytes') / 1e9:.2f} GB/s",
-             "", "Is H cheaper than R?  (R/H of kernel medians)"]
-    for kind, viewer, answer, rows in answers(run):
-        lines.append(f"  {kind:11s} {viewer:8s} {answer}")
+             "", "Is H cheaper than R?  (R/H: Phong's kernel time over Blinn's)"]
+    for engine, kind, viewer, answer, rows in answers(run):
+        lines.append(f"  {engine:6s} {kind:11s} {viewer:8s} {answer}   ({'; '.join(_ratio_text(r) for r in rows)})")
     peers = run.of("peer")
     if peers:
         lines += ["", "Throughput, G pixel-lights/s (headline case):"]
@@ -413,15 +481,17 @@ def plot_time_vs_lights(run: Run, path: Path) -> bool:
     for rec in run.of("shading"):
         c = _case(rec)
         if (c.width, c.height) == size and c.pow == "exp2" and c.shininess is None and not c.ranged:
-            pts[(c.kind, c.viewer, c.specular)].append((c.lights, rec["kernel_median_s"] * 1e3))
+            pts[(c.kind, c.viewer, c.specular, engine_of(rec))].append((c.lights, rec["kernel_median_s"] * 1e3))
     fig, axes = plt.subplots(2, 4, figsize=(16, 7), sharex=True, sharey=True, squeeze=False)
     for j, kind in enumerate(LIGHT_KINDS):
         for i, viewer in enumerate(("local", "infinite")):
             ax = axes[i][j]
-            for spec, style in (("phong", "o-"), ("blinn", "s--")):
-                data = sorted(pts.get((kind, viewer, spec), []))
-                if data:
-                    ax.plot(*zip(*data), style, label=f"{'R' if spec == 'phong' else 'H'} ({spec})")
+            for engine in ENGINE_ORDER:
+                for spec, style in (("phong", "o-"), ("blinn", "s--")):
+                    data = sorted(pts.get((kind, viewer, spec, engine), []))
+                    if data:
+                        ax.plot(*zip(*data), style, alpha=1.0 if engine == "fast" else 0.6,
+                                label=f"{'R' if spec == 'phong' else 'H'} ({spec}), {engine} kernel")
             ax.set_xscale("log", base=2)
             ax.set_yscale("log")
             ax.set_title(f"{kind}, {viewer} viewer")
@@ -441,19 +511,29 @@ def plot_time_vs_lights(run: Run, path: Path) -> bool:
 
 def plot_rh_ratio(run: Run, path: Path) -> bool:
     plt = _plt()
-    pairs = [(c, ratio(r, h)) for c, r, h in rh_pairs(run) if c.pow == "exp2" and c.shininess is None and not c.ranged]
+    pairs = [(replace(c, engine=engine_of(h)), ratio(r, h)) for c, r, h in rh_pairs(run)
+             if c.pow == "exp2" and c.shininess is None and not c.ranged]
     if not pairs:
         return False
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
     for ax, viewer in zip(axes, ("local", "infinite")):
-        for kind in LIGHT_KINDS:
+        for kind, engine in product(LIGHT_KINDS, ENGINE_ORDER):
             for size in sorted({(c.width, c.height) for c, _ in pairs}):
                 data = sorted((c.lights, x) for c, x in pairs if c.kind == kind and c.viewer == viewer
-                              and (c.width, c.height) == size)
+                              and (c.width, c.height) == size and c.engine == engine)
+                label = f"{kind}, {engine}, {size[0]}x{size[1]}"
                 if len(data) > 1:
-                    ax.plot(*zip(*data), "o-", label=f"{kind} {size[0]}x{size[1]}")
+                    ax.plot(*zip(*data), "o-" if engine == "fast" else "s--", label=label)
                 elif data:
-                    ax.plot(*zip(*data), "x", label=f"{kind} {size[0]}x{size[1]}")
+                    ax.plot(*zip(*data), "x", label=label)
+        paired = [r for r in run.of("rh_pair") if r["case"]["viewer"] == viewer]
+        for k, rec in enumerate(paired):
+            c = _case(rec)
+            m = rec["ratio_median"]
+            shift = 1.0 + 0.04 * (LIGHT_KINDS.index(c.kind) - 1.5)        # spread markers of one light count
+            ax.errorbar([c.lights * shift], [m], yerr=[[m - rec["ratio_q1"]], [rec["ratio_q3"] - m]], fmt="*",
+                        ms=11, color="k" if engine_of(rec) == "fast" else "grey", capsize=3,
+                        label="R/H pairs: median, quartiles (black fast, grey simple)" if k == 0 else None)
         ax.axhline(1.0, color="k", lw=0.8)
         ax.axhspan(1 - SAME, 1 + SAME, color="grey", alpha=0.15)
         ax.set_xscale("log", base=2)
@@ -474,7 +554,7 @@ def plot_resolution(run: Run, path: Path) -> bool:
     for rec in run.of("shading"):
         c = _case(rec)
         if c.kind == "point" and c.lights == 16 and c.viewer == "local" and c.pow == "exp2" and c.shininess is None \
-                and not c.ranged:
+                and not c.ranged and c.engine == "auto":
             pts[c.specular].append((c.pixels / 1e6, rec["pixel_lights_per_s"] / 1e9, c.pixels / rec["e2e_median_s"]
                                     * c.lights / 1e9))
     if not any(len(v) > 1 for v in pts.values()):
@@ -500,7 +580,7 @@ def plot_resolution(run: Run, path: Path) -> bool:
 def plot_roofline(run: Run, path: Path) -> bool:
     plt = _plt()
     peak, bw = run.limit("fma_flops"), run.limit("copy_bytes")
-    recs = run.of("shading")
+    recs = [r for r in run.of("shading") if not _case(r).ranged]     # culling skips counted work
     if not (math.isfinite(peak) and math.isfinite(bw)) or not recs:
         return False
     fig, ax = plt.subplots(figsize=(8, 5.5))
@@ -510,8 +590,8 @@ def plot_roofline(run: Run, path: Path) -> bool:
     for rec in recs:
         c = _case(rec)
         x = flops_mod.arithmetic_intensity(rec["flops_per_pixel_light"], c.lights)
-        ax.scatter(x, rec["gflops"], s=18, c=colours[c.kind], marker="o" if c.specular == "phong" else "^",
-                   alpha=0.7)
+        ax.scatter(x, rec["gflops"], s=18 if engine_of(rec) == "fast" else 10, c=colours[c.kind],
+                   marker="o" if c.specular == "phong" else "^", alpha=0.8 if engine_of(rec) == "fast" else 0.4)
     for kind, col in colours.items():
         ax.scatter([], [], c=col, label=kind)
     ax.scatter([], [], c="grey", marker="o", label="R (phong)")
@@ -520,7 +600,7 @@ def plot_roofline(run: Run, path: Path) -> bool:
     ax.set_yscale("log")
     ax.set_xlabel("arithmetic intensity, FLOP / byte (hand-counted FLOPs)")
     ax.set_ylabel("GFLOP/s (kernel median)")
-    ax.set_title("Roofline: every shading case of the run")
+    ax.set_title("Roofline: every shading case of the run (large: fast kernel, small: simple)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()

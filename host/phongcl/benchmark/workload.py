@@ -38,6 +38,7 @@ class Case:
     shininess: float | None = None
     pow: str = "exp2"
     ranged: bool = False         # finite light ranges (FINITE_RANGE) instead of unbounded
+    engine: str = "auto"         # [shading] engine: "auto" (fast where supported), "fast", "simple"
 
     @property
     def pixels(self) -> int:
@@ -51,8 +52,9 @@ class Case:
     def id(self) -> str:
         ns = "mixed" if self.shininess is None else f"{self.shininess:g}"
         rng = "-ranged" if self.ranged else ""
+        engine = "" if self.engine == "auto" else f"-{self.engine}"
         return (f"{self.specular}-{self.viewer}-{self.kind}{self.lights}-{self.width}x{self.height}"
-                f"-ns{ns}-{self.pow}{rng}")
+                f"-ns{ns}-{self.pow}{rng}{engine}")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -115,7 +117,7 @@ def scene_dict(case: Case, *, seed: int = LIGHT_SEED) -> dict:
         "camera": dict(CAMERA),
         "gbuffer": {"procedural": "spheres", "width": case.width, "height": case.height, "seed": GBUFFER_SEED},
         "shading": {"specular": case.specular, "viewer": case.viewer, "pow": case.pow,
-                    "ambient": [0.05, 0.05, 0.05]},
+                    "ambient": [0.05, 0.05, 0.05], **({} if case.engine == "auto" else {"engine": case.engine})},
         "lights": light_dicts(case.kind, case.lights, seed=seed, ranged=case.ranged),
     }
 
@@ -164,3 +166,33 @@ def rows_step(gbuffer: GBuffer, lights: int, budget: float = 2e6) -> int:
 
 __all__ = ["Case", "LIGHT_KINDS", "UNBOUNDED", "light_dicts", "make_gbuffer", "make_scene", "rows_step",
            "scene_dict", "subsample"]
+
+
+def lobe_fractions(case: Case, step: int = 8, device=None) -> dict:
+    """Of the lit pixel-lights (N.L > 0, light factor > 0) of a case, the fraction where Phong's
+    V.R > 0 and where Blinn's N.H > 0, from phongcl.reference on every `step`-th row. Where the base
+    is <= 0 the kernels skip x^ns, so this explains timings that FLOP counts do not: N.H > 0 holds
+    whenever N.L > 0 and N.V > 0, while V.R > 0 fails on much of the lit side."""
+    from ..reference import _normalize, light_terms
+
+    gb = subsample(make_gbuffer(case.width, case.height, device=device), step)
+    scene = make_scene(case, gb)
+    cam = scene.camera.world_from_camera()
+    P = gb.position.astype(np.float64)
+    N = gb.normal.astype(np.float64)
+    hit = gb.hit
+    length = np.linalg.norm(N, axis=-1, keepdims=True)
+    N = np.divide(N, length, out=np.zeros_like(N), where=length > 0)
+    if case.viewer == "local":
+        V = _normalize(np.where(hit[..., None], cam[:3, 3] - P, cam[:3, 2]))
+    else:
+        V = np.broadcast_to(cam[:3, 2] / np.linalg.norm(cam[:3, 2]), P.shape)
+    lit = phong = blinn = 0
+    for light in scene.lights:
+        factor, _, is_lit, base_h = light_terms(scene.with_overrides(specular="blinn"), light, P, N, V)
+        _, _, _, base_r = light_terms(scene.with_overrides(specular="phong"), light, P, N, V)
+        mask = is_lit & hit & (factor > 0)
+        lit += int(mask.sum())
+        phong += int((mask & (base_r > 0)).sum())
+        blinn += int((mask & (base_h > 0)).sum())
+    return {"lit": lit, "phong_positive": phong / max(lit, 1), "blinn_positive": blinn / max(lit, 1)}
