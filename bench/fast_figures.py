@@ -3,7 +3,8 @@
     python bench/fast_figures.py [--rounds 5] [--part all|rate|cull|memory|e2e]
 
 rate:   1920x1080 spheres, 16 point lights (phongcl.benchmark.workload), Blinn and Phong: the fast
-        kernel, the readable kernel and Numba, rounds interleaved; min and median kernel time.
+        kernel (and the same with -DFAST_POW_EXP2_ONLY), the readable kernel, Dr.Jit, Numba and the
+        FMA peak, rounds interleaved; ratios are medians of per-round ratios.
 cull:   256 point lights with finite ranges: culled, brute force (same kernel, every light tested
         per 16-pixel pack) and brute force with no early exits (every light at every pixel).
 memory: peak resident memory of shading 1080p, 4K, 8K with 256 ranged lights (one process each),
@@ -25,7 +26,6 @@ import warnings
 from pathlib import Path
 
 warnings.simplefilter("ignore")
-FMA_PEAK_GFLOPS = 415.0     # measured FP32 FMA peak of this machine through PoCL (issue 6); see benchmark/limits
 
 
 def _case_scene(lights: int, specular: str, ranged: bool, w: int = 1920, h: int = 1080):
@@ -36,46 +36,64 @@ def _case_scene(lights: int, specular: str, ranged: bool, w: int = 1920, h: int 
 
 
 def part_rate(rounds: int) -> None:
+    """Every variant and the FMA peak in the same interleaved rounds: ratios and % of roof hold even
+    when the shared machine's load drifts between rounds."""
     from phongcl import fast
     from phongcl.benchmark import flops
+    from phongcl.benchmark.limits import FmaPeak
     from phongcl.benchmark.peers import PeerUnavailable, make_peer
     from phongcl.runtime import get_runtime
     from phongcl.shading import ShadeStats, shade
 
     rt = get_runtime()
-    print("| variant | kernel min ms | median ms | G pixel-lights/s | % of roofline | vs readable | vs Numba |")
-    print("|---|---|---|---|---|---|---|")
+    fma = FmaPeak(rt)
+    fma.run()
+    print("| variant | kernel min ms | median ms | G pixel-lights/s (median) | % of roofline (per round) | "
+          "vs exp2-only fast | vs Dr.Jit | vs Numba |")
+    print("|---|---|---|---|---|---|---|---|")
+    peaks = []
     for specular in ("blinn", "phong"):
         case, scene, gb = _case_scene(16, specular, False)
         fpl = flops.flops_per_pixel_light(specular, "local", "point")
         runs = {"fast": lambda st: fast.shade(scene, gb, rt, st),
+                "fast, exp2 pow only": lambda st: fast.shade(scene, gb, rt, st, defines={"FAST_POW_EXP2_ONLY": None}),
                 "readable": lambda st: shade(scene, gb, device=rt, stats=st, engine="simple")}
-        try:
-            peer = make_peer("numba")
-            prepared = peer.prepare(scene, gb)
-            peer.run(prepared)
+        for name in ("drjit", "numba"):
+            try:
+                peer = make_peer(name)
+                prepared = peer.prepare(scene, gb)
+                peer.run(prepared)
+            except PeerUnavailable:
+                continue
 
-            def numba_run(st):
+            def peer_run(st, peer=peer, prepared=prepared):
                 t = time.perf_counter()
                 peer.run(prepared)
                 st.kernel += time.perf_counter() - t
-            runs["numba"] = numba_run
-        except PeerUnavailable:
-            pass
+            runs[name] = peer_run
         times = {k: [] for k in runs}
+        peak = []
         for k, f in runs.items():
             f(ShadeStats())                                 # builds, JIT: not a round
         for _ in range(rounds):
+            peak.append(fma.run().rate)
             for k, f in runs.items():
                 st = ShadeStats()
                 f(st)
                 times[k].append(st.kernel)
-        best = {k: min(v) for k, v in times.items()}
+        peaks += peak
+
+        def ratio(a, b):
+            return statistics.median(x / y for x, y in zip(times[a], times[b])) if a in times and b in times else float("nan")
         for k, v in times.items():
-            rate = case.pixel_lights / best[k]
-            print(f"| {specular} {k} | {best[k] * 1e3:.2f} | {statistics.median(v) * 1e3:.2f} | {rate / 1e9:.2f} | "
-                  f"{100 * rate * fpl / (FMA_PEAK_GFLOPS * 1e9):.0f}% | {best['readable'] / best[k]:.1f}x | "
-                  f"{(best['numba'] / best[k]) if 'numba' in best else float('nan'):.1f}x |")
+            med = statistics.median(v)
+            roof = statistics.median(case.pixel_lights / t * fpl / p for t, p in zip(v, peak))
+            print(f"| {specular} {k} | {min(v) * 1e3:.2f} | {med * 1e3:.2f} | {case.pixel_lights / med / 1e9:.2f} | "
+                  f"{100 * roof:.0f}% | {ratio('fast, exp2 pow only', k):.2f}x | {ratio('drjit', k):.1f}x | "
+                  f"{ratio('numba', k):.1f}x |")
+    print(f"FMA peak in these rounds: median {statistics.median(peaks) / 1e9:.0f} GFLOP/s "
+          f"(min {min(peaks) / 1e9:.0f}, max {max(peaks) / 1e9:.0f}); {flops.flops_per_pixel_light('blinn', 'local', 'point')}"
+          f" / {flops.flops_per_pixel_light('phong', 'local', 'point')} FLOPs per pixel-light (Blinn / Phong)")
 
 
 def part_cull(rounds: int) -> None:

@@ -37,39 +37,9 @@ __kernel void convert(__global const float *restrict src, __global float *restri
     float3 c = (float3)(src[i]);
 #endif
 
-    /* ---- to linear RGB ---- */
-#if defined(DECODE_CMY)
-    c = cmy_to_rgb(c);
-#elif defined(DECODE_HSV)
-    c = hsv_to_rgb(c);
-#elif defined(DECODE_YIQ)
-    c = yiq_to_rgb(c);
-#elif defined(DECODE_SRGB)
-    c = srgb_decode(c);
-#elif defined(DECODE_GAMMA)
-    c = gamma_decode(c, gamma);
-#elif defined(DECODE_LOG)
-    c = log_decode(c, log_low, log_span, log_x0, log_inv_slope);
-#endif                       /* DECODE_RGB, DECODE_GREY: already linear RGB */
-
-    c *= exposure_scale;
-
-    /* ---- to the target space ---- */
-#if defined(ENCODE_CMY)
-    c = rgb_to_cmy(c);
-#elif defined(ENCODE_HSV)
-    c = rgb_to_hsv(c);
-#elif defined(ENCODE_YIQ)
-    c = rgb_to_yiq(c);
-#elif defined(ENCODE_LUMA)
-    c = rgb_to_luma(c);
-#elif defined(ENCODE_SRGB)
-    c = srgb_encode(c);
-#elif defined(ENCODE_GAMMA)
-    c = gamma_encode(c, inv_gamma);
-#elif defined(ENCODE_LOG)
-    c = log_encode(c, log_low, log_inv_span, log_x0, log_slope);
-#endif
+    /* ---- to linear RGB, exposure, to the target space (colour.h) ---- */
+    c = decode_to_rgb(c, gamma, log_low, log_span, log_x0, log_inv_slope) * exposure_scale;
+    c = encode_from_rgb(c, inv_gamma, log_low, log_inv_span, log_x0, log_slope);
 
     /* ---- store one pixel ---- */
 #if OUT_CH == 4

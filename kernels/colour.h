@@ -1,7 +1,8 @@
 /* colour.h: per-pixel colour-space conversions to and from linear RGB, on float3.
  *
  * Provides rgb_to_X / X_to_rgb for X = cmy, hsv, yiq, luma (grey), and the perceptual encodings
- * srgb_encode/srgb_decode, gamma_encode/gamma_decode, log_encode/log_decode. The equations and
+ * srgb_encode/srgb_decode, gamma_encode/gamma_decode, log_encode/log_decode; decode_to_rgb and
+ * encode_from_rgb pick one of them by the build's DECODE_<SPACE> / ENCODE_<SPACE> (see colour.cl). The equations and
  * every constant come from host/phongcl/colour_reference.py (the NumPy reference): the host passes
  * the constants as -D defines generated from it, so there is one source of truth.
  *   YIQ_Rk, RGB_Qk   (k = 0, 1, 2) float3 rows of YIQ_FROM_RGB and of its float64 inverse
@@ -88,6 +89,48 @@ inline float3 log_encode(float3 x, float low, float inv_span, float x0, float sl
 inline float3 log_decode(float3 code, float low, float span, float x0, float inv_slope)
 {
     return LOG_MID_GREY * exp2(low + fmax(code, 0.0f) * span) + fmin(code, 0.0f) * inv_slope;
+}
+
+/* The build's DECODE_<SPACE> (channels of the space -> linear RGB; GREY: c holds Y everywhere) and
+ * ENCODE_<SPACE> (linear RGB -> channels of the space, LUMA: in .x), for colour.cl and the fused
+ * output stage of the shading kernels (colour_output.h). No DECODE_/ENCODE_ define: identity. */
+inline float3 decode_to_rgb(float3 c, float gamma, float log_low, float log_span, float log_x0, float log_inv_slope)
+{
+#if defined(DECODE_CMY)
+    c = cmy_to_rgb(c);
+#elif defined(DECODE_HSV)
+    c = hsv_to_rgb(c);
+#elif defined(DECODE_YIQ)
+    c = yiq_to_rgb(c);
+#elif defined(DECODE_SRGB)
+    c = srgb_decode(c);
+#elif defined(DECODE_GAMMA)
+    c = gamma_decode(c, gamma);
+#elif defined(DECODE_LOG)
+    c = log_decode(c, log_low, log_span, log_x0, log_inv_slope);
+#endif                       /* DECODE_RGB, DECODE_GREY: already linear RGB */
+    return c;
+}
+
+inline float3 encode_from_rgb(float3 c, float inv_gamma, float log_low, float log_inv_span, float log_x0,
+                              float log_slope)
+{
+#if defined(ENCODE_CMY)
+    c = rgb_to_cmy(c);
+#elif defined(ENCODE_HSV)
+    c = rgb_to_hsv(c);
+#elif defined(ENCODE_YIQ)
+    c = rgb_to_yiq(c);
+#elif defined(ENCODE_LUMA)
+    c = rgb_to_luma(c);
+#elif defined(ENCODE_SRGB)
+    c = srgb_encode(c);
+#elif defined(ENCODE_GAMMA)
+    c = gamma_encode(c, inv_gamma);
+#elif defined(ENCODE_LOG)
+    c = log_encode(c, log_low, log_inv_span, log_x0, log_slope);
+#endif
+    return c;
 }
 
 #endif

@@ -1,6 +1,7 @@
 /* fast_math.h: inline float16 approximations of rsqrt, log2 and exp2 for the fast shading kernel.
  *
- * Provides: any16/all16 (lane masks -> int), rsqrt_fast, log2_fast, exp2_fast, pow_fast (float16).
+ * Provides: any16/all16 (lane masks -> int), rsqrt_fast, recip_fast, log2_fast,
+ * exp2_fast, pow_fast, pow_int_fast (float16).
  * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
  * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
  * lacks one of those features (e.g. 'rocketlake' has no clwb): LLVM only inlines a callee whose
@@ -223,6 +224,29 @@ FAST_INLINE float16 exp2_fast(float16 t)
 FAST_INLINE float16 pow_fast(float16 x, float16 n)
 {
     return exp2_fast(n * log2_fast(x));
+}
+
+/* x^n for an integer 1 <= n <= FAST_POW_INT_MAX that is the same for every lane (a scalar, so the
+ * loops are uniform branches): binary exponentiation, (bits of n - 1) squarings and (set bits - 1)
+ * multiplies; x^16 is 4 multiplies where pow_fast is ~21 instructions. Each product's rounding
+ * adds <= 2^-24 relative and the factors' errors add, so the relative error is <= (n - 1) 2^-24
+ * (<= 1.5e-5 for n <= 256; for x in (0, 1] the absolute error is no larger). That is below what
+ * one rounding of the base itself (2^-24 relative) does to x^n in any pow, n 2^-24, so for the
+ * shading bases (each already a few roundings off) it adds less than their own error does. */
+#define FAST_POW_INT_MAX 256
+FAST_INLINE float16 pow_int_fast(float16 x, int n)
+{
+    while (!(n & 1)) {                           /* trailing zero bits: square */
+        x = x * x;
+        n >>= 1;
+    }
+    float16 r = x;
+    for (n >>= 1; n != 0; n >>= 1) {
+        x = x * x;
+        if (n & 1)
+            r = r * x;
+    }
+    return r;
 }
 
 #endif

@@ -13,6 +13,8 @@
  *   HAS_SPECULAR     planes 9..11 hold ks per pixel (replacing the material's ks)
  *   HAS_MATID        `matid` holds a material index per pixel (otherwise material 0)
  *   WRITE_AOVS       also write ambient+emission, diffuse and specular planes (linear RGB, before fog)
+ *   OUTPUT_SPACE     convert each pixel to a colour space at the store (colour_output.h): `out` holds
+ *                    OUTPUT_CH floats per pixel; otherwise linear RGBA
  *
  * G-buffer layout: `planes` holds float planes of n_pixels each: 0..2 P (x, y, z), 3..5 N, then the
  * optional ones. Vectors are in the shading space (see phong_types.h). A background pixel has
@@ -22,6 +24,7 @@
 #include "phong_types.h"
 #include "pow.h"
 #include "goniometric.h"
+#include "colour_output.h"
 
 #ifndef POW_IMPL
 #define POW_IMPL POW_EXP2
@@ -87,7 +90,7 @@ __kernel void shade(__constant ShadeParams *params,
     float3 N = (float3)(planes[3 * n_pixels + i], planes[4 * n_pixels + i], planes[5 * n_pixels + i]);
     float len2 = dot(N, N);
     if (!(len2 > 0.0f)) {                           /* background: early exit */
-        vstore4((float4)(params->background.xyz, 0.0f), i, out);
+        STORE_OUTPUT(params->background.xyz, 0.0f, i, out);
 #ifdef WRITE_AOVS
         for (int k = 0; k < 9; ++k) aovs[k * n_pixels + i] = 0.0f;
 #endif
@@ -228,7 +231,7 @@ __kernel void shade(__constant ShadeParams *params,
         else                                   f = clamp((fp.z - r) / (fp.z - fp.y), 0.0f, 1.0f);
         colour = f * colour + (1.0f - f) * params->fog_color.xyz;
     }
-    vstore4((float4)(colour, 1.0f), i, out);
+    STORE_OUTPUT(colour, 1.0f, i, out);
 #ifdef WRITE_AOVS
     const float3 dif = kd * diffuse, spe = ks * specular;
     aovs[0 * n_pixels + i] = base.x; aovs[1 * n_pixels + i] = base.y; aovs[2 * n_pixels + i] = base.z;

@@ -16,10 +16,15 @@
  * c^2 = (N.L + N.V)^2 / (2 + 2 L.V), which needs no normalisation of H; Phong uses
  * V.R = 2 (N.L)(N.V) - L.V. Packs where no lane is lit by a light skip it (lights behind the surface,
  * out of range, outside the cone); packs where no lane's specular term can reach 2^-24 skip the pow
- * (material threshold, host-computed). Background packs exit at once.
+ * (material threshold, host-computed). Background packs exit at once. A pack of one material whose
+ * exponent is an integer up to 256 (ns, Blinn ns/2: the usual case) raises to it by repeated
+ * squaring (pow_int_fast, 1.4-1.5x faster kernel than exp2/log2 at ns 32; -DFAST_POW_EXP2_ONLY
+ * turns it off for comparisons).
  *
  * Build-time options (-D), chosen by host/phongcl/fast.py: SPECULAR_PHONG, VIEWER_INFINITE,
- * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID (as shade.cl), CULLED (use the tile lists).
+ * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID (as shade.cl), CULLED (use the tile lists), ATT_NO_LINEAR (no
+ * point light has a linear attenuation term a1: one reciprocal fewer per Phong point light), OUTPUT_SPACE
+ * (convert to a colour space at the store, colour_output.h: out holds OUTPUT_CH floats per pixel).
  *
  * Layout: P, N, albedo and specular are the G-buffer's own (H, W, 3) float32 arrays, interleaved or
  * planar as they are in memory (FastParams.stride_*; no host-side re-layout); matid (H, W) int32;
@@ -31,6 +36,7 @@
 #include "phong_types.h"
 #include "shade_fast.h"
 #include "fast_math.h"
+#include "colour_output.h"
 
 /* Per-lane code without private arrays (PoCL copies a private array once per work-item of the
  * group and keeps it in memory): M(c, k) is expanded for every lane, c its component letter
@@ -114,16 +120,24 @@ FAST_INLINE float hmax16(float16 v)
 #define SKIP_IF_NONE(mask) if (!any16(mask)) continue
 #endif
 
-/* Specular term of the lanes in `lit`, 0 elsewhere and where it is below 2^-24 (`skip` from the
- * material: c^2 < skip for Blinn, c < skip for Phong). `ns` is the exponent applied to the base. */
-FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16 exponent)
+/* Specular term times `scale` (the light's attenuation) of the lanes in `lit`, 0 elsewhere and where
+ * it is below 2^-24 (`skip` from the material: c^2 < skip for Blinn, c < skip for Phong).
+ * `exponent` is applied to the base; `int_exponent` is the same as an integer when every lane has
+ * it and it is in 1..FAST_POW_INT_MAX (then repeated squaring, far cheaper), else 0. The select comes
+ * last: the other lanes' values are dropped, not multiplied by 0. */
+FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16 exponent, int int_exponent,
+                                  float16 scale)
 {
     const int16 on = lit & (base > skip);
 #ifndef FAST_NO_SKIP
     if (!any16(on))
         return 0.0f;
 #endif
-    return on ? pow_fast(base, exponent) : 0.0f;
+#ifndef FAST_POW_EXP2_ONLY
+    if (int_exponent)
+        return on ? pow_int_fast(base, int_exponent) * scale : 0.0f;
+#endif
+    return on ? pow_fast(base, exponent) * scale : 0.0f;
 }
 
 /* Blinn: base c^2 = (N.L + N.V)^2 / |L + V|^2 with |L + V|^2 = 2 + 2 L.V; the caller's exponent is ns/2.
@@ -208,9 +222,11 @@ __kernel void shade_fast(__constant FastParams *prm,
         const float16 vx = ex * inv_eye, vy = ey * inv_eye, vz = ez * inv_eye;
 #endif
         const float16 ndotv = nx * vx + ny * vy + nz * vz;
+        const float16 two_ndotv = 2.0f * ndotv;
 
         /* material: one table entry for the whole pack when its ids agree, else per lane */
         float16 kdr, kdg, kdb, ksr, ksg, ksb, ber, beg, beb, ns, skip;
+        int int_exponent = 0;                            /* see specular_term; 0 for a mixed pack */
 #ifdef HAS_MATID
         int16 id;
 #define MATID_LANE(c, k) matid[p0 + (k < count ? k : count - 1)]
@@ -229,6 +245,7 @@ __kernel void shade_fast(__constant FastParams *prm,
             kdr = m->diffuse.x; kdg = m->diffuse.y; kdb = m->diffuse.z; ns = m->diffuse.w;
             ksr = m->specular.x; ksg = m->specular.y; ksb = m->specular.z; skip = m->specular.w;
             ber = m->base.x; beg = m->base.y; beb = m->base.z;
+            int_exponent = (int)m->base.w;
         }
 #ifdef HAS_MATID
         else {                                           /* mixed pack (silhouettes): per lane */
@@ -271,10 +288,10 @@ __kernel void shade_fast(__constant FastParams *prm,
             ndotl = lit ? ndotl : 0.0f;
 #if defined(VIEWER_INFINITE) && !defined(SPECULAR_PHONG)
             const float16 c = nx * lt->halfway.x + ny * lt->halfway.y + nz * lt->halfway.z;
-            const float16 fs = specular_term(lit & (c > 0.0f), c * c, skip, exponent);
+            const float16 fs = specular_term(lit & (c > 0.0f), c * c, skip, exponent, int_exponent, 1.0f);
 #else
             const float16 ldotv = vx * lt->direction.x + vy * lt->direction.y + vz * lt->direction.z;
-            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent);
+            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent, int_exponent, 1.0f);
 #endif
             ACCUMULATE(lt->color, ndotl, fs);
         }
@@ -298,15 +315,33 @@ __kernel void shade_fast(__constant FastParams *prm,
             const float16 ndl = nx * lx + ny * ly + nz * lz;          /* N.L times d */
             const int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
             SKIP_IF_NONE(lit);
+#if defined(ATT_NO_LINEAR) && defined(SPECULAR_PHONG)
+            /* a1 = 0: att_den = a0 + a2 d^2 needs no d, so one rsqrt gives r = 1/(d att_den) and with it
+             * 1/d = att_den r and att = 1/att_den = d2 (1/d) r (no reciprocal). d2 att_den^2 is capped
+             * below overflow (1e36: beyond it att < 1e-18, so the light adds nothing visible). */
+            const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
+            float16 dd = d2 * att_den * att_den;
+            dd = dd < 1e36f ? dd : 1e36f;
+            const float16 r = rsqrt_fast(dd);
+            const float16 inv_d = att_den * r;
+            const float16 base = (ndl * two_ndotv - (vx * lx + vy * ly + vz * lz)) * inv_d;   /* V.R */
+            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, d2 * inv_d * r);
+            const float16 fd = lit ? ndl * r : 0.0f;
+#else
             const float16 inv_d = rsqrt_fast(d2);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
             const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
             float16 att;
-            const float16 base = spec_base_att(ndotl, ndotv, ldotv,
-                                               lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
-            const float16 fs = specular_term(lit, base, skip, exponent) * att;
+#ifdef ATT_NO_LINEAR
+            const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
+#else
+            const float16 att_den = lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z);
+#endif
+            const float16 base = spec_base_att(ndotl, ndotv, ldotv, att_den, &att);
+            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
             const float16 fd = lit ? ndotl * att : 0.0f;
+#endif
             ACCUMULATE(lt->color, fd, fs);
         }
 
@@ -340,7 +375,7 @@ __kernel void shade_fast(__constant FastParams *prm,
             const float16 base = spec_base_att(ndotl, ndotv, ldotv,
                                                lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
             att *= s;
-            const float16 fs = specular_term(lit, base, skip, exponent) * att;
+            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
             const float16 fd = lit ? ndotl * att : 0.0f;
             ACCUMULATE(lt->color, fd, fs);
         }
@@ -373,8 +408,9 @@ __kernel void shade_fast(__constant FastParams *prm,
         out_a = surface ? 1.0f : 0.0f;
     }
 
-    __global float *o = out + 4 * (size_t)p0;
-#define STORE_LANE(c, k) o[4 * k] = out_r.s##c; o[4 * k + 1] = out_g.s##c; o[4 * k + 2] = out_b.s##c; o[4 * k + 3] = out_a.s##c;
+    output_space16(&out_r, &out_g, &out_b);          /* colour_output.h: OUTPUT_SPACE, else nothing */
+    __global float *o = out + OUTPUT_CH * (size_t)p0;
+#define STORE_LANE(c, k) STORE_OUTPUT_LANE(o, k, out_r, out_g, out_b, out_a, c)
 #define STORE_LANE_IF(c, k) if (k < count) { STORE_LANE(c, k) }
     if (count == FAST_PACK) {
         FOR_LANES(STORE_LANE)

@@ -25,7 +25,8 @@ typedef struct {
 typedef struct {
     float4 diffuse;      /* xyz: kd; w: shininess n_s */
     float4 specular;     /* xyz: ks; w: skip threshold: below it the specular term is < 2^-24 (see shade_fast.cl) */
-    float4 base;         /* xyz: emission + ka * I_a */
+    float4 base;         /* xyz: emission + ka * I_a; w: the specular exponent (ns, Blinn ns/2) if it is an
+                            integer in 1..FAST_POW_INT_MAX, else 0 (see specular_term in shade_fast.cl) */
 } FastMaterial;
 
 typedef struct {

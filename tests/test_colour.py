@@ -61,10 +61,11 @@ def rgba_image(rng, h=24, w=32):
     return img
 
 
-@pytest.fixture
-def convert(device):
-    """phongcl.colour.convert on the device under test (PHONGCL_TEST, see conftest.py)."""
-    return functools.partial(colour.convert, device=device)
+@pytest.fixture(params=["fast", "simple"])
+def convert(device, request):
+    """phongcl.colour.convert on the device under test (PHONGCL_TEST, see conftest.py), with each
+    kernel: the fast colour_fast.cl and the readable colour.cl (tests/test_colour_fast.py has more)."""
+    return functools.partial(colour.convert, device=device, kernel=request.param)
 
 
 @pytest.fixture(scope="module")

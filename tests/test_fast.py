@@ -121,6 +121,41 @@ def test_math_error_bounds(device, math):
     assert np.max(np.abs(out[4][unit] - x64[unit] ** n64[unit])) <= 5e-6
 
 
+POW_INT_PROBE = """
+__kernel void probe_int(__global const float *x, const int n, __global float *out)
+{
+    const int i = get_global_id(0);
+    const float16 r = pow_int_fast(LOAD(x, i), n);
+    STORE(out, 0, i, r);
+}
+"""
+
+
+def test_pow_int_error_bound(device):
+    """pow_int_fast(x, n), x in (0, 1], every integer n = 1 .. FAST_POW_INT_MAX: relative error within
+    the (n - 1) 2^-24 that fast_math.h states (plus one rounding of the float64 comparison)."""
+    rng = np.random.default_rng(5)
+    x = np.concatenate([rng.uniform(0.9, 1.0, 1 << 12), np.geomspace(1e-3, 1.0, 1 << 12)]).astype(np.float32)
+    loads = ("#define LOAD(p, i) ((float16)(" + ", ".join(f"(p)[16 * (i) + {k}]" for k in range(16)) + "))\n"
+             "#define STORE(p, f, i, v) do { float16 t_ = (v); " +
+             " ".join(f"(p)[16 * (i) + {k}] = t_.s{k:x};" for k in range(16)) + " } while (0)\n")
+    prog = cl.Program(device.context, load_source("fast_math.h") + loads + POW_INT_PROBE).build(
+        options=["-cl-denorms-are-zero"])
+    mf = cl.mem_flags
+    x_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=x)
+    out = np.empty_like(x)
+    o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
+    assert fast.POW_INT_MAX == 256
+    kernel = cl.Kernel(prog, "probe_int")
+    for n in range(1, fast.POW_INT_MAX + 1):
+        kernel(device.queue, (x.size // 16,), None, x_buf, np.int32(n), o_buf)
+        cl.enqueue_copy(device.queue, out, o_buf)
+        exact = x.astype(np.float64) ** n
+        tiny = exact < 1e-30                             # below the normal range: flushed, not compared
+        rel = np.abs(out[~tiny] / exact[~tiny] - 1)
+        assert rel.max() <= n * 2.0 ** -24, n
+
+
 # --- shading against the reference --------------------------------------------------------------
 
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
@@ -130,6 +165,17 @@ def test_spheres_match_reference(device, specular, viewer):
     scene = ts.scene(LIGHTS, specular=specular, viewer=viewer, materials=[{}])
     gb = procedural("spheres", 61, 37, scene.camera, device=device)
     check(replace(scene, materials=None), gb, device, cull=False)
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+@pytest.mark.parametrize("shininess", [32.0, 37.5, 600.0], ids=["squared", "fractional", "above-squaring"])
+def test_quadratic_attenuation_and_exponent_paths(device, specular, shininess):
+    """Point lights with no linear attenuation term (the ATT_NO_LINEAR path) and one material
+    whose exponent pow_int_fast takes (32) or leaves to exp2/log2 (37.5, and 600 above its range)."""
+    lights = [dict(light, attenuation=[0.5, 0.0, 0.3]) for light in ts.LIGHTS["point"]] + ts.LIGHTS["directional"]
+    scene = ts.scene(lights, specular=specular, materials=[{"shininess": shininess, "ks": [0.8, 0.8, 0.8]}])
+    assert not fast.pack(scene, ts.synthetic_gbuffer(4, 4))[1]["attenuation"][2:4, 1].any()
+    check(scene, ts.synthetic_gbuffer(37, 23, seed=11), device)
 
 
 @pytest.mark.parametrize("fog", sorted(ts.FOGS))

@@ -23,13 +23,22 @@ from .images import read_image
 from .runtime import Runtime, get_runtime
 
 __all__ = ["CHANNELS", "SPACES", "ColourError", "Converter", "convert", "convert_buffer", "convert_file",
-           "out_channels", "read_space_image", "reference", "write_space_image"]
+           "out_channels", "output_defines", "read_space_image", "reference", "write_space_image"]
 
 # Which kernel branch decodes / encodes each space (colour.cl: DECODE_<X>, ENCODE_<X>).
 _DECODE = {"rgb": "RGB", "cmy": "CMY", "hsv": "HSV", "yiq": "YIQ", "y": "GREY", "y709": "GREY",
            "srgb": "SRGB", "gamma": "GAMMA", "log": "LOG"}
 _ENCODE = {"rgb": "RGB", "cmy": "CMY", "hsv": "HSV", "yiq": "YIQ", "y": "LUMA", "y709": "LUMA",
            "srgb": "SRGB", "gamma": "GAMMA", "log": "LOG"}
+
+
+#: kernel kind -> (source, kernel name, build options, pixels per work-item). "fast" (colour_fast.cl,
+#: 16 pixels per work-item in float16 vectors, no built-in calls; errors in kernels/colour_fast.h) is
+#: the default; "simple" (colour.cl, one pixel per work-item) is the readable kernel, tested alike.
+#: -cl-denorms-are-zero: denormal inputs (|x| < 1.2e-38) count as 0, as in the fast shading kernel.
+KERNELS = {"fast": ("colour_fast.cl", "convert_fast", ("-cl-denorms-are-zero", "-cl-mad-enable"), 16),
+           "simple": ("colour.cl", "convert", (), 1)}
+WORK_GROUP = 256    # work-items per group (x16 pixels in the fast kernel); measured best of 8..256 on PoCL
 
 
 def _float(value: float) -> str:
@@ -57,6 +66,21 @@ def kernel_defines(src: str, dst: str, alpha: bool) -> dict:
     return defines
 
 
+def output_defines(space: str, *, exposure: float = 0.0, gamma: float = DEFAULT_GAMMA,
+                   log_stops=DEFAULT_LOG_STOPS) -> tuple[dict, int]:
+    """-D options that make a shading kernel convert its linear RGBA result to `space` at its final
+    store (kernels/colour_output.h), and the floats per output pixel (alpha included). Same
+    constants, options and result as Converter("rgb", space, alpha=True) run after it."""
+    space = check_space(space)
+    gamma, low, high = check_options(gamma, log_stops)
+    x0, slope = reference.log_toe((low, high))
+    defines = {**kernel_defines("rgb", space, True), "OUTPUT_SPACE": space.upper(),
+               "OUTPUT_EXPOSURE_SCALE": _float(2.0 ** float(exposure)), "OUTPUT_INV_GAMMA": _float(1.0 / gamma),
+               "OUTPUT_LOG_LOW": _float(low), "OUTPUT_LOG_INV_SPAN": _float(1.0 / (high - low)),
+               "OUTPUT_LOG_X0": _float(x0), "OUTPUT_LOG_SLOPE": _float(slope)}
+    return defines, out_channels(space, True)
+
+
 def out_channels(space: str, alpha: bool) -> int:
     """Floats per pixel of an image in `space` (with alpha: one more)."""
     return len(CHANNELS[check_space(space)]) + bool(alpha)
@@ -73,14 +97,18 @@ class Converter:
     """
 
     def __init__(self, src: str, dst: str, *, alpha: bool = False, device=None, exposure: float = 0.0,
-                 gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS):
+                 gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS, kernel: str = "fast"):
         self.src, self.dst, self.alpha = check_space(src), check_space(dst), bool(alpha)
+        if kernel not in KERNELS:
+            raise ColourError(f"unknown colour kernel {kernel!r}: expected one of {', '.join(KERNELS)}")
+        self.kernel_kind = kernel
         gamma, low, high = check_options(gamma, log_stops)
         self.runtime: Runtime = get_runtime(device)
         self.in_channels = len(CHANNELS[self.src]) + self.alpha
         self.out_channels = len(CHANNELS[self.dst]) + self.alpha
-        self.program = self.runtime.program("colour.cl", kernel_defines(self.src, self.dst, self.alpha))
-        self.kernel = cl.Kernel(self.program, "convert")
+        source, name, options, self.pixels_per_item = KERNELS[kernel]
+        self.program = self.runtime.program(source, kernel_defines(self.src, self.dst, self.alpha), options)
+        self.kernel = cl.Kernel(self.program, name)
         self.kernel.set_scalar_arg_dtypes([None, None, np.int32] + [np.float32] * 9)
         x0, slope = reference.log_toe((low, high))
         span = high - low
@@ -90,8 +118,9 @@ class Converter:
         queue = self.runtime.queue
         if n_pixels <= 0:
             return cl.enqueue_marker(queue, wait_for=wait_for)
-        global_size = (-(-int(n_pixels) // 256) * 256,)        # whole work-groups; the kernel checks n
-        return self.kernel(queue, global_size, None, src_buf, dst_buf, int(n_pixels), *self.scalars,
+        items = -(-int(n_pixels) // self.pixels_per_item)
+        global_size = (-(-items // WORK_GROUP) * WORK_GROUP,)    # whole work-groups; the kernel checks n
+        return self.kernel(queue, global_size, (WORK_GROUP,), src_buf, dst_buf, int(n_pixels), *self.scalars,
                            wait_for=wait_for)
 
     def nbytes(self, n_pixels: int) -> tuple[int, int]:
@@ -109,14 +138,15 @@ def convert_buffer(src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, src: s
 
 
 def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, gamma: float = DEFAULT_GAMMA,
-            log_stops=DEFAULT_LOG_STOPS) -> np.ndarray:
+            log_stops=DEFAULT_LOG_STOPS, kernel: str = "fast") -> np.ndarray:
     """Convert an (..., C) float image from space `src` to `dst` on the device; returns float32
-    (..., channels of dst [+ alpha]). C is the channel count of src, or one more for alpha."""
+    (..., channels of dst [+ alpha]). C is the channel count of src, or one more for alpha.
+    kernel: "fast" (colour_fast.cl) or "simple" (the readable colour.cl), see KERNELS."""
     src, dst = check_space(src), check_space(dst)
     image = np.asarray(image, dtype=np.float32)
     colour, alpha = reference.split_alpha(image, src)          # validates the channel count
     conv = Converter(src, dst, alpha=alpha is not None, device=device, exposure=exposure, gamma=gamma,
-                     log_stops=log_stops)
+                     log_stops=log_stops, kernel=kernel)
     rt = conv.runtime
     n = int(np.prod(image.shape[:-1], dtype=np.int64))
     out = np.empty(image.shape[:-1] + (conv.out_channels,), np.float32)

@@ -58,9 +58,15 @@ class Render:
     @property
     def beauty(self) -> np.ndarray:
         """(H, W, 4) float32: alpha * C + (1 - alpha) * background, alpha."""
-        a = self.alpha[..., None].astype(np.float64)
-        rgb = a * self.colour + (1.0 - a) * np.asarray(self.background, np.float64)
-        return np.concatenate([rgb, a], axis=-1).astype(np.float32)
+        # float32 in place (float64 temporaries took ~0.3 s at 1080p); with the usual black background
+        # alpha * C is the same correctly rounded product either way
+        a = np.asarray(self.alpha, np.float32)[..., None]
+        out = np.empty(self.colour.shape[:2] + (4,), np.float32)
+        np.multiply(self.colour, a, out=out[..., :3])
+        if any(self.background):
+            out[..., :3] += (1.0 - a) * np.asarray(self.background, np.float32)
+        out[..., 3] = a[..., 0]
+        return out
 
 
 def fog_factor(scene: Scene, gbuffer) -> np.ndarray:
@@ -184,7 +190,9 @@ def exr_layers(result: Render) -> tuple[np.ndarray, list[str]]:
     for name, layer in list(result.passes.items()) + list(result.lights.items()):
         planes.append(layer)
         names += [f"{name}.R", f"{name}.G", f"{name}.B"]
-    return np.concatenate(planes, axis=-1).astype(np.float32), names
+    if len(planes) == 1:                             # beauty only: already float32, no copy
+        return planes[0], names
+    return np.concatenate(planes, axis=-1, dtype=np.float32), names
 
 
 def write_exr(path, result: Render, *, image=None, attributes: dict | None = None, half: bool = False,

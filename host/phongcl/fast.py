@@ -38,6 +38,7 @@ DEFAULT_BAND_PIXELS = 1 << 21   # ~2 M pixels per band: 1080p in one band, 8K in
 BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
 LOCAL_SIZE = None     # the driver's choice: on PoCL as fast as any shape tried, and (1, 16) was 1.5x slower
 SPEC_FLOOR = 2.0 ** -24         # specular terms below this are skipped (absolute error < 6e-8 * ks * I)
+POW_INT_MAX = 256               # FAST_POW_INT_MAX of kernels/fast_math.h: integer exponents up to it are squared
 
 _F4 = (np.float32, 4)
 fast_light_dtype = np.dtype([("position", _F4), ("color", _F4), ("attenuation", _F4), ("direction", _F4),
@@ -137,6 +138,8 @@ def pack(scene: Scene, gbuffer: GBuffer):
         exponent = m.shininess if phong else 0.5 * m.shininess
         mats[k]["specular"] = (*m.ks, SPEC_FLOOR ** (1.0 / exponent))
         mats[k]["base"][:3] = np.asarray(m.emission) + np.asarray(m.ka) * ambient
+        # the exponent as an integer where repeated squaring can take it (pow_int_fast), else 0
+        mats[k]["base"][3] = exponent if exponent == int(exponent) and 1 <= exponent <= POW_INT_MAX else 0
 
     fog = scene.fog
     p = np.zeros(1, fast_params_dtype)
@@ -206,13 +209,14 @@ def _band(a: np.ndarray, stride: int, r0: int, r1: int) -> np.ndarray:
 
 def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | None = None,
           band_pixels: int | None = None, local_size: tuple[int, int] | None = LOCAL_SIZE,
-          defines: dict | None = None, zero_copy: bool | None = None) -> np.ndarray:
+          defines: dict | None = None, zero_copy: bool | None = None, out_channels: int = 4) -> np.ndarray:
     """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade.
 
     cull: None = `should_cull(scene)`; band_pixels: most pixels per band (rows are whole, a band is a
     multiple of 16 rows unless it is the last); local_size: work-group shape (None: the driver's);
     defines: extra -D options (e.g. {"FAST_MATH": "FAST_MATH_PORTABLE"} to test the portable math);
-    zero_copy: None = where the device shares host memory; False forces band copies (tests).
+    zero_copy: None = where the device shares host memory; False forces band copies (tests);
+    out_channels: floats per output pixel (4 = RGBA; fewer with OUTPUT_SPACE defines, see shade_to_space).
 
     Memory: on a device sharing host memory the buffers wrap the G-buffer's arrays and the output
     array (nothing is copied) and only the tile lists of one band are extra; elsewhere each band is
@@ -224,6 +228,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     n_cull = counts[1] + counts[2]
     culled = culled and n_cull > 0
 
+    if counts[1] and not lights["attenuation"][counts[0]:counts[0] + counts[1], 1].any():
+        defines = {"ATT_NO_LINEAR": None, **(defines or {})}   # a cheaper point-light path (shade_fast.cl)
     builds_before = rt.build_seconds
     prog = program(rt, scene, gbuffer, culled, defines)
     stats.build += rt.build_seconds - builds_before
@@ -243,7 +249,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     sources = dict(zip(names, (_source(a, np.float32) for a in
                                (gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.specular))))
     matid, _ = _source(gbuffer.matid, np.int32)
-    out = np.empty((h, w, 4), np.float32)
+    out = np.empty((h, w, out_channels), np.float32)
     zero_copy = bool(rt.device.host_unified_memory) if zero_copy is None else bool(zero_copy)
     mf = cl.mem_flags
     dummy = rt.empty(16)
@@ -270,7 +276,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         for k in names:
             params[f"stride_{k}"] = sources[k][1]
     else:
-        out_buf = rt.empty(band_rows * w * 16)
+        out_buf = rt.empty(band_rows * w * 4 * out_channels)
     stats.upload += time.perf_counter() - t0
 
     kernel_s = cull_s = 0.0
@@ -320,30 +326,12 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
 
 def shade_to_space(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, space: str | None = None,
                    colour_options: dict | None = None, **options) -> np.ndarray:
-    """`shade`, then (space other than rgb) the colour conversion of phongcl.colour on the device,
-    reading the shaded image in place where the device shares host memory."""
-    out = shade(scene, gbuffer, rt, stats, **options)
+    """`shade`, converted (space other than rgb) to a phongcl.colour space inside the shading kernel,
+    at its final store (kernels/colour_output.h): no second kernel, no second pass over memory."""
     if space is None or space == "rgb":
-        return out
-    import time
+        return shade(scene, gbuffer, rt, stats, **options)
+    from .colour import output_defines
 
-    from .colour import Converter
-
-    builds_before = rt.build_seconds
-    converter = Converter("rgb", space, alpha=True, device=rt, **(colour_options or {}))
-    stats.build += rt.build_seconds - builds_before
-    h, w = gbuffer.shape
-    n = h * w
-    mf = cl.mem_flags
-    t0 = time.perf_counter()
-    in_buf = cl.Buffer(rt.context, mf.READ_ONLY | (mf.USE_HOST_PTR if rt.device.host_unified_memory else mf.COPY_HOST_PTR),
-                       hostbuf=out)
-    space_buf = rt.empty(n * converter.out_channels * 4)
-    stats.upload += time.perf_counter() - t0
-    stats.extra["colour"] = event_seconds(converter(in_buf, space_buf, n))
-    t0 = time.perf_counter()
-    converted = np.empty((h, w, converter.out_channels), np.float32)
-    cl.enqueue_copy(rt.queue, converted, space_buf)
-    rt.queue.finish()
-    stats.download += time.perf_counter() - t0
-    return converted
+    colour_defines, channels = output_defines(space, **(colour_options or {}))
+    defines = {**colour_defines, **(options.pop("defines", None) or {})}
+    return shade(scene, gbuffer, rt, stats, defines=defines, out_channels=channels, **options)

@@ -83,25 +83,29 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
                       ("matid", matid), ("alpha", alpha), ("depth", depth)):
         if arr is None:
             continue
-        arr = np.asarray(arr, np.float64)
+        arr = np.asarray(arr)                        # as stored: a float64 copy of each pass cost ~0.1 s at 1080p
+        if np.isfinite(arr).all():                   # the usual case, one fast pass (per-pixel .any(-1) is slow)
+            continue
         nonfinite = np.isnan(arr) if name == "depth" else ~np.isfinite(arr)
         nonfinite = nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
         if nonfinite.any():
             nan_by_pass[name] = int(nonfinite.sum())
         bad |= nonfinite
     nan_pixels = int(bad.sum())
-    cover = np.ones((h, w), np.float32) if alpha is None else np.clip(np.nan_to_num(np.asarray(alpha, np.float32)), 0, 1)
-    clean_n = np.nan_to_num(normal)
+    finite = (lambda a: np.nan_to_num(a) if nan_pixels else a)   # nan_to_num copies (and scans for inf) every pass
+    cover = np.ones((h, w), np.float32) if alpha is None else np.clip(finite(np.asarray(alpha, np.float32)), 0, 1)
+    clean_n = finite(normal)
     n_len = np.sqrt(np.einsum("...i,...i->...", clean_n, clean_n))
     surface = ~bad & (cover > 0) & (n_len > 0)
     if depth is not None:
         depth = np.asarray(depth, np.float64)
         missed = ~np.isfinite(depth) | (depth >= DEPTH_SENTINEL)
     elif alpha is not None:
-        missed = ~np.any(position != 0, axis=-1) & (cover < 1)
+        missed = (position[..., 0] == 0) & (position[..., 1] == 0) & (position[..., 2] == 0) & (cover < 1)
     else:
         missed = np.zeros((h, w), bool)
-    position = np.where(bad[..., None], 0.0, position).astype(np.float32)
+    if nan_pixels:
+        position = np.where(bad[..., None], np.float32(0), position)
     edge = surface & missed & (cover < 1)
     edge_filled = 0
     if edge.any():                                   # take P from the best 8-neighbour
@@ -121,15 +125,18 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         missed = missed & ~(edge & (best > 0))
     surface &= ~missed
     bad = ~surface
-    cover = np.where(bad, 0.0, cover).astype(np.float32)
-    normal = np.where(bad[..., None], 0.0, clean_n / np.where(n_len > 0, n_len, 1.0)[..., None]).astype(np.float32)
-    position = np.where(bad[..., None], 0.0, position).astype(np.float32)
+    # float32 throughout (each input is float32 by now), one new array per pass
+    cover = np.where(bad, np.float32(0), cover)
+    normal = clean_n / np.where(n_len > 0, n_len, np.float32(1))[..., None]
+    normal[bad] = 0
+    position = np.where(bad[..., None], np.float32(0), position)
     fractional = surface & (cover < 1)
 
     def clean(a, dtype=np.float32, unpremultiply=False):
         if a is None:
             return None
-        a = np.nan_to_num(np.asarray(a, np.float64))
+        a = np.asarray(a, np.float32 if dtype == np.float32 else np.float64)
+        a = finite(a)
         if unpremultiply:                            # averaged colour / coverage = the surface's colour
             a = np.where(fractional[..., None], a / np.where(fractional, cover, 1.0)[..., None], a)
         return np.where(bad[..., None] if np.ndim(a) == 3 else bad, 0, a).astype(dtype)
@@ -138,7 +145,7 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
     return GBuffer(position=position, normal=normal, alpha=cover, space=space,
                    albedo=clean(albedo, unpremultiply=True), specular=clean(specular, unpremultiply=True),
-                   matid=None if matid is None else clean(np.rint(np.nan_to_num(np.asarray(matid, np.float64))), np.int32),
+                   matid=None if matid is None else clean(np.rint(finite(np.asarray(matid, np.float64))), np.int32),
                    materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
 
 
@@ -147,10 +154,11 @@ def face_viewer(gb: GBuffer, eye) -> int:
     silhouettes. Rule: where -0.25 <= N.V < 0, N is bent to the silhouette, N <- normalize(N - (N.V) V),
     so N.V = 0; where N.V < -0.25 (a back face seen from behind) N is flipped. Returns the count."""
     v = np.asarray(eye, np.float32) - gb.position
-    v /= np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-30)
-    ndv = np.einsum("...i,...i->...", gb.normal, v)
-    away = gb.hit & (ndv < 0)
+    away = gb.hit & (np.einsum("...i,...i->...", gb.normal, v) < 0)    # the sign needs no unit V
     if away.any():
+        v /= np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-30)
+        ndv = np.einsum("...i,...i->...", gb.normal, v)
+        away = gb.hit & (ndv < 0)
         bent = gb.normal - ndv[..., None] * v
         bent /= np.maximum(np.linalg.norm(bent, axis=-1, keepdims=True), 1e-30)
         fixed = np.where((ndv < -0.25)[..., None], -gb.normal, bent)

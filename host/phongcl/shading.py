@@ -179,8 +179,9 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
           colour_options: dict | None = None, engine: str | None = None):
     """Shade a G-buffer on an OpenCL device. Returns (H, W, 4) float32 linear RGBA (alpha 1 on
     surfaces, 0 on background); with aovs=True also a dict of (H, W, 3) passes. With `space`
-    (a phongcl.colour space, options in colour_options) the image is converted on the device as the
-    last stage: (H, W, channels of the space + alpha). `engine` overrides [shading] engine: the fast
+    (a phongcl.colour space, options in colour_options) the shading kernel converts each pixel before
+    its final store (kernels/colour_output.h, no extra pass): (H, W, channels of the space + alpha).
+    `engine` overrides [shading] engine: the fast
     path (phongcl.fast) where it supports the scene, else this readable kernel."""
     rt: Runtime = get_runtime(device)
     stats = stats if stats is not None else ShadeStats()
@@ -203,7 +204,12 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
 
     t0 = time.perf_counter()
     builds_before = rt.build_seconds
-    kernel = rt.kernel("shade.cl", "shade", build_defines(scene, gbuffer, aovs=aovs))
+    defines, out_channels = build_defines(scene, gbuffer, aovs=aovs), 4
+    if space is not None and space != "rgb":     # last stage, at the kernel's store (colour_output.h)
+        from .colour import output_defines
+        colour_defines, out_channels = output_defines(space, **(colour_options or {}))
+        defines.update(colour_defines)
+    kernel = rt.kernel("shade.cl", "shade", defines)
     stats.build += rt.build_seconds - builds_before
 
     h, w = gbuffer.shape
@@ -213,23 +219,13 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     bufs = [rt.buffer(params), rt.buffer(lights), rt.buffer(pack_materials(materials)),
             rt.buffer(goniometric_tables(scene)[0]), rt.buffer(planes),
             rt.buffer(gbuffer.matid.reshape(-1) if gbuffer.matid is not None else np.zeros(1, np.int32))]
-    out_buf = rt.empty(n * 16)
+    out_buf = rt.empty(n * 4 * out_channels)
     extra = [rt.empty(9 * n * 4)] if aovs else []
     rt.queue.finish()
     stats.upload += time.perf_counter() - t0
 
     event = kernel(rt.queue, (n,), None, *bufs, np.int32(n), out_buf, *extra)
     stats.kernel += event_seconds(event)
-    out_channels = 4
-    if space is not None and space != "rgb":
-        from .colour import Converter            # last stage, on the device: no host round trip
-        builds_before = rt.build_seconds
-        to_space = Converter("rgb", space, alpha=True, device=rt, **(colour_options or {}))
-        stats.build += rt.build_seconds - builds_before
-        out_channels = to_space.out_channels
-        space_buf = rt.empty(n * out_channels * 4)
-        stats.extra["colour"] = event_seconds(to_space(out_buf, space_buf, n))
-        out_buf = space_buf
 
     t0 = time.perf_counter()
     out = np.empty((h, w, out_channels), np.float32)

@@ -9,7 +9,8 @@ import pytest
 
 from phongcl.benchmark.matrix import colour_size
 
-PAIRS = (("rgb", "hsv"), ("rgb", "srgb"), ("rgb", "yiq"))
+PAIRS = (("rgb", "hsv"), ("hsv", "rgb"), ("rgb", "srgb"), ("rgb", "yiq"), ("rgb", "log"))
+KERNELS = ("fast", "simple")          # phongcl.colour.KERNELS: colour_fast.cl and the readable colour.cl
 
 
 def _image(preset):
@@ -37,8 +38,9 @@ def _timed(benchmark, fn, rounds):
     return walls
 
 
+@pytest.mark.parametrize("kernel", KERNELS)
 @pytest.mark.parametrize("pair", PAIRS, ids=["-".join(p) for p in PAIRS])
-def test_colour_kernel(benchmark, pair, rounds, device, preset):
+def test_colour_kernel(benchmark, pair, kernel, rounds, device, preset):
     colour = pytest.importorskip("phongcl.colour")
     import pyopencl as cl
 
@@ -47,8 +49,10 @@ def test_colour_kernel(benchmark, pair, rounds, device, preset):
     benchmark.group = "colour"
     src, dst = pair
     image = _image(preset)
+    if src == "hsv":
+        image = image * np.float32([360.0, 1.0, 1.0])
     n = image.shape[0] * image.shape[1]
-    conv = colour.Converter(src, dst, alpha=False, device=device)
+    conv = colour.Converter(src, dst, alpha=False, device=device, kernel=kernel)
     src_buf = device.buffer(image.reshape(n, 3))
     dst_buf = device.empty(n * 4 * conv.out_channels)
     out = np.empty((n, conv.out_channels), np.float32)
@@ -63,7 +67,7 @@ def test_colour_kernel(benchmark, pair, rounds, device, preset):
                        iterations=1, warmup_rounds=0)
     nin, nout = conv.nbytes(n)
     med = float(np.median(kernel_s))
-    benchmark.extra_info.update(kind="colour", impl="opencl", pair=f"{src}->{dst}", pixels=n, bytes=nin + nout,
+    benchmark.extra_info.update(kind="colour", impl=f"opencl {kernel}", pair=f"{src}->{dst}", pixels=n, bytes=nin + nout,
                                 time_s=kernel_s, time_median_s=med, bytes_per_s=(nin + nout) / med,
                                 max_error=err)
 

@@ -1,0 +1,148 @@
+/* colour_fast.cl: colour.cl's `convert` with 16 pixels per work-item, for CPU devices like PoCL's.
+ *
+ * Provides the kernel `convert_fast`: the same arguments, build options (DECODE_<SPACE>,
+ * ENCODE_<SPACE>, IN_CH, OUT_CH and colour.h's constants, from host/phongcl/colour.py) and result as
+ * colour.cl's `convert` (within the errors stated in colour_fast.h), but work-item g converts pixels
+ * 16g .. 16g+15: IN_CH float16 loads of the interleaved pixels, deinterleaved by shuffles into one
+ * float16 per channel, colour_fast.h's planar conversion, re-interleaved by shuffles, OUT_CH float16
+ * stores. No built-in is called on the way (PoCL does not inline them, see fast_math.h), so the
+ * whole pack stays in vector registers. The last pack of an image whose pixel count is not a
+ * multiple of 16 goes through private arrays (zero-padded) with the same code.
+ * Buffers need only float alignment: a buffer made with CL_MEM_USE_HOST_PTR keeps the host array's
+ * address, which NumPy aligns to 16 bytes only (aligned float16 loads crashed there).
+ */
+#include "fast_math.h"
+#include "colour_fast.h"
+
+/* float16 at any float-aligned address (clang: unaligned vector moves, no slower when aligned) */
+#if defined(__clang__)
+typedef float16 colour_pack __attribute__((aligned(4)));
+#else
+typedef float16 colour_pack;
+#endif
+
+/* SHUF16(a, b, i0, .., i15): lanes of the 32-lane concatenation (a, b), i.e. OpenCL's shuffle2(); on
+ * clang-based compilers (PoCL) the clang builtin, which becomes one permute instruction (vpermt2ps)
+ * where shuffle2 or a vector literal of swizzles were lowered piece by piece (3x the instructions). */
+#if defined(__clang__)
+#define SHUF16(a, b, ...) __builtin_shufflevector((a), (b), __VA_ARGS__)
+#else
+#define SHUF16(a, b, ...) shuffle2((a), (b), (uint16)(__VA_ARGS__))
+#endif
+
+/* LOAD_PACK(V): V[0 .. IN_CH-1] (float16 each, 16 interleaved pixels) -> c0, c1, c2 (colour) and a (alpha);
+ * STORE_PACK(V): c0, c1, c2, a -> V[0 .. OUT_CH-1] through PUT(V, k, value). Generated index tables:
+ * channel k of pixel j sits at float CH*j + k, i.e. lane (CH*j + k) % 16 of vector (CH*j + k) / 16. */
+#if IN_CH == 4
+#define LOAD_PACK(V) do { \
+    c0 = SHUF16(SHUF16((V)[0], (V)[1], 0, 4, 8, 12, 16, 20, 24, 28, 0, 0, 0, 0, 0, 0, 0, 0), \
+                    SHUF16((V)[2], (V)[3], 0, 0, 0, 0, 0, 0, 0, 0, 0, 4, 8, 12, 16, 20, 24, 28), \
+                    0, 1, 2, 3, 4, 5, 6, 7, 24, 25, 26, 27, 28, 29, 30, 31); \
+    c1 = SHUF16(SHUF16((V)[0], (V)[1], 1, 5, 9, 13, 17, 21, 25, 29, 0, 0, 0, 0, 0, 0, 0, 0), \
+                    SHUF16((V)[2], (V)[3], 0, 0, 0, 0, 0, 0, 0, 0, 1, 5, 9, 13, 17, 21, 25, 29), \
+                    0, 1, 2, 3, 4, 5, 6, 7, 24, 25, 26, 27, 28, 29, 30, 31); \
+    c2 = SHUF16(SHUF16((V)[0], (V)[1], 2, 6, 10, 14, 18, 22, 26, 30, 0, 0, 0, 0, 0, 0, 0, 0), \
+                    SHUF16((V)[2], (V)[3], 0, 0, 0, 0, 0, 0, 0, 0, 2, 6, 10, 14, 18, 22, 26, 30), \
+                    0, 1, 2, 3, 4, 5, 6, 7, 24, 25, 26, 27, 28, 29, 30, 31); \
+    a = SHUF16(SHUF16((V)[0], (V)[1], 3, 7, 11, 15, 19, 23, 27, 31, 0, 0, 0, 0, 0, 0, 0, 0), \
+                    SHUF16((V)[2], (V)[3], 0, 0, 0, 0, 0, 0, 0, 0, 3, 7, 11, 15, 19, 23, 27, 31), \
+                    0, 1, 2, 3, 4, 5, 6, 7, 24, 25, 26, 27, 28, 29, 30, 31); \
+    } while (0)
+#elif IN_CH == 3
+#define LOAD_PACK(V) do { \
+    c0 = SHUF16(SHUF16((V)[0], (V)[1], 0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, 0, 0, 0, 0, 0), (V)[2], \
+                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 17, 20, 23, 26, 29); \
+    c1 = SHUF16(SHUF16((V)[0], (V)[1], 1, 4, 7, 10, 13, 16, 19, 22, 25, 28, 31, 0, 0, 0, 0, 0), (V)[2], \
+                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 18, 21, 24, 27, 30); \
+    c2 = SHUF16(SHUF16((V)[0], (V)[1], 2, 5, 8, 11, 14, 17, 20, 23, 26, 29, 0, 0, 0, 0, 0, 0), (V)[2], \
+                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 16, 19, 22, 25, 28, 31); \
+    } while (0)
+#elif IN_CH == 2
+#define LOAD_PACK(V) do { \
+    c0 = SHUF16((V)[0], (V)[1], 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30); \
+    a = SHUF16((V)[0], (V)[1], 1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31); \
+    } while (0)
+#elif IN_CH == 1
+#define LOAD_PACK(V) do { c0 = (V)[0]; } while (0)
+#endif
+
+/* PUT(V, k, value): V[k] = value (one place to change how packs are stored; non-temporal stores were
+ * tried on PoCL and measured no faster at 1080p). */
+#define PUT(V, k, value) ((V)[k] = (value))
+
+#if OUT_CH == 4
+#define STORE_PACK(V) do { \
+    PUT(V, 0, SHUF16(SHUF16(c0, c1, 0, 16, 0, 0, 1, 17, 0, 0, 2, 18, 0, 0, 3, 19, 0, 0), \
+                    SHUF16(c2, a, 0, 0, 0, 16, 0, 0, 1, 17, 0, 0, 2, 18, 0, 0, 3, 19), \
+                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
+    PUT(V, 1, SHUF16(SHUF16(c0, c1, 4, 20, 0, 0, 5, 21, 0, 0, 6, 22, 0, 0, 7, 23, 0, 0), \
+                    SHUF16(c2, a, 0, 0, 4, 20, 0, 0, 5, 21, 0, 0, 6, 22, 0, 0, 7, 23), \
+                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
+    PUT(V, 2, SHUF16(SHUF16(c0, c1, 8, 24, 0, 0, 9, 25, 0, 0, 10, 26, 0, 0, 11, 27, 0, 0), \
+                    SHUF16(c2, a, 0, 0, 8, 24, 0, 0, 9, 25, 0, 0, 10, 26, 0, 0, 11, 27), \
+                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
+    PUT(V, 3, SHUF16(SHUF16(c0, c1, 12, 28, 0, 0, 13, 29, 0, 0, 14, 30, 0, 0, 15, 31, 0, 0), \
+                    SHUF16(c2, a, 0, 0, 12, 28, 0, 0, 13, 29, 0, 0, 14, 30, 0, 0, 15, 31), \
+                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
+    } while (0)
+#elif OUT_CH == 3
+#define STORE_PACK(V) do { \
+    PUT(V, 0, SHUF16(SHUF16(c0, c1, 0, 16, 0, 1, 17, 0, 2, 18, 0, 3, 19, 0, 4, 20, 0, 5), c2, \
+                    0, 1, 16, 3, 4, 17, 6, 7, 18, 9, 10, 19, 12, 13, 20, 15)); \
+    PUT(V, 1, SHUF16(SHUF16(c0, c1, 21, 0, 6, 22, 0, 7, 23, 0, 8, 24, 0, 9, 25, 0, 10, 26), c2, \
+                    0, 21, 2, 3, 22, 5, 6, 23, 8, 9, 24, 11, 12, 25, 14, 15)); \
+    PUT(V, 2, SHUF16(SHUF16(c0, c1, 0, 11, 27, 0, 12, 28, 0, 13, 29, 0, 14, 30, 0, 15, 31, 0), c2, \
+                    26, 1, 2, 27, 4, 5, 28, 7, 8, 29, 10, 11, 30, 13, 14, 31)); \
+    } while (0)
+#elif OUT_CH == 2
+#define STORE_PACK(V) do { \
+    PUT(V, 0, SHUF16(c0, a, 0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23)); \
+    PUT(V, 1, SHUF16(c0, a, 8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31)); \
+    } while (0)
+#elif OUT_CH == 1
+#define STORE_PACK(V) do { PUT(V, 0, c0); } while (0)
+#endif
+
+__kernel void convert_fast(__global const float *restrict src, __global float *restrict dst, const int n_pixels,
+                           const float exposure_scale,
+                           const float gamma, const float inv_gamma,
+                           const float log_low, const float log_span, const float log_inv_span,
+                           const float log_x0, const float log_slope, const float log_inv_slope)
+{
+    const int g = get_global_id(0);
+    const int p0 = 16 * g;
+    if (p0 >= n_pixels)
+        return;
+    const int count = n_pixels - p0 < 16 ? n_pixels - p0 : 16;
+    float16 c0 = 0.0f, c1 = 0.0f, c2 = 0.0f, a = 0.0f;
+    (void)a;
+
+    if (count == 16) {
+        __global const colour_pack *in = (__global const colour_pack *)(src + (size_t)IN_CH * p0);
+        LOAD_PACK(in);
+    } else {
+        float16 part[IN_CH];
+        float *flat = (float *)part;
+        for (int k = 0; k < 16 * IN_CH; ++k)
+            flat[k] = k < IN_CH * count ? src[(size_t)IN_CH * p0 + k] : 0.0f;
+        LOAD_PACK(part);
+    }
+#if IN_CH <= 2
+    c1 = c0; c2 = c0;          /* one-channel input is grey */
+#endif
+
+    decode16_rgb(&c0, &c1, &c2, gamma, log_low, log_span, log_inv_slope);
+    c0 *= exposure_scale; c1 *= exposure_scale; c2 *= exposure_scale;
+    encode16_rgb(&c0, &c1, &c2, inv_gamma, log_low, log_inv_span, log_x0, log_slope);
+
+    if (count == 16) {
+        __global colour_pack *out = (__global colour_pack *)(dst + (size_t)OUT_CH * p0);
+        STORE_PACK(out);
+    } else {
+        float16 part[OUT_CH];
+        const float *flat = (const float *)part;
+        STORE_PACK(part);
+        for (int k = 0; k < OUT_CH * count; ++k)
+            dst[(size_t)OUT_CH * p0 + k] = flat[k];
+    }
+}

@@ -1,0 +1,217 @@
+/* colour_fast.h: the conversions of colour.h on 16 pixels at once, as planar float16 (one vector per
+ * channel), for kernels/colour_fast.cl and the fused store of the shading kernels.
+ *
+ * Provides, on float16 *c0, *c1, *c2 (channels in, channels out; 1-channel spaces use c0 only):
+ *   decode16_rgb(&c0, &c1, &c2, scalars...)  the DECODE_<SPACE> chosen at build time, to linear RGB
+ *   encode16_rgb(...)                        the ENCODE_<SPACE> chosen at build time, from linear RGB
+ * and the per-space functions rgb_to_hsv16, hsv_to_rgb16, srgb_encode16, ... they call, plus
+ * log2_colour (float16 log2, more accurate than fast_math.h's log2_fast).
+ * The equations and constants are colour.h's (same -D constants from host/phongcl/colour.py).
+ * Why a second copy of the equations: PoCL's pip build does not inline its built-ins (fast_math.h
+ * says why), so colour.h's fmax/select/exp2/log2/copysign stay scalar calls per pixel. Here only
+ * arithmetic, comparisons, the vector ?: operator and as_type bit casts are used, so everything
+ * inlines and vectorises; the readable colour.cl stays the reference kernel.
+ *
+ * Errors against colour.h (and the float64 reference), measured in tests/test_colour.py:
+ *   log2_colour  x > 0 normal: absolute error <= 1.4e-7 * max(1, |log2 x|) (degree-8 fit of
+ *                log2(1+f)/f, f in [sqrt(1/2) - 1, sqrt(2) - 1], relative error 1.4e-7 in float32)
+ *   exp2_fast    relative <= 2.4e-7 (fast_math.h)
+ *   x^e = exp2(e log2 x): relative error <= 2.4e-7 + e ln2 * 1.4e-7 |log2 x|, i.e. <= 2.5e-6 for
+ *                x in [2^-8, 256] and e <= 2.4 (sRGB, gamma 2.2): well inside the tests' 1e-5
+ *   hsv: 1/C and 1/V by recip16 (relative error <= 2.7e-7, so H within 1e-4 degrees and S
+ *        within 3e-7 S), valid for max(R, G, B) < 2^125; the hue sector by selects as in colour.h;
+ *        hsv_to_rgb16's floor goes through a rounding trick that is exact for |H| < 2^22 degrees
+ *        (colour.h: any H)
+ *   every other space: the same multiply-adds as colour.h (contraction into FMAs may differ by 1 ulp)
+ * Requires fast_math.h (FAST_INLINE, exp2_fast) included first.
+ */
+#ifndef PHONG_COLOUR_FAST_H
+#define PHONG_COLOUR_FAST_H
+
+#define C16_ABS(x) as_float16(as_int16(x) & 0x7fffffff)
+/* |m| with the sign of s */
+#define C16_COPYSIGN(m, s) as_float16((as_int16(m) & 0x7fffffff) | (as_int16(s) & (int16)0x80000000))
+#define C16_MAX(a, b) ((a) > (b) ? (a) : (b))
+#define C16_MIN(a, b) ((a) < (b) ? (a) : (b))
+
+/* log2 for x > 0 (x <= 0 is the caller's business: callers clamp to FLT_MIN). x = 2^e m,
+ * m in [sqrt(1/2), sqrt(2)), log2 x = e + f p(f), f = m - 1 (exact). */
+FAST_INLINE float16 log2_colour(float16 x)
+{
+    const int16 i = as_int16(x);
+    const int16 e = (i - 0x3f3504f3) >> 23;
+    const float16 f = as_float16(i - as_int16(as_uint16(e) << 23)) - 1.0f;
+    const float16 ef = as_float16(e + 0x4B400000) - 12582912.0f;   /* int -> float through the bits */
+    float16 p = 0.12581043f;
+    p = p * f - 0.20723819f;
+    p = p * f + 0.21571124f;
+    p = p * f - 0.23894897f;
+    p = p * f + 0.28791705f;
+    p = p * f - 0.36070353f;
+    p = p * f + 0.48091063f;
+    p = p * f - 0.72134733f;
+    p = p * f + 1.4426950f;
+    return ef + f * p;
+}
+
+/* |x|^e for e > 0, 0 at x = 0 */
+FAST_INLINE float16 abs_pow16(float16 x, float e)
+{
+    const float16 a = C16_ABS(x);
+    const float16 y = exp2_fast(e * log2_colour(C16_MAX(a, FLT_MIN)));
+    return a == 0.0f ? 0.0f : y;
+}
+
+/* floor(t) for |t| < 2^22: round to nearest through the bits (no reassociation can undo it), then
+ * one step down where that rounded up */
+FAST_INLINE float16 floor16(float16 t)
+{
+    const float16 r = as_float16(as_int16(t + 12582912.0f)) - 12582912.0f;
+    return r > t ? r - 1.0f : r;
+}
+
+/* 1/x for FLT_MIN <= x < 2^125: fast_math.h's estimate and Newton steps (relative error <= 2.7e-7,
+ * see there) instead of a division, which costs more than the rest of rgb_to_hsv16 together. */
+FAST_INLINE float16 recip16(float16 x)
+{
+    float16 r = recip_estimate(x);
+    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)
+        r = r * (2.0f - x * r);
+    return r;
+}
+
+/* ---- HSV (colour.h's rgb_to_hsv, 16 pixels) ---- */
+FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
+{
+    const float16 r = *c0, g = *c1, b = *c2;
+    const float16 v = C16_MAX(C16_MAX(r, g), b);
+    const float16 chroma = v - C16_MIN(C16_MIN(r, g), b);
+    const int16 coloured = chroma > 0.0f;
+    const float16 inv_chroma = coloured ? recip16(coloured ? chroma : 1.0f) : 0.0f;
+    const float16 h_red = (g - b) * inv_chroma;
+    const float16 h_green = (b - r) * inv_chroma + 2.0f;
+    const float16 h_blue = (r - g) * inv_chroma + 4.0f;
+    float16 h = v == r ? h_red : (v == g ? h_green : h_blue);
+    h = h < 0.0f ? h + 6.0f : h;
+    float16 hue = 60.0f * h;
+    hue = hue >= 360.0f ? hue - 360.0f : hue;
+    const int16 lit = v > 0.0f;
+    *c0 = hue;
+    *c1 = lit ? chroma * recip16(lit ? v : 1.0f) : 0.0f;
+    *c2 = v;
+}
+
+FAST_INLINE float16 hsv_channel16(float n, float16 h60, float16 s, float16 v)
+{
+    float16 k = n + h60;
+    k = k - 6.0f * floor16(k * (1.0f / 6.0f));
+    float16 ramp = C16_MIN(k, 4.0f - k);
+    ramp = ramp < 0.0f ? 0.0f : (ramp > 1.0f ? 1.0f : ramp);
+    return v - v * s * ramp;
+}
+
+FAST_INLINE void hsv_to_rgb16(float16 *c0, float16 *c1, float16 *c2)
+{
+    const float16 h60 = *c0 * (1.0f / 60.0f), s = *c1, v = *c2;
+    *c0 = hsv_channel16(5.0f, h60, s, v);
+    *c1 = hsv_channel16(3.0f, h60, s, v);
+    *c2 = hsv_channel16(1.0f, h60, s, v);
+}
+
+/* ---- matrices (rows are the float3 -D constants) ---- */
+#define C16_ROW(M, u, v, w) ((M).s0 * (u) + (M).s1 * (v) + (M).s2 * (w))
+
+FAST_INLINE void rgb_to_yiq16(float16 *c0, float16 *c1, float16 *c2)
+{
+    const float16 r = *c0, g = *c1, b = *c2;
+    *c0 = C16_ROW(YIQ_R0, r, g, b);
+    *c1 = C16_ROW(YIQ_R1, r, g, b);
+    *c2 = C16_ROW(YIQ_R2, r, g, b);
+}
+
+FAST_INLINE void yiq_to_rgb16(float16 *c0, float16 *c1, float16 *c2)
+{
+    const float16 y = *c0, i = *c1, q = *c2;
+    *c0 = C16_ROW(RGB_Q0, y, i, q);
+    *c1 = C16_ROW(RGB_Q1, y, i, q);
+    *c2 = C16_ROW(RGB_Q2, y, i, q);
+}
+
+/* ---- sRGB, extended (odd below 0) ---- */
+FAST_INLINE float16 srgb_encode16(float16 x)
+{
+    const float16 a = C16_ABS(x);
+    const float16 power = (1.0f + SRGB_OFFSET) * abs_pow16(a, 1.0f / SRGB_EXPONENT) - SRGB_OFFSET;
+    return C16_COPYSIGN(a <= SRGB_LINEAR_BREAK ? SRGB_SLOPE * a : power, x);
+}
+
+FAST_INLINE float16 srgb_decode16(float16 code)
+{
+    const float16 a = C16_ABS(code);
+    const float16 power = abs_pow16((a + SRGB_OFFSET) * (1.0f / (1.0f + SRGB_OFFSET)), SRGB_EXPONENT);
+    return C16_COPYSIGN(a <= SRGB_ENCODED_BREAK ? a * (1.0f / SRGB_SLOPE) : power, code);
+}
+
+/* ---- log (colour.h's log_encode / log_decode) ---- */
+FAST_INLINE float16 log_encode16(float16 x, float low, float inv_span, float x0, float slope)
+{
+    const float16 stops = log2_colour(C16_MAX(x, x0) * (1.0f / LOG_MID_GREY));
+    return (stops - low) * inv_span + C16_MIN(x - x0, 0.0f) * slope;
+}
+
+FAST_INLINE float16 log_decode16(float16 code, float low, float span, float inv_slope)
+{
+    return LOG_MID_GREY * exp2_fast(low + C16_MAX(code, 0.0f) * span) + C16_MIN(code, 0.0f) * inv_slope;
+}
+
+/* The build's DECODE_<SPACE>: channels of the space -> linear RGB (GREY: c0 holds Y). */
+FAST_INLINE void decode16_rgb(float16 *c0, float16 *c1, float16 *c2, float gamma, float log_low,
+                              float log_span, float log_inv_slope)
+{
+#if defined(DECODE_CMY)
+    *c0 = 1.0f - *c0; *c1 = 1.0f - *c1; *c2 = 1.0f - *c2;
+#elif defined(DECODE_HSV)
+    hsv_to_rgb16(c0, c1, c2);
+#elif defined(DECODE_YIQ)
+    yiq_to_rgb16(c0, c1, c2);
+#elif defined(DECODE_GREY)
+    *c1 = *c0; *c2 = *c0;
+#elif defined(DECODE_SRGB)
+    *c0 = srgb_decode16(*c0); *c1 = srgb_decode16(*c1); *c2 = srgb_decode16(*c2);
+#elif defined(DECODE_GAMMA)
+    *c0 = C16_COPYSIGN(abs_pow16(*c0, gamma), *c0);
+    *c1 = C16_COPYSIGN(abs_pow16(*c1, gamma), *c1);
+    *c2 = C16_COPYSIGN(abs_pow16(*c2, gamma), *c2);
+#elif defined(DECODE_LOG)
+    *c0 = log_decode16(*c0, log_low, log_span, log_inv_slope);
+    *c1 = log_decode16(*c1, log_low, log_span, log_inv_slope);
+    *c2 = log_decode16(*c2, log_low, log_span, log_inv_slope);
+#endif                       /* DECODE_RGB: already linear RGB */
+}
+
+/* The build's ENCODE_<SPACE>: linear RGB -> channels of the space (LUMA: into c0). */
+FAST_INLINE void encode16_rgb(float16 *c0, float16 *c1, float16 *c2, float inv_gamma, float log_low,
+                              float log_inv_span, float log_x0, float log_slope)
+{
+#if defined(ENCODE_CMY)
+    *c0 = 1.0f - *c0; *c1 = 1.0f - *c1; *c2 = 1.0f - *c2;
+#elif defined(ENCODE_HSV)
+    rgb_to_hsv16(c0, c1, c2);
+#elif defined(ENCODE_YIQ)
+    rgb_to_yiq16(c0, c1, c2);
+#elif defined(ENCODE_LUMA)
+    *c0 = C16_ROW(LUMA, *c0, *c1, *c2);
+#elif defined(ENCODE_SRGB)
+    *c0 = srgb_encode16(*c0); *c1 = srgb_encode16(*c1); *c2 = srgb_encode16(*c2);
+#elif defined(ENCODE_GAMMA)
+    *c0 = C16_COPYSIGN(abs_pow16(*c0, inv_gamma), *c0);
+    *c1 = C16_COPYSIGN(abs_pow16(*c1, inv_gamma), *c1);
+    *c2 = C16_COPYSIGN(abs_pow16(*c2, inv_gamma), *c2);
+#elif defined(ENCODE_LOG)
+    *c0 = log_encode16(*c0, log_low, log_inv_span, log_x0, log_slope);
+    *c1 = log_encode16(*c1, log_low, log_inv_span, log_x0, log_slope);
+    *c2 = log_encode16(*c2, log_low, log_inv_span, log_x0, log_slope);
+#endif                       /* ENCODE_RGB: linear RGB as it is */
+}
+
+#endif
