@@ -212,3 +212,21 @@ def test_inspect_reports_layout_passes_coverage(tmp_path):
     assert "normal length on surface pixels: 0.50000 .. 1.00000" in text
     assert "NaN/inf: 1 pixel(s) (normal 1)" in text
     assert "depth >= 1e+09" in text and "alpha == 0 (ViewLayer.Combined.A)" in text
+
+
+def test_depth_rebuild_honours_pixel_aspect(tmp_path):
+    """Non-square pixels (EXR pixelAspectRatio = pixel width / height) widen the horizontal field:
+    tan_x = tan_y * W * aspect / H, closed form for a planar depth t: P = t (x tan_x, y tan_y, -1)."""
+    w, h, aspect, t = 8, 6, 2.0, 3.0
+    normal = np.zeros((h, w))
+    path = write_exr(tmp_path / "anamorphic.exr", {"Z": np.full((h, w), t), "N.X": normal, "N.Y": normal,
+                                                   "N.Z": np.ones((h, w))},
+                     attributes={"PixelAspectRatio": aspect})
+    camera = Camera(fov_y=40.0)
+    gb = read_gbuffer(path, GBufferSpec(path=str(path), space="view"), camera)
+    tan_y = math.tan(math.radians(20.0))
+    tan_x = tan_y * w * aspect / h
+    i, j = np.arange(w) + 0.5, np.arange(h) + 0.5
+    np.testing.assert_allclose(gb.position[0, :, 0], t * (2 * i / w - 1) * tan_x, rtol=1e-6)
+    np.testing.assert_allclose(gb.position[:, 0, 1], t * (1 - 2 * j / h) * tan_y, rtol=1e-6)
+    np.testing.assert_allclose(gb.position[..., 2], -t)

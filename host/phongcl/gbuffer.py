@@ -175,21 +175,19 @@ def nan_report(gb: GBuffer) -> str | None:
     return f"{gb.source}: {gb.nan_pixels} pixel(s) with NaN or inf values ({per}); they are shaded as background"
 
 
-def position_from_depth(depth: np.ndarray, camera: Camera, space: str, kind: str, window=None) -> np.ndarray:
+def position_from_depth(depth: np.ndarray, camera: Camera, space: str, kind: str, window=None,
+                        pixel_aspect: float = 1.0) -> np.ndarray:
     """Rebuild P from a depth pass: planar depth t gives P_view = t * (x tan_x, y tan_y, -1); radial
     depth is the distance along the unit ray. Returned in `space` (world uses the camera matrix).
     window: (x, y, full_x, full_y, full_width, full_height) when the pixels are an EXR data window
-    inside a larger display window (the camera's frame is the display window)."""
+    inside a larger display window (the camera's frame is the display window); pixel_aspect: the
+    file's pixel width / height."""
     h, w = depth.shape
-    if window is None or tuple(window) == (0, 0, 0, 0, w, h):
-        rays = camera.view_rays(w, h)
+    if window is None:
+        rays = camera.view_rays(w, h, pixel_aspect)
     else:
         x0, y0, fx, fy, fw, fh = window
-        tx, ty = camera.tan_half_fov(fw, fh)
-        cols = (2.0 * (np.arange(w) + x0 - fx + 0.5) / fw - 1.0) * tx
-        rows = (1.0 - 2.0 * (np.arange(h) + y0 - fy + 0.5) / fh) * ty
-        rays = np.empty((h, w, 3))
-        rays[..., 0], rays[..., 1], rays[..., 2] = cols[None, :], rows[:, None], -1.0
+        rays = camera.view_rays(w, h, pixel_aspect, (x0 - fx, y0 - fy, fw, fh))
     if kind == "radial":
         rays = rays / np.linalg.norm(rays, axis=-1, keepdims=True)
     d = np.where(np.isfinite(depth) & (depth < DEPTH_SENTINEL), depth, 0.0)
@@ -214,7 +212,7 @@ CANONICAL = {
 
 
 def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, window=None,
-                meta=None) -> GBuffer:
+                meta=None, pixel_aspect: float = 1.0) -> GBuffer:
     """Build a GBuffer from named passes (position or depth, normal, optional ones).
     camera None means the scene has no [camera]: allowed only for a view-space position pass."""
     normal = passes.get("normal")
@@ -231,7 +229,8 @@ def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, 
         if np.shape(depth) != np.shape(normal)[:2]:
             raise GBufferError(f"{source}: pass depth has shape {np.shape(depth)}, expected {np.shape(normal)[:2]}: "
                                "all passes must have the same size")
-        position = position_from_depth(np.asarray(depth, np.float64), camera, spec.space, spec.depth, window)
+        position = position_from_depth(np.asarray(depth, np.float64), camera, spec.space, spec.depth, window,
+                                       pixel_aspect)
     elif camera is None and spec.space == "world":
         raise GBufferError(f"{source}: a world-space position pass needs the camera (V = normalize(eye - P)): add a "
                            "[camera] table to the scene (position/look_at/up, or matrix)")
@@ -255,7 +254,8 @@ def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera | None) -> 
     passes, info = read_passes(path, spec)
     image = info["image"]
     window = None if image is None else (image.data_window[:2] + image.display_window)
-    gb = load_passes(passes, spec, camera, path, window=window, meta=info)
+    gb = load_passes(passes, spec, camera, path, window=window, meta=info,
+                     pixel_aspect=1.0 if image is None else image.pixel_aspect)
     stored = image.spec.getattribute(MATERIALS_ATTRIBUTE) if image is not None and image.spec is not None else None
     if stored:  # a table written by write_gbuffer_exr (procedural G-buffers carry one)
         try:

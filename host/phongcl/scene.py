@@ -54,27 +54,32 @@ class Camera:
                              "the width; VERTICAL: sensor_height spans the height",
                              choices=("AUTO", "HORIZONTAL", "VERTICAL"))
 
-    def tan_half_fov(self, width: int, height: int) -> tuple[float, float]:
-        """(tan of half the horizontal fov, tan of half the vertical fov); square pixels."""
+    def tan_half_fov(self, width: int, height: int, pixel_aspect: float = 1.0) -> tuple[float, float]:
+        """(tan of half the horizontal fov, tan of half the vertical fov) of a width x height image
+        whose pixels are pixel_aspect times as wide as they are tall (EXR's pixelAspectRatio)."""
+        wide = width * pixel_aspect                  # the image's width in units of pixel height
         if self.focal_length is not None:
             fit = self.sensor_fit
             if fit == "AUTO":
-                fit = "HORIZONTAL" if width >= height else "VERTICAL_WIDTH"
+                fit = "HORIZONTAL" if wide >= height else "VERTICAL_WIDTH"
             if fit == "HORIZONTAL":
                 tx = self.sensor_width / (2.0 * self.focal_length)
-                return tx, tx * height / width
+                return tx, tx * height / wide
             sensor = self.sensor_width if fit == "VERTICAL_WIDTH" else self.sensor_height
             ty = sensor / (2.0 * self.focal_length)
-            return ty * width / height, ty
+            return ty * wide / height, ty
         ty = math.tan(math.radians(self.fov_y) / 2.0)
-        return ty * width / height, ty
+        return ty * wide / height, ty
 
-    def view_rays(self, width: int, height: int) -> np.ndarray:
+    def view_rays(self, width: int, height: int, pixel_aspect: float = 1.0, window=None) -> np.ndarray:
         """(H, W, 3) camera-space ray through each pixel centre, with z = -1 (so a planar depth
-        t gives P = t * ray). Row 0 is the top of the image; pixel (i, j) centre is (i+0.5, j+0.5)."""
-        tx, ty = self.tan_half_fov(width, height)
-        x = (2.0 * (np.arange(width) + 0.5) / width - 1.0) * tx
-        y = (1.0 - 2.0 * (np.arange(height) + 0.5) / height) * ty
+        t gives P = t * ray). Row 0 is the top of the image; pixel (i, j) centre is (i+0.5, j+0.5).
+        window: (x offset, y offset, full width, full height) when these pixels are a data window
+        inside a larger display window, which is what the camera frames."""
+        ox, oy, full_w, full_h = window if window is not None else (0, 0, width, height)
+        tx, ty = self.tan_half_fov(full_w, full_h, pixel_aspect)
+        x = (2.0 * (np.arange(width) + ox + 0.5) / full_w - 1.0) * tx
+        y = (1.0 - 2.0 * (np.arange(height) + oy + 0.5) / full_h) * ty
         rays = np.empty((height, width, 3))
         rays[..., 0] = x[None, :]
         rays[..., 1] = y[:, None]
