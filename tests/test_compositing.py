@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import OpenImageIO as oiio
+import pytest
 from gbuffer_files import vector, write_exr
 
 from phongcl import reference
@@ -175,3 +176,19 @@ def test_display_exposure_tonemap_bits_alpha(tmp_path):
     assert oiio.ImageBuf(str(tmp_path / "o.jpg")).spec().nchannels == 3
     write_output(tmp_path / "o.tif", r, bits=16)
     assert str(oiio.ImageBuf(str(tmp_path / "o.tif")).spec().format) == "uint16"
+
+
+def test_named_lights_name_their_layers(tmp_path, device):
+    named = [dict(LIGHTS[0], name="sun"), dict(LIGHTS[1]), dict(LIGHTS[2], name="key-spot")]
+    scene = studio_scene(tmp_path, lights=named)
+    r = render(scene, load_gbuffer(scene, device=device), per_light=True, device=device)
+    assert list(r.lights) == ["sun", "light1_point", "key-spot"]
+
+
+@pytest.mark.parametrize("names,expected", [(["a.b"], "letters, digits"), (["key", "key"], "no other light")])
+def test_bad_light_names(tmp_path, names, expected):
+    from phongcl.scene import SceneError
+
+    lights = [dict(LIGHTS[1], name=n) for n in names]
+    with pytest.raises(SceneError, match=rf"lights\[{len(names) - 1}\]\.name: expected .*{expected}"):
+        studio_scene(tmp_path, lights=lights)

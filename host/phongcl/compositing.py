@@ -16,7 +16,7 @@ AOVs (`--aovs`), each an RGB layer of the EXR, premultiplied the same way. With 
     background = (1 - alpha) background            (only with a non-black background)
 
 and ambient + emission + diffuse + specular + fog + background = beauty.rgb (to float rounding).
-`--per-light` adds `light<k>_<type>` = alpha f (kd D_k + ks S_k) for the k-th light of the scene
+`--per-light` adds `<name>` (the light's `name`, default `light<k>_<type>`) = alpha f (kd D_k + ks S_k) for the k-th light of the scene
 file (shaded on its own); they add up to diffuse + specular.
 
 Display outputs (PNG, JPEG, TIFF): straight (un-premultiplied) colour C, times 2^exposure (stops),
@@ -90,7 +90,8 @@ def fog_factor(scene: Scene, gbuffer) -> np.ndarray:
 
 
 def light_name(k: int, light) -> str:
-    return f"light{k}_{light.type}"
+    """The --per-light layer of the k-th light: its `name`, else light<k>_<type>."""
+    return light.name or f"light{k}_{light.type}"
 
 
 def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False, device=None,

@@ -11,6 +11,7 @@ are in the G-buffer's units. Light positions and directions are given in world s
 from __future__ import annotations
 
 import math
+import re
 import sys
 from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
@@ -25,6 +26,7 @@ else:  # pragma: no cover
 
 FORMAT = "phongcl/1"
 UNBOUNDED = 1e30  # "no limit" for ranges and flaps: finite, so fast-math builds stay valid
+LIGHT_NAME = re.compile(r"[A-Za-z0-9_-]+")  # a light's name labels an EXR layer
 
 
 class SceneError(ValueError):
@@ -190,6 +192,8 @@ class Distribution:
 class Light:
     type: str = _field("point", "choice", "light kind",
                        choices=("directional", "point", "spot", "warn", "goniometric"))
+    name: str | None = _field(None, "str", "label (letters, digits, _ and -): names the light's --per-light layer; "
+                              "default light<k>_<type>")
     color: tuple = _field((1.0, 1.0, 1.0), "rgb", "I_l, linear RGB")
     intensity: float = _field(1.0, "float", "multiplies color; goniometric: I_l = color * intensity * candela(gamma, C) "
                               "of the table, so with attenuation [0, 0, 1] intensity 1 gives lux at metre distances", ge=0.0)
@@ -419,7 +423,12 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         kind = raw.get("type", Light.type)
         if kind not in LIGHT_KEYS:
             r.fail(f"{where}.type", "one of " + ", ".join(repr(k) for k in LIGHT_KEYS), kind)
-        light = r.table(where, Light, raw, allowed={"type", "color", "intensity"} | LIGHT_KEYS[kind])
+        light = r.table(where, Light, raw, allowed={"type", "name", "color", "intensity"} | LIGHT_KEYS[kind])
+        if light.name is not None:
+            if not LIGHT_NAME.fullmatch(light.name):
+                r.fail(f"{where}.name", "letters, digits, '_' and '-' only (it names an EXR layer)", light.name)
+            if light.name in {l.name for l in lights}:
+                r.fail(f"{where}.name", "a name no other light has", light.name)
         light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items() if k not in raw})
         limit = light.cutoff if kind == "spot" else light.cone
         if kind in ("spot", "warn") and light.softness > limit:
