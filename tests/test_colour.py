@@ -413,3 +413,19 @@ def test_cli_shade_with_output_space(tmp_path):
     assert sorted(names) == ["A", "H", "S", "V"] and spec.getattribute("phongcl:colour_space") == "hsv"
     want = reference.convert(shade(_spheres_scene(), size=(32, 24)), "rgb", "hsv")
     assert_close(data[..., [names.index(c) for c in "HSVA"]], want, "hsv")
+
+
+def test_shade_refuses_yiq_png_before_shading(tmp_path, capsys, monkeypatch):
+    """The output's format is checked before any G-buffer is read or shaded."""
+    from phongcl import cli, gbuffer
+
+    scene = tmp_path / "s.toml"
+    scene.write_text('[gbuffer]\nprocedural = "plane"\nwidth = 8\nheight = 6\n')
+
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the G-buffer was loaded before the output was checked")
+
+    monkeypatch.setattr(gbuffer, "load_gbuffer", must_not_run)
+    assert cli.main(["shade", str(scene), "-o", str(tmp_path / "x.png"), "--space", "yiq"]) == 2
+    assert "signed" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]

@@ -65,6 +65,9 @@ def cmd_shade(args) -> int:
     if space in (None, "rgb"):                       # fail before shading if the output cannot be written
         from .compositing import check_output
         check_output(Path(args.output), bits=args.bits, layers=args.aovs or args.per_light)
+    else:
+        from .colour import check_space_output
+        check_space_output(Path(args.output), space, getattr(args, "bits", 8) or 8)
     rt = get_runtime(args.device)
     stats = ShadeStats()
     t_read = time.perf_counter()

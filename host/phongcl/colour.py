@@ -213,6 +213,28 @@ def _attributes(space: str, exposure: float, gamma: float, log_stops) -> dict:
     return attrs
 
 
+def check_space_output(path, space: str, bits: int = 8) -> str:
+    """Fail before any work if an image in `space` cannot be written to `path` (format, bits, a
+    signed space in an integer file, a missing folder); returns the checked space name."""
+    from .images import OutputError
+
+    space = check_space(space)
+    path = Path(path)
+    suffix = path.suffix.lower()
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    if suffix in FLOAT_FORMATS:
+        return space
+    if suffix not in CODE_FORMATS:
+        raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .tif, .png or .jpg")
+    if space == "yiq":
+        raise ColourError(f"{path}: yiq has signed I and Q channels, which {suffix} cannot hold: write .exr or .tif")
+    if bits not in (8, 16) or (bits == 16 and suffix != ".png"):
+        raise ColourError(f"{path}: {bits}-bit output: expected 8, or 16 for .png")
+    return space
+
+
 def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, attributes: dict | None = None,
                       exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS) -> None:
     """Write an image that is in `space` (channels of the space [+ A]), atomically.
@@ -221,9 +243,9 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     Y, R G B) and the space recorded in the attribute phongcl:colour_space. PNG/JPEG: code values
     clamped to [0, 1] and quantised (H as H/360); linear rgb is not a code value, so it is written
     sRGB-encoded; YIQ is refused (I and Q are signed)."""
-    from .images import OutputError, write_channels
+    from .images import write_channels
 
-    space = check_space(space)
+    space = check_space_output(path, space, bits)
     path = Path(path)
     suffix = path.suffix.lower()
     pixels = np.asarray(pixels, np.float32)
@@ -232,12 +254,6 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     if suffix in FLOAT_FORMATS:
         write_channels(path, pixels, names, attributes=attrs)
         return
-    if suffix not in CODE_FORMATS:
-        raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .tif, .png or .jpg")
-    if space == "yiq":
-        raise ColourError(f"{path}: yiq has signed I and Q channels, which {suffix} cannot hold: write .exr or .tif")
-    if bits not in (8, 16) or (bits == 16 and suffix != ".png"):
-        raise ColourError(f"{path}: {bits}-bit output: expected 8, or 16 for .png")
     code = pixels.copy()
     if space == "rgb":
         code[..., :3] = reference.srgb_encode(code[..., :3])
