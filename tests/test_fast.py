@@ -16,6 +16,7 @@ import pytest
 
 import testscenes as ts
 from conftest import assert_close
+from struct_probe import check_struct
 from phongcl import fast, reference
 from phongcl.benchmark.workload import light_dicts
 from phongcl.gbuffer import finalize, procedural
@@ -44,33 +45,7 @@ def check(scene, gbuffer, device, **options):
 @pytest.mark.parametrize("struct_name", sorted(fast.FAST_STRUCTS))
 def test_struct_matches_header(device, struct_name):
     """Each 4-byte slot of each field read back through the C struct, and sizeof."""
-    dtype = fast.FAST_STRUCTS[struct_name]
-    rec = np.zeros(1, dtype)
-    reads, flat = [], []
-    for name in dtype.names:
-        sub, _ = dtype.fields[name]
-        count = int(np.prod(sub.shape)) if sub.shape else 1
-        values = np.arange(len(flat) + 1, len(flat) + 1 + count)
-        rec[name] = values.reshape(sub.shape) if sub.shape else values[0]
-        flat += list(values)
-        reads += [f"(float)s->{name}.s{k}" for k in range(4)] if sub.shape == (4,) else [f"(float)s->{name}"]
-    body = "\n".join(f"    out[{k}] = {expr};" for k, expr in enumerate(reads))
-    source = (load_source("shade_fast.h") +
-              f"\n__kernel void probe(__global const {struct_name} *s, __global float *out, __global uint *size)\n"
-              f"{{\n{body}\n    size[0] = (uint)sizeof({struct_name});\n}}\n")
-    prog = cl.Program(device.context, source).build()
-    out = np.zeros(len(reads), np.float32)
-    size = np.zeros(1, np.uint32)
-    mf = cl.mem_flags
-    s_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=rec)
-    o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
-    z_buf = cl.Buffer(device.context, mf.WRITE_ONLY, 4)
-    prog.probe(device.queue, (1,), None, s_buf, o_buf, z_buf)
-    cl.enqueue_copy(device.queue, out, o_buf)
-    cl.enqueue_copy(device.queue, size, z_buf)
-    device.queue.finish()
-    assert size[0] == dtype.itemsize
-    np.testing.assert_array_equal(out, np.array(flat, np.float32))
+    check_struct(device, "shade_fast.h", struct_name, fast.FAST_STRUCTS[struct_name])
 
 
 MATH_PROBE = """

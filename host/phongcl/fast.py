@@ -29,6 +29,7 @@ from . import structs
 from .gbuffer import GBuffer
 from .runtime import Runtime, event_seconds
 from .scene import UNBOUNDED, Scene
+from .shading import model_defines
 
 FAST_PACK = 16            # pixels per work-item (kernels/shade_fast.h)
 FAST_TILE = 16            # culling tile edge, pixels
@@ -157,17 +158,8 @@ def pack(scene: Scene, gbuffer: GBuffer):
 
 
 def build_defines(scene: Scene, gbuffer: GBuffer, culled: bool) -> dict:
-    defines = {}
-    if scene.shading.specular == "phong":
-        defines["SPECULAR_PHONG"] = None
-    if scene.shading.viewer == "infinite":
-        defines["VIEWER_INFINITE"] = None
-    if gbuffer.albedo is not None:
-        defines["HAS_ALBEDO"] = None
-    if gbuffer.specular is not None:
-        defines["HAS_SPECULAR"] = None
-    if gbuffer.matid is not None:
-        defines["HAS_MATID"] = None
+    """-D options of kernels/shade_fast.cl: those shade.cl shares, and CULLED (use the tile lists)."""
+    defines = model_defines(scene, gbuffer)
     if culled:
         defines["CULLED"] = None
     return defines

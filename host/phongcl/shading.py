@@ -145,8 +145,9 @@ def pack_params(scene: Scene, gbuffer: GBuffer, n_materials: int, counts: list[i
     return p, to_space
 
 
-def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict:
-    defines = {"POW_IMPL": POW_DEFINES[scene.shading.pow]}
+def model_defines(scene: Scene, gbuffer: GBuffer) -> dict:
+    """The -D options both shading kernels share: specular model, viewer, and which optional passes exist."""
+    defines = {}
     if scene.shading.specular == "phong":
         defines["SPECULAR_PHONG"] = None
     if scene.shading.viewer == "infinite":
@@ -157,6 +158,12 @@ def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict
         defines["HAS_SPECULAR"] = None
     if gbuffer.matid is not None:
         defines["HAS_MATID"] = None
+    return defines
+
+
+def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict:
+    """-D options of kernels/shade.cl."""
+    defines = {"POW_IMPL": POW_DEFINES[scene.shading.pow], **model_defines(scene, gbuffer)}
     if aovs:
         defines["WRITE_AOVS"] = None
     return defines
