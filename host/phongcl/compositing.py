@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import DISPLAY_FORMATS, OutputError, atomic_write, srgb_encode
+from .images import DISPLAY_FORMATS, OutputError, srgb_encode, write_image_spec
 from .scene import Fog, Scene
 
 EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
@@ -154,13 +154,6 @@ def check_output(path, *, bits: int = 8, layers: bool = False) -> None:
         raise OutputError(f"{path}: cannot write: {'is a folder' if path.is_dir() else 'the file is read-only'}")
 
 
-def _open_write(oiio, tmp, spec, path):
-    out = oiio.ImageOutput.create(tmp)
-    if out is None or not out.open(tmp, spec):
-        raise OutputError(f"{path}: cannot write: {oiio.geterror() or (out.geterror() if out else '')}")
-    return out
-
-
 def scene_attributes(scene: Scene | None, gbuffer=None, **settings) -> dict:
     """Header attributes describing how the image was made (strings, so every format keeps them)."""
     from . import __version__
@@ -208,31 +201,24 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
     pixels, names = exr_layers(result)
     h, w, c = pixels.shape
 
-    def write(tmp):
-        spec = oiio.ImageSpec(w, h, c, "half" if half else "float")
-        if image is not None and image.spec is not None:
-            for attr in image.spec.extra_attribs:
-                if attr.name in _DROP or attr.name.startswith(("oiio:", "openexr:")):
-                    continue
+    spec = oiio.ImageSpec(w, h, c, "half" if half else "float")
+    if image is not None and image.spec is not None:
+        for attr in image.spec.extra_attribs:
+            if attr.name in _DROP or attr.name.startswith(("oiio:", "openexr:")):
+                continue
+            spec.attribute(attr.name, attr.type, attr.value)
+        spec.x, spec.y = image.data_window[:2]
+        spec.full_x, spec.full_y, spec.full_width, spec.full_height = image.display_window
+        spec.attribute("PixelAspectRatio", float(image.pixel_aspect))
+        for attr in image.spec.extra_attribs:        # the screen window goes with the display window
+            if attr.name in ("screenWindowCenter", "screenWindowWidth"):
                 spec.attribute(attr.name, attr.type, attr.value)
-            spec.x, spec.y = image.data_window[:2]
-            spec.full_x, spec.full_y, spec.full_width, spec.full_height = image.display_window
-            spec.attribute("PixelAspectRatio", float(image.pixel_aspect))
-            for attr in image.spec.extra_attribs:        # the screen window goes with the display window
-                if attr.name in ("screenWindowCenter", "screenWindowWidth"):
-                    spec.attribute(attr.name, attr.type, attr.value)
-        spec.channelnames = tuple(names)
-        spec.alpha_channel = 3
-        spec.attribute("compression", compression)
-        for key, value in (attributes or {}).items():
-            spec.attribute(key, value)
-        out = _open_write(oiio, tmp, spec, path)
-        ok = out.write_image(pixels)
-        out.close()
-        if not ok:
-            raise OutputError(f"{path}: cannot write: {out.geterror()}")
-
-    atomic_write(path, write)
+    spec.channelnames = tuple(names)
+    spec.alpha_channel = 3
+    spec.attribute("compression", compression)
+    for key, value in (attributes or {}).items():
+        spec.attribute(key, value)
+    write_image_spec(path, spec, pixels)
 
 
 def tonemap_reinhard(rgb: np.ndarray) -> np.ndarray:
@@ -272,22 +258,15 @@ def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str =
     data = np.rint(encoded * scale).astype(dtype)
     h, w, c = data.shape
 
-    def write(tmp):
-        spec = oiio.ImageSpec(w, h, c, type_name)
-        spec.channelnames = ("R", "G", "B", "A")[:c]
-        if c == 4:
-            spec.alpha_channel = 3
-            spec.attribute("oiio:UnassociatedAlpha", 1)
-        spec.attribute("oiio:ColorSpace", "sRGB")
-        for key, value in (attributes or {}).items():
-            spec.attribute(key, value)
-        out = _open_write(oiio, tmp, spec, path)
-        ok = out.write_image(data)
-        out.close()
-        if not ok:
-            raise OutputError(f"{path}: cannot write: {out.geterror()}")
-
-    atomic_write(path, write)
+    spec = oiio.ImageSpec(w, h, c, type_name)
+    spec.channelnames = ("R", "G", "B", "A")[:c]
+    if c == 4:
+        spec.alpha_channel = 3
+        spec.attribute("oiio:UnassociatedAlpha", 1)
+    spec.attribute("oiio:ColorSpace", "sRGB")
+    for key, value in (attributes or {}).items():
+        spec.attribute(key, value)
+    write_image_spec(path, spec, data)
 
 
 def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=None, exposure: float = 0.0,

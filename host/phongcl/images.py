@@ -56,6 +56,22 @@ def atomic_write(path, write) -> None:
         raise
 
 
+def write_image_spec(path, spec, pixels: np.ndarray) -> None:
+    """Write `pixels` with an OpenImageIO ImageSpec through a temporary file (see atomic_write)."""
+    import OpenImageIO as oiio
+
+    def write(tmp):
+        out = oiio.ImageOutput.create(tmp)
+        if out is None or not out.open(tmp, spec):
+            raise OutputError(f"{path}: cannot write: {oiio.geterror() or (out.geterror() if out else '')}")
+        ok = out.write_image(pixels)
+        out.close()
+        if not ok:
+            raise OutputError(f"{path}: cannot write: {out.geterror()}")
+
+    atomic_write(path, write)
+
+
 def write_channels(path, pixels: np.ndarray, names: list[str], *, attributes: dict | None = None,
                    pixel_type: str = "float", compression: str = "zip") -> None:
     """Write an (H, W, C) array with the given channel names (EXR keeps them as is)."""
@@ -66,23 +82,14 @@ def write_channels(path, pixels: np.ndarray, names: list[str], *, attributes: di
     if len(names) != c:
         raise ValueError(f"{len(names)} channel names for {c} channels")
 
-    def write(tmp):
-        spec = oiio.ImageSpec(w, h, c, pixel_type)
-        spec.channelnames = tuple(names)
-        if "A" in names:
-            spec.alpha_channel = names.index("A")
-        spec.attribute("compression", compression)
-        for key, value in (attributes or {}).items():
-            spec.attribute(key, value)
-        out = oiio.ImageOutput.create(tmp)
-        if out is None or not out.open(tmp, spec):
-            raise OutputError(f"{path}: cannot write: {oiio.geterror() or (out.geterror() if out else '')}")
-        ok = out.write_image(pixels)
-        out.close()
-        if not ok:
-            raise OutputError(f"{path}: cannot write: {out.geterror()}")
-
-    atomic_write(path, write)
+    spec = oiio.ImageSpec(w, h, c, pixel_type)
+    spec.channelnames = tuple(names)
+    if "A" in names:
+        spec.alpha_channel = names.index("A")
+    spec.attribute("compression", compression)
+    for key, value in (attributes or {}).items():
+        spec.attribute(key, value)
+    write_image_spec(path, spec, pixels)
 
 
 def read_image(path, *, with_spec: bool = False):
