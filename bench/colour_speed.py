@@ -3,13 +3,17 @@ and readable colour kernels, OpenCV's cvtColor (float32, preallocated output) an
 seeded 1080p float32 image. Rounds alternate between the implementations, so background load hits
 all alike; medians are printed as GB/s (bytes read + written) and as ratios in this run.
 
-    python bench/colour_speed.py [--rounds 15] [--size 1920x1080]
+    python bench/colour_speed.py [--rounds 15] [--size 1920x1080] [--block 10]
+
+--block K: each round runs each case K times in a row (after one untimed call), as the suite's
+cases run: caches and thread pools stay warm, which favours OpenCV's pool far more than K=1 does.
 
 Every output is checked against phongcl.colour_reference before it is timed.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -38,6 +42,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--size", default="1920x1080")
     ap.add_argument("--cases", default="all", help="'hsv' for the RGB->HSV cases only")
+    ap.add_argument("--block", type=int, default=1, help="back-to-back calls per case and round")
     args = ap.parse_args()
     w, h = (int(v) for v in args.size.split("x"))
     n = w * h
@@ -105,7 +110,9 @@ def main() -> None:
         for name, (fn, _) in timers.items():
             if name.startswith("NumPy") and r >= 3:
                 continue
-            times[name].append(fn())
+            if args.block > 1:
+                fn()                                   # untimed: warm this case
+            times[name].extend(fn() for _ in range(args.block))
 
     copy_name = "copy kernel 128 MiB (suite)"
     copy_gbs = timers[copy_name][1] / np.median(times[copy_name]) / 1e9
@@ -113,7 +120,8 @@ def main() -> None:
     cv_gbs = timers[cv_name][1] / np.median(times[cv_name]) / 1e9 if cv_name else float("nan")
     plat = rt.device.platform
     print(f"# {platform.processor() or platform.machine()}, {rt.device.name}; {plat.version}; "
-          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; {w}x{h}, {args.rounds} rounds, medians")
+          f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; {w}x{h}, {args.rounds} rounds x {args.block} calls, "
+          f"medians; load {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"| case | ms | GB/s | / copy (suite) | / OpenCV RGB->HSV |")
     print("|---|---|---|---|---|")
     for name, (fn, nbytes) in timers.items():

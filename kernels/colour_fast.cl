@@ -1,18 +1,25 @@
-/* colour_fast.cl: colour.cl's `convert` with 16 pixels per work-item, for CPU devices like PoCL's.
+/* colour_fast.cl: colour.cl's `convert` in packs of 16 pixels, for CPU devices like PoCL's.
  *
  * Provides the kernel `convert_fast`: the same arguments, build options (DECODE_<SPACE>,
  * ENCODE_<SPACE>, IN_CH, OUT_CH and colour.h's constants, from host/phongcl/colour.py) and result as
- * colour.cl's `convert` (within the errors stated in colour_fast.h), but work-item g converts pixels
- * 16g .. 16g+15: IN_CH float16 loads of the interleaved pixels, deinterleaved by shuffles into one
+ * colour.cl's `convert` (within the errors stated in colour_fast.h), but a pack is pixels
+ * 16p .. 16p+15: IN_CH float16 loads of the interleaved pixels, deinterleaved by shuffles into one
  * float16 per channel, colour_fast.h's planar conversion, re-interleaved by shuffles, OUT_CH float16
  * stores. No built-in is called on the way (PoCL does not inline them, see fast_math.h), so the
  * whole pack stays in vector registers. The last pack of an image whose pixel count is not a
  * multiple of 16 goes through private arrays (zero-padded) with the same code.
+ * PACKS_PER_ITEM (-D, from host/phongcl/colour.py; default 1): work-item g converts that many
+ * consecutive packs, pixels 16 PACKS_PER_ITEM g onwards (on PoCL, 4 packs per work-item ran ~15%
+ * faster than 1 at 1080p RGB->HSV, measured side by side: bench/RESULTS.md).
  * Buffers need only float alignment: a buffer made with CL_MEM_USE_HOST_PTR keeps the host array's
  * address, which NumPy aligns to 16 bytes only (aligned float16 loads crashed there).
  */
 #include "fast_math.h"
 #include "colour_fast.h"
+
+#ifndef PACKS_PER_ITEM
+#define PACKS_PER_ITEM 1
+#endif
 
 /* float16 at any float-aligned address (clang: unaligned vector moves, no slower when aligned) */
 #if defined(__clang__)
@@ -109,40 +116,42 @@ __kernel void convert_fast(__global const float *restrict src, __global float *r
                            const float log_low, const float log_span, const float log_inv_span,
                            const float log_x0, const float log_slope, const float log_inv_slope)
 {
-    const int g = get_global_id(0);
-    const int p0 = 16 * g;
-    if (p0 >= n_pixels)
-        return;
-    const int count = n_pixels - p0 < 16 ? n_pixels - p0 : 16;
-    float16 c0 = 0.0f, c1 = 0.0f, c2 = 0.0f, a = 0.0f;
-    (void)a;
+    /* work-item g converts packs PACKS_PER_ITEM g .. PACKS_PER_ITEM g + PACKS_PER_ITEM - 1 */
+    for (int k_pack = 0; k_pack < PACKS_PER_ITEM; ++k_pack) {
+        const int p0 = 16 * (PACKS_PER_ITEM * (int)get_global_id(0) + k_pack);
+        if (p0 >= n_pixels)
+            return;
+        const int count = n_pixels - p0 < 16 ? n_pixels - p0 : 16;
+        float16 c0 = 0.0f, c1 = 0.0f, c2 = 0.0f, a = 0.0f;
+        (void)a;
 
-    if (count == 16) {
-        __global const colour_pack *in = (__global const colour_pack *)(src + (size_t)IN_CH * p0);
-        LOAD_PACK(in);
-    } else {
-        float16 part[IN_CH];
-        float *flat = (float *)part;
-        for (int k = 0; k < 16 * IN_CH; ++k)
-            flat[k] = k < IN_CH * count ? src[(size_t)IN_CH * p0 + k] : 0.0f;
-        LOAD_PACK(part);
-    }
+        if (count == 16) {
+            __global const colour_pack *in = (__global const colour_pack *)(src + (size_t)IN_CH * p0);
+            LOAD_PACK(in);
+        } else {
+            float16 part[IN_CH];
+            float *flat = (float *)part;
+            for (int k = 0; k < 16 * IN_CH; ++k)
+                flat[k] = k < IN_CH * count ? src[(size_t)IN_CH * p0 + k] : 0.0f;
+            LOAD_PACK(part);
+        }
 #if IN_CH <= 2
-    c1 = c0; c2 = c0;          /* one-channel input is grey */
+        c1 = c0; c2 = c0;          /* one-channel input is grey */
 #endif
 
-    decode16_rgb(&c0, &c1, &c2, gamma, log_low, log_span, log_inv_slope);
-    c0 *= exposure_scale; c1 *= exposure_scale; c2 *= exposure_scale;
-    encode16_rgb(&c0, &c1, &c2, inv_gamma, log_low, log_inv_span, log_x0, log_slope);
+        decode16_rgb(&c0, &c1, &c2, gamma, log_low, log_span, log_inv_slope);
+        c0 *= exposure_scale; c1 *= exposure_scale; c2 *= exposure_scale;
+        encode16_rgb(&c0, &c1, &c2, inv_gamma, log_low, log_inv_span, log_x0, log_slope);
 
-    if (count == 16) {
-        __global colour_pack *out = (__global colour_pack *)(dst + (size_t)OUT_CH * p0);
-        STORE_PACK(out);
-    } else {
-        float16 part[OUT_CH];
-        const float *flat = (const float *)part;
-        STORE_PACK(part);
-        for (int k = 0; k < OUT_CH * count; ++k)
-            dst[(size_t)OUT_CH * p0 + k] = flat[k];
+        if (count == 16) {
+            __global colour_pack *out = (__global colour_pack *)(dst + (size_t)OUT_CH * p0);
+            STORE_PACK(out);
+        } else {
+            float16 part[OUT_CH];
+            const float *flat = (const float *)part;
+            STORE_PACK(part);
+            for (int k = 0; k < OUT_CH * count; ++k)
+                dst[(size_t)OUT_CH * p0 + k] = flat[k];
+        }
     }
 }

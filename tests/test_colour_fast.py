@@ -1,5 +1,5 @@
-"""The fast colour kernel (kernels/colour_fast.cl, 16 pixels per work-item) and the colour stage fused
-into the shading kernels (kernels/colour_output.h), against the NumPy reference.
+"""The fast colour kernel (kernels/colour_fast.cl: PACKS_PER_ITEM packs of 16 pixels per work-item)
+and the colour stage fused into the shading kernels (kernels/colour_output.h), against the NumPy reference.
 
 tests/test_colour.py runs every conversion test with both kernels; here: pixel counts that are not
 a multiple of the pack of 16, every channel layout, buffers that are only float-aligned, the stated
