@@ -2,11 +2,11 @@
  *
  * Provides two kernels:
  *   shade_fast   one work-item shades FAST_PACK (16) consecutive pixels of a row as float16 lanes;
- *                with -DCULLED it reads each 16x16 tile's list of point and spot lights (from
+ *                with -DCULLED it reads each 16x16 tile's list of point, spot and Warn lights (from
  *                cull_tiles) instead of looping over every light.
  *   cull_tiles   one work-item per 16x16 tile: the bounding box of the tile's surface points P, and
- *                the point/spot lights whose range sphere meets that box (a conservative test: a light
- *                left out cannot reach any pixel of the tile).
+ *                the point/spot/Warn lights whose range sphere meets that box (a conservative test: a
+ *                light left out cannot reach any pixel of the tile).
  *   I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L,0) + ks*S_l], then fog,
  *   S_l = (N.H)^ns (Blinn) or (V.R)^ns (Phong), 0 where N.L <= 0.
  *
@@ -15,8 +15,8 @@
  * path (see fast_math.h for why and for the error bounds). Blinn uses (N.H)^ns = (c^2)^(ns/2) with
  * c^2 = (N.L + N.V)^2 / (2 + 2 L.V), which needs no normalisation of H; Phong uses
  * V.R = 2 (N.L)(N.V) - L.V. Packs where no lane is lit by a light skip it (lights behind the surface,
- * out of range, outside the cone); packs where no lane's specular term can reach 2^-24 skip the pow
- * (material threshold, host-computed). Background packs exit at once. A pack of one material whose
+ * out of range, outside the cone or a Warn light's flaps); packs where no lane's specular term can
+ * reach 2^-24 skip the pow (material threshold, host-computed). Background packs exit at once. A pack of one material whose
  * exponent is an integer up to 256 (ns, Blinn ns/2: the usual case) raises to it by repeated
  * squaring (pow_int_fast, 1.4-1.5x faster kernel than exp2/log2 at ns 32; -DFAST_POW_EXP2_ONLY
  * turns it off for comparisons).
@@ -171,6 +171,16 @@ FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 ldotv, f
 }
 
 /* Attenuated contribution of one point or spot light at distance^2 d2 (vector Lv to the light). */
+/* Warn flap window along one frame axis, soft edges: smoothstep ramps 1/inv_soft wide inside [lo, hi]
+ * (the host keeps lo, hi within +-1e18 and inv_soft <= 1e18, so the products stay finite). */
+FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
+{
+    float16 a = (q - lo) * inv_soft, b = (hi - q) * inv_soft;
+    a = a < 0.0f ? 0.0f : (a > 1.0f ? 1.0f : a);
+    b = b < 0.0f ? 0.0f : (b > 1.0f ? 1.0f : b);
+    return a * a * (3.0f - 2.0f * a) * (b * b * (3.0f - 2.0f * b));
+}
+
 #define ACCUMULATE(I, fd, fs)                          \
     do {                                               \
         dr += (fd) * (I).x; dg += (fd) * (I).y; db += (fd) * (I).z; \
@@ -185,7 +195,7 @@ __kernel void shade_fast(__constant FastParams *prm,
                          __global const float *albedo,     /* HAS_ALBEDO, else unused */
                          __global const float *spec_plane, /* HAS_SPECULAR, else unused */
                          __global const int *matid,        /* HAS_MATID, else unused */
-                         __global const int *tile_counts,  /* CULLED: per tile (all, point) entries */
+                         __global const int *tile_counts,  /* CULLED: per tile (all, point, point + spot) entries */
                          __global const ushort *tile_lists,/* CULLED: per tile, ascending cullable-light indices */
                          __global float *out)              /* band rows x width x 4 */
 {
@@ -298,13 +308,13 @@ __kernel void shade_fast(__constant FastParams *prm,
 
 #ifdef CULLED
         const int tile = (y / FAST_TILE) * prm->tiles_x + gx;
-        const int n_listed = tile_counts[2 * tile], n_listed_point = tile_counts[2 * tile + 1];
         __global const ushort *list = tile_lists + (size_t)tile * prm->list_stride;
 #define LIGHT_INDEX(e) (prm->n_dir + (int)list[e])
-        const int point_end = n_listed_point, spot_end = n_listed;
+        const int warn_end = tile_counts[3 * tile], point_end = tile_counts[3 * tile + 1],
+                  spot_end = tile_counts[3 * tile + 2];
 #else
 #define LIGHT_INDEX(e) (prm->n_dir + (e))
-        const int point_end = prm->n_point, spot_end = prm->n_point + prm->n_spot;
+        const int point_end = prm->n_point, spot_end = prm->n_point + prm->n_spot, warn_end = spot_end + prm->n_warn;
 #endif
 
         /* Point lights: 1/(a0 + a1 d + a2 d^2), nothing beyond the range. */
@@ -379,6 +389,57 @@ __kernel void shade_fast(__constant FastParams *prm,
             const float16 fd = lit ? ndotl * att : 0.0f;
             ACCUMULATE(lt->color, fd, fs);
         }
+
+        /* Warn lights: as spot lights (cone edge, concentration cos^c), times the flaps: the box
+         * [flap_min, flap_max] in the light frame (x = y cross z, y, z = axis) around q = P - position. */
+        for (int e = spot_end; e < warn_end; ++e) {
+            __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
+            const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
+            const float16 d2 = lx * lx + ly * ly + lz * lz;
+            const float16 ndl = nx * lx + ny * ly + nz * lz;
+            int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
+            SKIP_IF_NONE(lit);
+            const float16 inv_d = rsqrt_fast(d2);
+            const float4 fz = lt->direction, fy = lt->halfway;
+            const float16 qz = -(lx * fz.x + ly * fz.y + lz * fz.z);   /* q = -(L d) in the light frame */
+            const float16 cos_axis = qz * inv_d;
+            float16 s;
+            if (lt->cone.y == 0.0f) {                                 /* hard edge */
+                s = 1.0f;
+                lit &= cos_axis >= lt->cone.x;
+            } else {
+                float16 t = (cos_axis - lt->cone.x) * lt->cone.y;
+                t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
+                s = t * t * (3.0f - 2.0f * t);
+                lit &= s > 0.0f;
+            }
+            SKIP_IF_NONE(lit);
+            const float fxx = fy.y * fz.z - fy.z * fz.y, fxy = fy.z * fz.x - fy.x * fz.z,
+                        fxz = fy.x * fz.y - fy.y * fz.x;              /* frame x = y cross z (per light, scalar) */
+            const float16 qx = -(lx * fxx + ly * fxy + lz * fxz);
+            const float16 qy = -(lx * fy.x + ly * fy.y + lz * fy.z);
+            const float4 lo = lt->flap_min, hi = lt->flap_max;
+            if (lo.w == 0.0f) {                                       /* hard flap edges */
+                lit &= (qx >= lo.x) & (qx <= hi.x) & (qy >= lo.y) & (qy <= hi.y) & (qz >= lo.z) & (qz <= hi.z);
+            } else {
+                s *= flap_window(qx, lo.x, hi.x, lo.w) * flap_window(qy, lo.y, hi.y, lo.w)
+                     * flap_window(qz, lo.z, hi.z, lo.w);
+                lit &= s > 0.0f;
+            }
+            SKIP_IF_NONE(lit);
+            if (lt->cone.z != 0.0f)
+                s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
+            const float16 d = d2 * inv_d;
+            const float16 ndotl = ndl * inv_d;
+            const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
+            float16 att;
+            const float16 base = spec_base_att(ndotl, ndotv, ldotv,
+                                               lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
+            att *= s;
+            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
+            const float16 fd = lit ? ndotl * att : 0.0f;
+            ACCUMULATE(lt->color, fd, fs);
+        }
 #undef LIGHT_INDEX
 
         float16 r = ber + kdr * dr + ksr * sr;
@@ -421,9 +482,10 @@ __kernel void shade_fast(__constant FastParams *prm,
 #undef STORE_LANE_IF
 }
 
-/* Per 16x16 tile of the band: the box around its surface points, then every point/spot light
+/* Per 16x16 tile of the band: the box around its surface points, then every point/spot/Warn light
  * (cull arrays: centre x, y, z and range^2, n_cull_padded each, padding has range^2 = -1) whose
- * sphere meets the box. Writes the tile's entries in ascending order and how many are point lights. */
+ * sphere meets the box. Writes the tile's entries in ascending order (point, then spot, then Warn
+ * lights, as in the light array), their count, and how many are point lights and point + spot lights. */
 __kernel void cull_tiles(__constant FastParams *prm,
                          __global const float *P,
                          __global const float *N,
@@ -458,7 +520,8 @@ __kernel void cull_tiles(__constant FastParams *prm,
     }
     const int tile = ty * prm->tiles_x + tx;
     __global ushort *list = tile_lists + (size_t)tile * prm->list_stride;
-    int n = 0, n_point = 0;
+    int n = 0, n_point = 0, n_point_spot = 0;
+    const int spot_end = prm->n_point + prm->n_spot;
     if (any16(any_surface)) {
         const float bx0 = hmin16(lox), bx1 = hmax16(hix), by0 = hmin16(loy), by1 = hmax16(hiy),
                     bz0 = hmin16(loz), bz1 = hmax16(hiz);
@@ -473,11 +536,13 @@ __kernel void cull_tiles(__constant FastParams *prm,
             const int16 hit = (dx * dx + dy * dy + dz * dz) <= r2;
             if (!any16(hit))
                 continue;
-#define TAKE_LANE(c, j) if (hit.s##c) { list[n++] = (ushort)(k + j); n_point += k + j < prm->n_point; }
+#define TAKE_LANE(c, j) if (hit.s##c) { list[n++] = (ushort)(k + j); n_point += k + j < prm->n_point; \
+                                        n_point_spot += k + j < spot_end; }
             FOR_LANES(TAKE_LANE)
 #undef TAKE_LANE
         }
     }
-    tile_counts[2 * tile] = n;
-    tile_counts[2 * tile + 1] = n_point;
+    tile_counts[3 * tile] = n;
+    tile_counts[3 * tile + 1] = n_point;
+    tile_counts[3 * tile + 2] = n_point_spot;
 }

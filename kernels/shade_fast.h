@@ -13,13 +13,18 @@
 #define FAST_TILE 16    /* culling tiles are FAST_TILE x FAST_TILE pixels: one work-group of 16 packs */
 
 typedef struct {
-    float4 position;     /* xyz: position (point, spot); w: range^2 (capped at 1e30, never inf) */
+    float4 position;     /* xyz: position (point, spot, Warn); w: range^2 (capped at 1e30, never inf) */
     float4 color;        /* xyz: I_l = colour * intensity */
     float4 attenuation;  /* xyz: a0, a1, a2 of 1/(a0 + a1 d + a2 d^2) */
-    float4 direction;    /* xyz: directional: unit vector toward the light (L); spot: unit axis it travels along */
-    float4 halfway;      /* xyz: directional with an infinite viewer: constant H = normalize(L + V) */
-    float4 cone;         /* spot: x cos(cutoff), y 1/(cos(cutoff - softness) - cos(cutoff)) (0: hard edge),
-                            z exponent a of cos^a, w unused */
+    float4 direction;    /* xyz: directional: unit vector toward the light (L); spot, Warn: unit axis it travels
+                            along (Warn: frame z) */
+    float4 halfway;      /* xyz: directional with an infinite viewer: constant H = normalize(L + V);
+                            Warn: frame y (`up` made orthogonal to the axis, unit; frame x = y cross z in the kernel) */
+    float4 cone;         /* spot, Warn: x cos(cutoff or cone), y 1/(cos(angle - softness) - cos(angle)) (0: hard edge),
+                            z exponent a of cos^a (Warn: concentration c), w unused */
+    float4 flap_min;     /* Warn: xyz lower corner of the flap box in the light frame (shading-space units, within
+                            +-1e18); w: 1/flap softness (0: hard flap edges; capped at 1e18 so nothing overflows) */
+    float4 flap_max;     /* Warn: xyz upper corner of the flap box; w unused */
 } FastLight;
 
 typedef struct {
@@ -36,19 +41,18 @@ typedef struct {
     float4 background;   /* xyz: colour of background pixels (alpha 0) */
     float4 fog_color;    /* xyz: fog colour */
     float4 fog;          /* x: density, y: start, z: 1/(end - start), w: end */
-    int    n_dir, n_point, n_spot;   /* lights of each kind, in this order in the light array */
+    int    n_dir, n_point, n_spot, n_warn;   /* lights of each kind, in this order in the light array */
     int    n_materials;
     int    width;        /* pixels per row (the row pitch of every plane) */
     int    rows;         /* rows in this band */
     int    tiles_x;      /* culling tiles per band row: ceil(width / FAST_TILE) */
-    int    list_stride;  /* entries per tile in the light lists (n_point + n_spot) */
+    int    list_stride;  /* entries per tile in the light lists (n_point + n_spot + n_warn) */
     int    fog_mode;     /* FOG_* of phong_types.h */
     int    fog_planar;   /* 1: r is planar depth along `forward`; 0: radial |P - eye| */
     int    row0;         /* row of the buffers where this band starts (0 when the buffers hold the band only) */
     int    stride_P, stride_N, stride_albedo, stride_specular;
                          /* layout of each xyz source: 0 interleaved (rows x width x 3), else planar with this
                             many floats from one plane to the next */
-    int    pad0;
 } FastParams;
 
 #endif

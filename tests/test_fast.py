@@ -26,7 +26,7 @@ from phongcl.shading import ShadeStats
 from phongcl.shading import shade as shade_any
 
 ATOL = RTOL = 1e-4
-LIGHTS = ts.LIGHTS["directional"] + ts.LIGHTS["point"] + ts.LIGHTS["spot"]
+LIGHTS = ts.LIGHTS["directional"] + ts.LIGHTS["point"] + ts.LIGHTS["spot"] + ts.LIGHTS["warn"]
 
 
 def run_fast(scene, gbuffer, device, **options):
@@ -180,6 +180,38 @@ def test_all_background(device):
     np.testing.assert_array_equal(got, np.broadcast_to([0.25, 0.5, 0.75, 0.0], got.shape).astype(np.float32))
 
 
+@pytest.mark.parametrize("flap_softness", [0.0, 0.25])
+def test_warn_light_flaps_closed_form(device, flap_softness):
+    """The Warn light of tests/test_closed_forms.py on the fast path: outside a flap exactly 0; inside,
+    cos^c * N.L (N.L = 1) times each flap's smoothstep window (1 with hard edges)."""
+    c = 3.0
+    light = {"type": "warn", "position": [0, 0, 0], "direction": [0, 0, -1], "up": [0, 1, 0], "exponent": c,
+             "cone": 80.0, "flaps": {"x": [-1.0, 1.0], "y": [-0.5, 2.0]}, "flap_softness": flap_softness}
+    # Light frame: z = (0,0,-1), y = (0,1,0), x = y cross z = (-1,0,0): q_x = -P_x, q_y = P_y.
+    pts = np.array([[-0.9, 0, -4], [-1.1, 0, -4], [0.9, 0, -4], [1.1, 0, -4], [0, 1.9, -4], [0, -0.6, -4],
+                    [0.3, 0.2, -4], [-0.2, -0.45, -4]])
+    q_x, q_y = -pts[:, 0], pts[:, 1]
+
+    def window(q, lo, hi):
+        if flap_softness == 0:
+            return ((q >= lo) & (q <= hi)).astype(np.float64)
+        a, b = np.clip((q - lo) / flap_softness, 0, 1), np.clip((hi - q) / flap_softness, 0, 1)
+        return a * a * (3 - 2 * a) * b * b * (3 - 2 * b)
+
+    cos = 4 / np.linalg.norm(pts, axis=1)
+    expected = cos**c * window(q_x, -1.0, 1.0) * window(q_y, -0.5, 2.0)
+    assert (expected == 0).sum() == 3 and (expected > 0).sum() == 5
+    scene = parse_scene({"gbuffer": {"procedural": "plane"}, "shading": {"ambient": [0.0, 0.0, 0.0]},
+                         "materials": [{"ka": [0, 0, 0], "kd": [1, 1, 1], "ks": [0, 0, 0], "shininess": 10.0}],
+                         "lights": [light]})
+    gb = finalize(pts[None], -pts[None], space="world")   # normals facing the light: N.L = 1
+    assert fast.unsupported(scene, gb) is None
+    got = shade_any(scene, gb, device=device, engine="fast")[0, :, :3]
+    for channel in range(3):
+        np.testing.assert_allclose(got[:, channel], expected, rtol=2e-5, atol=1e-7)
+    assert np.all(got[expected == 0] == 0.0)
+
+
 def test_portable_math_matches_reference(device):
     """The implementation-independent code path (what a GPU or non-x86 CPU runs)."""
     check(ts.scene(LIGHTS), ts.synthetic_gbuffer(29, 11, matid=True), device,
@@ -192,8 +224,8 @@ def ranged_scene(count, width, height, specular="blinn"):
     data = {"camera": {"position": [0.0, 0.0, 0.0], "look_at": [0.0, -0.15, -1.0], "fov_y": 60.0},
             "gbuffer": {"procedural": "spheres", "width": width, "height": height},
             "shading": {"specular": specular, "ambient": [0.05, 0.05, 0.05]},
-            "lights": light_dicts("point", count // 2, ranged=True) + light_dicts("spot", count - count // 2,
-                                                                               ranged=True)}
+            "lights": (light_dicts("point", count // 2, ranged=True) + light_dicts("spot", count // 4, ranged=True)
+                       + light_dicts("warn", count - count // 2 - count // 4, ranged=True))}
     return parse_scene(data)
 
 
@@ -264,11 +296,12 @@ def test_engine_choice(device):
     supported = ts.scene(LIGHTS)
     assert fast.unsupported(supported, gb) is None
     assert "AOV" in fast.unsupported(supported, gb, aovs=True)
-    warn = ts.scene(ts.LIGHTS["warn"] + LIGHTS)
-    assert "warn" in fast.unsupported(warn, gb)
+    other_pow = ts.scene(LIGHTS, pow="powr")
+    assert "pow" in fast.unsupported(other_pow, gb)
     for engine in ("auto", "fast", "simple"):
         assert_close(shade_any(supported, gb, device=device, engine=engine), reference.shade(supported, gb),
                      atol=ATOL, rtol_above_one=RTOL)
-    assert_close(shade_any(warn, gb, device=device), reference.shade(warn, gb), atol=ATOL, rtol_above_one=RTOL)
+    assert_close(shade_any(other_pow, gb, device=device), reference.shade(other_pow, gb),
+                 atol=ATOL, rtol_above_one=RTOL)
     with pytest.raises(SceneError, match="engine = 'fast'"):
-        shade_any(warn, gb, device=device, engine="fast")
+        shade_any(other_pow, gb, device=device, engine="fast")

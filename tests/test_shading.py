@@ -21,9 +21,6 @@ def test_kernel_matches_reference(device, close, specular, viewer, kind, fog, ma
     gb = synthetic_gbuffer(albedo=with_passes, matid=with_passes)
     if engine == "fast":
         why_not = fast.unsupported(sc, gb, runtime=device)
-        if kind == "warn":
-            assert why_not is not None
-            pytest.skip(f"the fast path falls back to the readable kernel for {why_not}")
         assert why_not is None, why_not
     expected = phongcl.reference.shade(sc, gb)
     actual = phongcl.shade(sc, gb, device=device, engine=engine)

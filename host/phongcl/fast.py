@@ -1,7 +1,7 @@
 """The fast shading path: kernels/shade_fast.cl, with tiled light culling and banded (bounded-memory) work.
 
 `shading.shade` uses this path when `unsupported(...)` returns None (engine "auto" or "fast") and
-the readable kernels/shade.cl otherwise (engine "simple", AOV passes, Warn and other light kinds,
+the readable kernels/shade.cl otherwise (engine "simple", AOV passes, goniometric lights,
 a pow implementation other than exp2). Both compute the model of phongcl.reference; the fast one
 uses the inline approximations of kernels/fast_math.h (error bounds stated there and tested in
 tests/test_fast.py).
@@ -10,7 +10,7 @@ What makes it fast, besides the kernel itself:
 - The G-buffer's own interleaved (H, W, 3) arrays go to the device as they are (no planar re-layout,
   no float conversion); on a device sharing host memory (PoCL CPU) the buffers wrap the numpy
   arrays (CL_MEM_USE_HOST_PTR) and the kernel writes straight into the output array.
-- Culling: where point/spot lights have finite ranges, `cull_tiles` lists for each 16x16 tile the
+- Culling: where point/spot/Warn lights have finite ranges, `cull_tiles` lists for each 16x16 tile the
   lights whose range sphere meets the box around the tile's surface points, and the shading kernel
   loops over that list only. The result is the same as shading every light (a light left out
   contributes exactly 0 to the tile), so culling needs no error bound of its own.
@@ -33,8 +33,8 @@ from .shading import model_defines
 
 FAST_PACK = 16            # pixels per work-item (kernels/shade_fast.h)
 FAST_TILE = 16            # culling tile edge, pixels
-SUPPORTED_KINDS = ("directional", "point", "spot")
-MAX_LIGHTS = 512          # 96 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has
+SUPPORTED_KINDS = ("directional", "point", "spot", "warn")
+MAX_LIGHTS = 512          # 128 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has
 DEFAULT_BAND_PIXELS = 1 << 21   # ~2 M pixels per band: 1080p in one band, 8K in 16
 BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
 LOCAL_SIZE = None     # the driver's choice: on PoCL as fast as any shape tried, and (1, 16) was 1.5x slower
@@ -43,16 +43,17 @@ POW_INT_MAX = 256               # FAST_POW_INT_MAX of kernels/fast_math.h: integ
 
 _F4 = (np.float32, 4)
 fast_light_dtype = np.dtype([("position", _F4), ("color", _F4), ("attenuation", _F4), ("direction", _F4),
-                             ("halfway", _F4), ("cone", _F4)], align=True)
+                             ("halfway", _F4), ("cone", _F4), ("flap_min", _F4), ("flap_max", _F4)], align=True)
 fast_material_dtype = np.dtype([("diffuse", _F4), ("specular", _F4), ("base", _F4)], align=True)
 fast_params_dtype = np.dtype([("eye", _F4), ("view_dir", _F4), ("forward", _F4), ("background", _F4),
                               ("fog_color", _F4), ("fog", _F4),
                               ("n_dir", np.int32), ("n_point", np.int32), ("n_spot", np.int32),
-                              ("n_materials", np.int32), ("width", np.int32), ("rows", np.int32),
+                              ("n_warn", np.int32), ("n_materials", np.int32), ("width", np.int32), ("rows", np.int32),
                               ("tiles_x", np.int32), ("list_stride", np.int32), ("fog_mode", np.int32),
                               ("fog_planar", np.int32), ("row0", np.int32), ("stride_P", np.int32),
-                              ("stride_N", np.int32), ("stride_albedo", np.int32), ("stride_specular", np.int32),
-                              ("pad0", np.int32)], align=True)
+                              ("stride_N", np.int32), ("stride_albedo", np.int32), ("stride_specular", np.int32)],
+                             align=True)
+FLAP_LIMIT = 1e18              # flap bounds are clamped to +-this and 1/flap softness to at most this (no overflow)
 FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
 
 
@@ -106,7 +107,7 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False, runtime: 
 # --- packing ----------------------------------------------------------------------------------
 
 def pack(scene: Scene, gbuffer: GBuffer):
-    """(params, lights, materials, counts) for shade_fast.cl; counts = (n_dir, n_point, n_spot)."""
+    """(params, lights, materials, counts) for shade_fast.cl; counts = (n_dir, n_point, n_spot, n_warn)."""
     from .shading import pack_lights, pack_params, scene_materials
 
     materials = scene_materials(scene, gbuffer)
@@ -126,9 +127,14 @@ def pack(scene: Scene, gbuffer: GBuffer):
         out["attenuation"][:3] = rec["attenuation"][:3]
         out["direction"][:3] = -rec["direction"][:3] if is_dir else rec["direction"][:3]
         out["halfway"][:3] = rec["halfway"][:3]
-        cos_outer, cos_inner, exponent = (float(v) for v in rec["cone"][:3])
+        cos_outer, cos_inner, exponent, flap_softness = (float(v) for v in rec["cone"])
         width = cos_inner - cos_outer
         out["cone"][:3] = (cos_outer, 1.0 / width if width > 0 else 0.0, exponent)
+        if k >= sum(counts[:3]):                          # Warn: frame y (x = y cross z in the kernel), flap box
+            out["halfway"][:3] = rec["frame_y"][:3]
+            out["flap_min"][:3] = np.clip(rec["flap_min"][:3], -FLAP_LIMIT, FLAP_LIMIT)
+            out["flap_max"][:3] = np.clip(rec["flap_max"][:3], -FLAP_LIMIT, FLAP_LIMIT)
+            out["flap_min"][3] = min(1.0 / flap_softness, FLAP_LIMIT) if flap_softness > 0 else 0.0
 
     phong = scene.shading.specular == "phong"
     ambient = np.asarray(scene.shading.ambient, np.float64)
@@ -150,7 +156,7 @@ def pack(scene: Scene, gbuffer: GBuffer):
     p["fog_color"][0, :3] = fog.color
     span = fog.end - fog.start
     p["fog"][0] = (fog.density, fog.start, 1.0 / span if span > 0 else 0.0, fog.end)
-    p["n_dir"], p["n_point"], p["n_spot"] = counts
+    p["n_dir"], p["n_point"], p["n_spot"], p["n_warn"] = counts
     p["n_materials"] = len(materials)
     p["fog_mode"] = structs.FOG_MODES.index(fog.mode)
     p["fog_planar"] = int(fog.distance == "planar")
@@ -166,8 +172,8 @@ def build_defines(scene: Scene, gbuffer: GBuffer, culled: bool) -> dict:
 
 
 def should_cull(scene: Scene) -> bool:
-    """Cull when at least two point/spot lights exist and one of them has a finite range."""
-    local = [l for l in scene.lights if l.type in ("point", "spot")]
+    """Cull when at least two point/spot/Warn lights exist and one of them has a finite range."""
+    local = [l for l in scene.lights if l.type in ("point", "spot", "warn")]
     return len(local) >= 2 and any(l.range < UNBOUNDED / 2 for l in local)
 
 
@@ -217,7 +223,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
 
     culled = should_cull(scene) if cull is None else bool(cull)
     params, lights, mats, counts = pack(scene, gbuffer)
-    n_cull = counts[1] + counts[2]
+    n_cull = counts[1] + counts[2] + counts[3]
     culled = culled and n_cull > 0
 
     if counts[1] and not lights["attenuation"][counts[0]:counts[0] + counts[1], 1].any():
@@ -256,7 +262,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         soa[3, :n_cull] = cullable["position"][:, 3]
         soa_buf = rt.buffer(soa)
         max_tiles = -(-band_rows // FAST_TILE) * tiles_x
-        counts_buf = rt.empty(max_tiles * 2 * 4)
+        counts_buf = rt.empty(max_tiles * 3 * 4)      # per tile: (all, point, point + spot) entries
         lists_buf = rt.empty(max_tiles * int(params["list_stride"][0]) * 2)
     else:
         counts_buf = lists_buf = dummy

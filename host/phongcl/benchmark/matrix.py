@@ -69,8 +69,7 @@ def shading_cases(preset: str) -> list[Case]:
                        + _pow_shininess((512, 512), ("exp2",), SHININESS))
     if preset == "results":
         return _unique(_models_viewers_kinds(LIGHT_COUNTS, [(512, 512)])
-                       + [c for c in _models_viewers_kinds(LIGHT_COUNTS, [(512, 512)], engine="simple")
-                          if c.kind != "warn"]
+                       + _models_viewers_kinds(LIGHT_COUNTS, [(512, 512)], engine="simple")
                        + _models_viewers_kinds((16,), [(1920, 1080)])
                        + [Case(specular=s, width=w, height=h) for (w, h), s in product(RESOLUTIONS, SPECULARS)]
                        + _pow_shininess((1920, 1080), POW_IMPLS, (32.0,))
@@ -80,8 +79,7 @@ def shading_cases(preset: str) -> list[Case]:
                           for n, s, r in product((16, 256), SPECULARS, (True, False))])
     if preset == "full":
         return _unique(_models_viewers_kinds(LIGHT_COUNTS, RESOLUTIONS)
-                       + [c for c in _models_viewers_kinds(LIGHT_COUNTS, RESOLUTIONS, engine="simple")
-                          if c.kind != "warn"]
+                       + _models_viewers_kinds(LIGHT_COUNTS, RESOLUTIONS, engine="simple")
                        + _pow_shininess((1920, 1080), POW_IMPLS, SHININESS)
                        + _pow_shininess((1920, 1080), ("exp2",), SHININESS, engine="auto")
                        + [Case(specular=s, lights=n, width=1920, height=1080, ranged=True)
@@ -92,7 +90,7 @@ def shading_cases(preset: str) -> list[Case]:
 def pair_cases(preset: str) -> list[Case]:
     """Cases run as R/H pairs in alternating rounds (measure.paired_case): the answer table, for
     the readable kernel (engine "simple") and for what users get by default (engine "auto": the
-    fast path where it supports the lights, which Warn lights are not)."""
+    fast path, which supports every light kind these cases use)."""
     if preset == "tiny":
         sizes, lights = [(48, 32)], (4,)
     elif preset == "quick":
@@ -106,8 +104,7 @@ def pair_cases(preset: str) -> list[Case]:
 
 def _pairs(sizes, lights) -> list[Case]:
     return [Case(specular="blinn", viewer=v, kind=k, lights=n, width=w, height=h, engine=e)
-            for (w, h), n, e, k, v in product(sizes, lights, ENGINES, LIGHT_KINDS, VIEWERS)
-            if not (e == "auto" and k == "warn")]          # auto runs the simple kernel for Warn lights
+            for (w, h), n, e, k, v in product(sizes, lights, ENGINES, LIGHT_KINDS, VIEWERS)]
 
 
 def peer_cases(preset: str) -> list[tuple[str, Case]]:
