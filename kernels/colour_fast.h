@@ -5,7 +5,7 @@
  *   decode16_rgb(&c0, &c1, &c2, scalars...)  the DECODE_<SPACE> chosen at build time, to linear RGB
  *   encode16_rgb(...)                        the ENCODE_<SPACE> chosen at build time, from linear RGB
  * and the per-space functions rgb_to_hsv16, hsv_to_rgb16, srgb_encode16, ... they call, plus
- * log2_colour (float16 log2, more accurate than fast_math.h's log2_fast).
+ * log2_colour and log2_encode (float16 log2s, more accurate than fast_math.h's log2_fast).
  * The equations and constants are colour.h's (same -D constants from host/phongcl/colour.py).
  * Why a second copy of the equations: PoCL's pip build does not inline its built-ins (fast_math.h
  * says why), so colour.h's fmax/select/exp2/log2/copysign stay scalar calls per pixel. Here only
@@ -17,7 +17,11 @@
  *                log2(1+f)/f, f in [sqrt(1/2) - 1, sqrt(2) - 1], relative error 1.4e-7 in float32)
  *   exp2_fast    relative <= 2.4e-7 (fast_math.h)
  *   x^e = exp2(e log2 x): relative error <= 2.4e-7 + e ln2 * 1.4e-7 |log2 x|, i.e. <= 2.5e-6 for
- *                x in [2^-8, 256] and e <= 2.4 (sRGB, gamma 2.2): well inside the tests' 1e-5
+ *                x in [2^-8, 256] and e <= 2.4 (sRGB, gamma 2.2): well inside the tests' 1e-5;
+ *                for e <= 1/2 (encoding) through log2_encode (absolute 4.1e-7 with AVX-512, else
+ *                log2_colour): <= 2.4e-7 + e ln2 (4.1e-7 + 2^-24 |log2 x|), i.e. <= 5.2e-7 for x in
+ *                [2^-8, 256] (4.9e-7 measured at e = 1/2.2)
+ *   log code:    log2_encode / span + the code's own rounding (16 stops: <= 2.6e-8 + 1.2e-7)
  *   hsv: 1/C and 1/V by recip16 (relative error <= 2.7e-7, so H within 1e-4 degrees and S
  *        within 3e-7 S), valid for max(R, G, B) < 2^125; the hue sector by selects as in colour.h;
  *        hsv_to_rgb16's floor goes through a rounding trick that is exact for |H| < 2^22 degrees
@@ -54,11 +58,35 @@ FAST_INLINE float16 log2_colour(float16 x)
     return ef + f * p;
 }
 
-/* |x|^e for e > 0, 0 at x = 0 */
+/* log2 for the encodings (x^e with e <= 1/2, the log code): absolute error <= 4.1e-7. With AVX-512,
+ * fast_math.h's log2_split (vgetmantps/vgetexpps, 1 + f in [3/4, 3/2)) and a degree-7 fit of
+ * log2(1 + f) on [-1/4, 1/2]: 12 instructions where log2_colour takes 17; elsewhere log2_colour. */
+#if FAST_MATH == FAST_MATH_AVX512
+FAST_INLINE float16 log2_encode(float16 x)
+{
+    float16 f;
+    const float16 e = log2_split(x, &f);
+    float16 p = 0.11452071f;
+    p = p * f - 0.24070191f;
+    p = p * f + 0.29976597f;
+    p = p * f - 0.36200979f;
+    p = p * f + 0.48052114f;
+    p = p * f - 0.72130936f;
+    p = p * f + 1.4426985f;
+    return e + f * p;
+}
+#else
+#define log2_encode log2_colour
+#endif
+
+/* |x|^e for e > 0, 0 at x = 0. Exponents e <= 1/2 (sRGB and gamma encoding) take log2_encode, which adds
+ * at most e ln2 4.1e-7 <= 1.5e-7 relative (and its rounding); larger ones (decoding, x^2.4) log2_colour. e is the same
+ * for every work-item, so the branch is uniform. */
 FAST_INLINE float16 abs_pow16(float16 x, float e)
 {
     const float16 a = C16_ABS(x);
-    const float16 y = exp2_fast(e * log2_colour(C16_MAX(a, FLT_MIN)));
+    const float16 b = C16_MAX(a, FLT_MIN);
+    const float16 y = exp2_fast(e * (e <= 0.5f ? log2_encode(b) : log2_colour(b)));
     return a == 0.0f ? 0.0f : y;
 }
 
@@ -155,7 +183,7 @@ FAST_INLINE float16 srgb_decode16(float16 code)
 /* ---- log (colour.h's log_encode / log_decode) ---- */
 FAST_INLINE float16 log_encode16(float16 x, float low, float inv_span, float x0, float slope)
 {
-    const float16 stops = log2_colour(C16_MAX(x, x0) * (1.0f / LOG_MID_GREY));
+    const float16 stops = log2_encode(C16_MAX(x, x0) * (1.0f / LOG_MID_GREY));
     return (stops - low) * inv_span + C16_MIN(x - x0, 0.0f) * slope;
 }
 

@@ -1,7 +1,7 @@
 /* fast_math.h: inline float16 approximations of rsqrt, log2 and exp2 for the fast shading kernel.
  *
  * Provides: any16/all16 (lane masks -> int), rsqrt_fast, recip_fast, log2_fast,
- * exp2_fast, pow_fast, pow_int_fast (float16).
+ * exp2_fast, pow_fast, pow_int_fast (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
  * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
  * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
  * lacks one of those features (e.g. 'rocketlake' has no clwb): LLVM only inlines a callee whose
@@ -149,15 +149,22 @@ FAST_INLINE float16 recip_fast(float16 x)
 }
 
 #if FAST_MATH == FAST_MATH_AVX512
-/* x = m 2^e with m in [3/4, 3/2) (vgetmantps) and e from vgetexpps, one more where m was halved. */
-FAST_INLINE float16 log2_fast(float16 x)
+/* x = (1 + f) 2^e for normal x > 0, with 1 + f in [3/4, 3/2): the mantissa from vgetmantps, e from
+ * vgetexpps, one more where the mantissa was halved. Exact; the log2s below are e + log2(1 + f). */
+FAST_INLINE float16 log2_split(float16 x, float16 *f)
 {
     fast_bits16 in, zero, mant, expo;
     in.v = x; zero.v = 0.0f;
     mant.x = __builtin_ia32_getmantps512_mask(in.x, 3, zero.x, (unsigned short)0xffff, 4);
     expo.x = __builtin_ia32_getexpps512_mask(in.x, zero.x, (unsigned short)0xffff, 4);
-    const float16 e = mant.v < 1.0f ? expo.v + 1.0f : expo.v;
-    const float16 f = mant.v - 1.0f;
+    *f = mant.v - 1.0f;
+    return mant.v < 1.0f ? expo.v + 1.0f : expo.v;
+}
+
+FAST_INLINE float16 log2_fast(float16 x)
+{
+    float16 f;
+    const float16 e = log2_split(x, &f);
     float16 p = -0.15224721f;
     p = p * f + 0.29514375f;
     p = p * f - 0.36952305f;

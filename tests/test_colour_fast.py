@@ -75,20 +75,36 @@ def test_fast_kernel_on_a_float_aligned_host_buffer(rng, device):
     assert_close(out, reference.convert(image, "rgb", "hsv"), "hsv")
 
 
+@pytest.mark.parametrize("kernel", ["fast", "simple"])
+def test_convert_in_place_and_through_copies_agree(rng, kernel, device):
+    """colour.convert wraps the arrays on a device sharing host memory (zero_copy None) and copies
+    through device buffers otherwise: both give the reference's result, bit for bit the same."""
+    image = rng.random((37, 11, 4), dtype=np.float32)[:, 3:, :]      # a non-contiguous view
+    wrapped = colour.convert(image, "rgb", "hsv", device=device, kernel=kernel)
+    copied = colour.convert(image, "rgb", "hsv", device=device, kernel=kernel, zero_copy=False)
+    assert np.array_equal(wrapped, copied)
+    assert_close(wrapped, reference.convert(image, "rgb", "hsv"), "hsv")
+
+
 def _relative_error(got, want):
     want = np.asarray(want, np.float64)
     return float((np.abs(got - want) / np.abs(want)).max())
 
 
 def test_stated_error_bounds_of_the_fast_math(device):
-    """colour_fast.h: x^e relative error <= 2.4e-7 + e ln2 1.4e-7 |log2 x| (log2_colour, exp2_fast),
-    so <= 2.5e-6 for x in [2^-8, 2^8] and e <= 2.4; log2_colour absolute error <= 1.4e-7 max(1, |log2 x|)."""
+    """colour_fast.h: x^e relative error <= 2.4e-7 + e ln2 1.4e-7 |log2 x| (log2_colour, exp2_fast) for
+    e > 1/2 and <= 2.4e-7 + e ln2 4.1e-7 (log2_encode) for e <= 1/2, so <= 2.5e-6 for x in [2^-8, 2^8]
+    and e <= 2.4 either way; the log code (16 stops) takes log2_encode: absolute error <= 4.1e-7 / 16 plus
+    the code's rounding (1.2e-7 below 2)."""
     x = np.geomspace(2.0 ** -8, 2.0 ** 8, 3 * 20000).astype(np.float32).reshape(-1, 3)
-    for gamma in (2.4, 1.0, 1 / 2.4):
+    for gamma in (2.4, 1.0, 0.5, 1 / 2.2, 1 / 2.4):
         got = colour.convert(x, "gamma", "rgb", gamma=gamma, device=device)   # x^gamma
         assert _relative_error(got, reference.convert(x, "gamma", "rgb", gamma=gamma)) <= 2.5e-6
     code = colour.convert(x, "rgb", "log", device=device)     # (log2(x / 0.18) + 8) / 16
-    assert np.abs(code - reference.convert(x, "rgb", "log")).max() <= 1.4e-7 * 9 / 16 + 6e-8
+    assert np.abs(code - reference.convert(x, "rgb", "log")).max() <= 4.1e-7 / 16 + 1.2e-7
+    y = np.geomspace(0.18 / 2 ** 0.5, 0.18 * 2 ** 0.5, 3 * 20000).astype(np.float32).reshape(-1, 3)
+    narrow = colour.convert(y, "rgb", "log", log_stops=(-0.5, 0.5), device=device)   # span 1: the log2's own error
+    assert np.abs(narrow - reference.convert(y, "rgb", "log", log_stops=(-0.5, 0.5))).max() <= 4.1e-7 + 1.2e-7
     hsv = colour.convert(x[:, [0, 2, 1]] * [1, 0.5, 0.25], "rgb", "hsv", device=device)   # 1/C, 1/V
     want = reference.convert(x[:, [0, 2, 1]].astype(np.float64) * [1, 0.5, 0.25], "rgb", "hsv")
     assert np.abs(hsv[:, 0] - want[:, 0]).max() <= 1e-4 and np.abs(hsv[:, 1] - want[:, 1]).max() <= 3e-7

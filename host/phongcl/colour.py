@@ -145,10 +145,12 @@ def convert_buffer(src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, src: s
 
 
 def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, gamma: float = DEFAULT_GAMMA,
-            log_stops=DEFAULT_LOG_STOPS, kernel: str = "fast") -> np.ndarray:
+            log_stops=DEFAULT_LOG_STOPS, kernel: str = "fast", zero_copy: bool | None = None) -> np.ndarray:
     """Convert an (..., C) float image from space `src` to `dst` on the device; returns float32
     (..., channels of dst [+ alpha]). C is the channel count of src, or one more for alpha.
-    kernel: "fast" (colour_fast.cl) or "simple" (the readable colour.cl), see KERNELS."""
+    kernel: "fast" (colour_fast.cl) or "simple" (the readable colour.cl), see KERNELS.
+    zero_copy: None = where the device shares host memory (Runtime.wrap: the kernel reads the image
+    and writes the result array in place); False copies in and out of device buffers (tests)."""
     src, dst = check_space(src), check_space(dst)
     image = np.asarray(image, dtype=np.float32)
     colour, alpha = reference.split_alpha(image, src)          # validates the channel count
@@ -159,9 +161,14 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
     out = np.empty(image.shape[:-1] + (conv.out_channels,), np.float32)
     if n == 0:
         return out
-    src_buf = rt.buffer(image.reshape(n, conv.in_channels))
+    pixels = np.ascontiguousarray(image.reshape(n, conv.in_channels))
+    if rt.shares_host_memory if zero_copy is None else zero_copy:      # CPU devices: in place, no copies
+        dst_buf = rt.wrap(out, writable=True)
+        conv(rt.wrap(pixels), dst_buf, n)
+        rt.sync(dst_buf, out)
+        return out
     dst_buf = rt.empty(out.nbytes)
-    conv(src_buf, dst_buf, n)
+    conv(rt.buffer(pixels), dst_buf, n)
     cl.enqueue_copy(rt.queue, out, dst_buf)
     rt.queue.finish()
     return out

@@ -248,8 +248,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
                                (gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.specular))))
     matid, _ = _source(gbuffer.matid, np.int32)
     out = np.empty((h, w, out_channels), np.float32)
-    zero_copy = bool(rt.device.host_unified_memory) if zero_copy is None else bool(zero_copy)
-    mf = cl.mem_flags
+    zero_copy = rt.shares_host_memory if zero_copy is None else bool(zero_copy)
     dummy = rt.empty(16)
     lights_buf = rt.buffer(lights)
     mats_buf = rt.buffer(mats)
@@ -268,9 +267,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         counts_buf = lists_buf = dummy
     if zero_copy:
         # The device reads the host arrays in place and writes into `out`: bands only pick rows.
-        wrap = lambda a: dummy if a is None else cl.Buffer(rt.context, mf.READ_ONLY | mf.USE_HOST_PTR, hostbuf=a)  # noqa: E731
-        whole = [wrap(sources[k][0]) for k in names] + [wrap(matid)]
-        out_buf = cl.Buffer(rt.context, mf.WRITE_ONLY | mf.USE_HOST_PTR, hostbuf=out)
+        whole = [dummy if a is None else rt.wrap(a) for a in [sources[k][0] for k in names] + [matid]]
+        out_buf = rt.wrap(out, writable=True)
         for k in names:
             params[f"stride_{k}"] = sources[k][1]
     else:
@@ -312,9 +310,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
             stats.download += time.perf_counter() - t0
     if zero_copy:
         t0 = time.perf_counter()
-        mapped, _ = cl.enqueue_map_buffer(rt.queue, out_buf, cl.map_flags.READ, 0, out.shape, out.dtype)
-        mapped.base.release(rt.queue)                  # the kernel wrote into `out`; the map makes it visible
-        rt.queue.finish()
+        rt.sync(out_buf, out)                          # the kernel wrote into `out`; the map makes it visible
         stats.download += time.perf_counter() - t0
     stats.kernel += kernel_s + cull_s
     if culled:

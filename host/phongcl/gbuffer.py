@@ -55,6 +55,12 @@ class GBuffer:
         return self.alpha > 0
 
 
+def _whole(ids: np.ndarray) -> np.ndarray:
+    """Material ids rounded to whole numbers, in the array's own precision (a float32 pass holds
+    whole numbers exactly up to 2^24; integer passes pass through)."""
+    return ids if ids.dtype.kind in "iub" else np.rint(ids)
+
+
 def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, specular=None, matid=None,
              materials=None, source="<memory>", meta=None) -> GBuffer:
     """Apply the background and coverage rules and return a GBuffer of float32/int32 arrays.
@@ -94,14 +100,19 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     nan_pixels = int(bad.sum())
     finite = (lambda a: np.nan_to_num(a) if nan_pixels else a)   # nan_to_num copies (and scans for inf) every pass
     cover = np.ones((h, w), np.float32) if alpha is None else np.clip(finite(np.asarray(alpha, np.float32)), 0, 1)
-    clean_n = finite(normal)
-    n_len = np.sqrt(np.einsum("...i,...i->...", clean_n, clean_n))
+    # Contiguous copies first: the passes of a multi-channel file are strided views, on which every
+    # later NumPy pass was 2-3x slower (and the kernels need contiguous arrays anyway).
+    clean_n = np.ascontiguousarray(finite(normal))
+    position = np.ascontiguousarray(position)
+    n_len = np.sqrt(clean_n[..., 0] ** 2 + clean_n[..., 1] ** 2 + clean_n[..., 2] ** 2)   # 3x einsum's speed
     surface = ~bad & (cover > 0) & (n_len > 0)
     if depth is not None:
         depth = np.asarray(depth, np.float64)
         missed = ~np.isfinite(depth) | (depth >= DEPTH_SENTINEL)
-    elif alpha is not None:
-        missed = (position[..., 0] == 0) & (position[..., 1] == 0) & (position[..., 2] == 0) & (cover < 1)
+    elif alpha is not None:                          # P = 0 only matters where coverage is fractional
+        missed = np.zeros((h, w), bool)
+        partial = (cover > 0) & (cover < 1)          # (elsewhere `missed` is never read)
+        missed[partial] = ~position[partial].any(axis=-1)
     else:
         missed = np.zeros((h, w), bool)
     if nan_pixels:
@@ -125,17 +136,21 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         missed = missed & ~(edge & (best > 0))
     surface &= ~missed
     bad = ~surface
-    # float32 throughout (each input is float32 by now), one new array per pass
+    # float32 throughout (each input is float32 by now), one new array per pass; a surface pixel has
+    # n_len > 0, so one scale (1/|N| there, 0 elsewhere) normalises N and zeroes the background
     cover = np.where(bad, np.float32(0), cover)
-    normal = clean_n / np.where(n_len > 0, n_len, np.float32(1))[..., None]
-    normal[bad] = 0
-    position = np.where(bad[..., None], np.float32(0), position)
+    inv_len = np.zeros((h, w), np.float32)
+    np.divide(np.float32(1), n_len, out=inv_len, where=surface)
+    normal = np.empty_like(clean_n)
+    for k in range(3):                               # per channel: faster than one broadcast product
+        np.multiply(clean_n[..., k], inv_len, out=normal[..., k])
+    position = position * surface.astype(np.float32)[..., None]   # finite by now, so background -> (+-)0
     fractional = surface & (cover < 1)
 
     def clean(a, dtype=np.float32, unpremultiply=False):
         if a is None:
             return None
-        a = np.asarray(a, np.float32 if dtype == np.float32 else np.float64)
+        a = np.asarray(a, np.float32) if dtype == np.float32 else np.asarray(a)   # ids: as _whole gave them
         a = finite(a)
         if unpremultiply:                            # averaged colour / coverage = the surface's colour
             a = np.where(fractional[..., None], a / np.where(fractional, cover, 1.0)[..., None], a)
@@ -145,7 +160,7 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
     return GBuffer(position=position, normal=normal, alpha=cover, space=space,
                    albedo=clean(albedo, unpremultiply=True), specular=clean(specular, unpremultiply=True),
-                   matid=None if matid is None else clean(np.rint(finite(np.asarray(matid, np.float64))), np.int32),
+                   matid=None if matid is None else clean(_whole(finite(np.asarray(matid))), np.int32),
                    materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
 
 

@@ -120,3 +120,20 @@ def colour_size(preset: str) -> tuple[int, int]:
 def limit_scale(preset: str) -> float:
     """Work of the limit kernels relative to the default (tiny runs them small)."""
     return 1.0 / 64 if preset == "tiny" else 1.0
+
+
+def many_lights_case(preset: str, specular: str = "blinn") -> Case:
+    """The case of the culling, memory and end-to-end figures: ranged point lights (256; 32 in tiny)."""
+    w, h = {"tiny": (48, 32), "quick": (512, 512)}.get(preset, (1920, 1080))
+    return Case(specular=specular, width=w, height=h, lights=32 if preset == "tiny" else 256, ranged=True)
+
+
+def memory_sizes(preset: str) -> list[tuple[int, int]]:
+    """Image sizes whose peak resident memory is measured (one process each)."""
+    return {"tiny": [(48, 32)], "quick": [(1920, 1080)]}.get(preset, [(1920, 1080), (3840, 2160), (7680, 4320)])
+
+
+def e2e_engines(preset: str) -> tuple[str, ...]:
+    """Engines whose `phongcl shade` end-to-end split is measured (the readable one takes ~8 s per
+    1080p run of the many-lights case, so only in the results and full presets)."""
+    return ("fast", "simple") if preset in ("results", "full") else ("fast",)

@@ -142,11 +142,14 @@ def peer_case(benchmark, peer_name: str, case: Case, rounds: int, *, device=None
     peer.run(prepared)                                       # JIT compile / trace: not a round
     first_call = time.perf_counter() - t0
     walls: list[float] = []
+    kernels: list[float] = []          # a peer's own kernel time where it reports one (Dr.Jit)
 
     def one_round():
         t = time.perf_counter()
         peer.run(prepared)
         walls.append(time.perf_counter() - t)
+        if getattr(peer, "last_kernel_s", None) is not None:
+            kernels.append(peer.last_kernel_s)
 
     benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
     med = _median(walls)
@@ -156,6 +159,9 @@ def peer_case(benchmark, peer_name: str, case: Case, rounds: int, *, device=None
         "first_call_s": first_call, "max_error": absolute, "max_error_relative": relative,
         "pixel_lights": case.pixel_lights, "pixel_lights_per_s": case.pixel_lights / med if med > 0 else float("nan"),
     }
+    if kernels:
+        k_med = _median(kernels)
+        info.update(kernel_s=kernels, kernel_median_s=k_med, kernel_pixel_lights_per_s=case.pixel_lights / k_med)
     benchmark.extra_info.update(info)
     return info
 

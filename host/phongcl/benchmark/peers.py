@@ -267,6 +267,10 @@ class DrJitPeer:
     def prepare(self, scene: Scene, gbuffer: GBuffer):
         x = flatten(scene, gbuffer)
         F, A3 = self.Float, self.Array3f
+        # Dr.Jit's own record of each kernel launch (execution_time, ms): its kernel time beside the
+        # call's wall time, which also holds the Python trace and the copies out to NumPy.
+        self.dr.set_flag(self.dr.JitFlag.KernelHistory, True)
+        self.last_kernel_s = None
         vec = lambda a: A3(F(a[:, 0]), F(a[:, 1]), F(a[:, 2]))  # noqa: E731
         arrays = {"P": vec(x.P), "N": vec(x.N), "hit": F(x.hit.astype(np.float32)), "ka": vec(x.ka), "kd": vec(x.kd),
                   "ks": vec(x.ks), "emission": vec(x.emission), "ns": F(x.shininess)}
@@ -342,7 +346,10 @@ class DrJitPeer:
         hit = a["hit"] > 0.5
         background = A3(*map(float, x.background))
         out = dr.select(hit, colour, background)
+        dr.kernel_history()                                        # drop earlier entries
         dr.eval(out)
+        launches = [k for k in dr.kernel_history() if k.get("type") == dr.KernelType.JIT]
+        self.last_kernel_s = sum(k.get("execution_time", 0.0) for k in launches) * 1e-3 if launches else None
         rgba = np.empty((x.P.shape[0], 4), np.float32)
         rgba[:, 0], rgba[:, 1], rgba[:, 2] = out.x.numpy(), out.y.numpy(), out.z.numpy()
         rgba[:, 3] = x.hit

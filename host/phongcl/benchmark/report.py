@@ -221,6 +221,9 @@ def limits_md(run: Run) -> str:
         e = c.get("enqueue_copy") or {}
         if e:
             rows.append(("copy, clEnqueueCopyBuffer", f"{e['rate_median'] / 1e9:.2f} GB/s", f"{e['rate_max'] / 1e9:.2f} GB/s"))
+    for c in run.of("limit", limit="copy_bytes_colour"):
+        rows.append((f"copy, float4 kernel, {c['nbytes'] / 2 ** 20:.1f} MiB (a colour case's bytes)",
+                     f"{c['rate_median'] / 1e9:.2f} GB/s", f"{c['rate_max'] / 1e9:.2f} GB/s"))
     return _table(["limit", "median", "best"], rows) if rows else "(limits not measured)"
 
 
@@ -319,6 +322,10 @@ def peers_md(run: Run) -> str:
         rows.append((rec["impl"], case.specular, f"{case.width}x{case.height}", _fmt_ms(rec["time_median_s"]),
                      _fmt_g(rec["pixel_lights_per_s"]), f"{rec['pixel_lights_per_s'] / base:.1f}x" if base else "n/a",
                      f"{rec['max_error_relative']:.1e}", _fmt_ms(rec.get("first_call_s"))))
+        if "kernel_median_s" in rec:       # the peer's own kernel (Dr.Jit's kernel history), same rounds
+            rate = rec["kernel_pixel_lights_per_s"]
+            rows.append((f"{rec['impl']} (its kernel)", case.specular, f"{case.width}x{case.height}",
+                         _fmt_ms(rec["kernel_median_s"]), _fmt_g(rate), f"{rate / base:.1f}x" if base else "n/a", "-", "-"))
         ocl = cases.get(case.id)
         if ocl is not None and not any(r[0] == "phongcl (kernel)" and r[1] == case.specular for r in rows):
             rows.append(("phongcl (kernel)", case.specular, f"{case.width}x{case.height}", _fmt_ms(ocl["kernel_median_s"]),
@@ -334,17 +341,108 @@ def peers_md(run: Run) -> str:
                    "max error / image max", "first call ms"], rows) if rows else "(not measured)"
 
 
-def colour_md(run: Run) -> str:
-    copy = run.limit("copy_bytes")
+def targets_md(run: Run) -> str:
+    """The speed targets' figures for the headline case (each peer's case; kernel times, this run):
+    phongcl's kernel rate, its share of the compute roof, and its ratio to each peer's call and, where
+    the peer reports it, to the peer's own kernel. 'roof for 10x' is what 10x that kernel would need."""
+    peak = run.limit("fma_flops")
+    cases = run.shading()
     rows = []
-    for rec in run.of("colour"):
+    for rec in sorted(run.of("peer"), key=lambda r: (r["case"]["specular"], r["impl"])):
+        ocl = cases.get(rec["case_id"])
+        if ocl is None:
+            continue
+        case = _case(rec)
+        rate = ocl["pixel_lights_per_s"]
+        roof = peak / ocl["flops_per_pixel_light"] if math.isfinite(peak) else float("nan")
+        kernel_rate = rec.get("kernel_pixel_lights_per_s")
+        rows.append((case.specular, rec["impl"], _fmt_g(rate), f"{100 * rate / roof:.0f}%" if math.isfinite(roof) else "n/a",
+                     f"{rate / rec['pixel_lights_per_s']:.1f}x",
+                     f"{rate / kernel_rate:.1f}x" if kernel_rate else "-",
+                     f"{100 * 10 * kernel_rate / roof:.0f}%" if kernel_rate and math.isfinite(roof) else "-"))
+    return _table(["model", "peer", "phongcl kernel G pixel-lights/s", "% of compute roof", "vs the peer's call",
+                   "vs the peer's own kernel", "10x the peer's kernel, % of roof"], rows) if rows else "(not measured)"
+
+
+def cull_md(run: Run) -> str:
+    """Culling: the fast kernel with tile lists against itself without them, same rounds."""
+    rows = []
+    for rec in sorted(run.of("cull"), key=lambda r: r["case"]["specular"]):
+        case = _case(rec)
+        cull = statistics.median(rec["cull_kernel_s"]) if rec.get("cull_kernel_s") else float("nan")
+        for name, med in rec["variant_kernel_median_s"].items():
+            rows.append((case.specular, f"{case.lights} @ {case.width}x{case.height}", name, _fmt_ms(med),
+                         _fmt_ms(cull) if name == "culled" else "",
+                         "1" if name == "culled" else f"{rec['speedup_median'][name]:.1f}x"))
+    return _table(["model", "ranged point lights", "variant", "kernel ms (median)", "of which cull_tiles ms",
+                   "culled is faster by (median of per-round ratios)"], rows) if rows else "(not measured)"
+
+
+def memory_md(run: Run) -> str:
+    rows = []
+    mib = lambda b: f"{b / 2 ** 20:.0f}"  # noqa: E731
+    for rec in sorted(run.of("memory"), key=lambda r: r["width"] * r["height"]):
+        rows.append((f"{rec['width']}x{rec['height']}", rec["lights"], mib(rec["inputs"]), mib(rec["output"]),
+                     mib(rec["rss_before"]), mib(rec["peak"]), mib(rec["peak"] - rec["rss_before"] - rec["output"]),
+                     f"{rec['kernel_s']:.2f}"))
+    return _table(["image", "ranged point lights", "G-buffer arrays MiB", "output MiB", "RSS before shading MiB",
+                   "peak RSS while shading MiB", "peak - before - output MiB", "kernel s"], rows) \
+        if rows else "(not measured)"
+
+
+def e2e_md(run: Run) -> str:
+    recs = run.of("e2e")
+    if not recs:
+        return "(not measured)"
+    names = []
+    for rec in recs:
+        names += [k for k in rec["split_median_s"] if k not in names]
+    rows = []
+    for rec in recs:
+        case = _case(rec)
+        total = rec["split_median_s"].get("total", float("nan"))
+        rows.append((rec["engine"], f"{case.lights} @ {case.width}x{case.height}") +
+                    tuple(f"{1e3 * rec['split_median_s'][k]:.1f}" if k in rec["split_median_s"] else "-" for k in names) +
+                    (f"{100 * rec['split_median_s'].get('kernel', float('nan')) / total:.0f}%",))
+    return _table(["engine", "ranged point lights"] + [f"{k} ms" for k in names] + ["kernel share of total"], rows)
+
+
+def colour_md(run: Run) -> str:
+    """Colour cases: kernel (event) time for phongcl, wall time of the call for OpenCV and NumPy; for
+    phongcl also the call's wall time (enqueue to done, the like-for-like figure against OpenCV's)."""
+    copy, same = run.limit("copy_bytes"), run.limit("copy_bytes_colour")
+    recs = run.of("colour")
+    opencv = {r["pair"]: r["time_median_s"] for r in recs if r["impl"] == "opencv"}
+    rows = []
+    for rec in recs:
+        cv = opencv.get(rec["pair"])
+        call = rec.get("call_median_s", rec["time_median_s"])
         rows.append((rec["impl"], rec["pair"], f"{rec['pixels']}", _fmt_ms(rec["time_median_s"]),
+                     _fmt_ms(rec["call_median_s"]) if "call_median_s" in rec else "-",
                      f"{rec['bytes_per_s'] / 1e9:.2f}",
                      f"{100 * rec['bytes_per_s'] / copy:.0f}%" if math.isfinite(copy) else "n/a",
+                     f"{100 * rec['bytes_per_s'] / same:.0f}%" if math.isfinite(same) else "n/a",
+                     f"{cv / rec['time_median_s']:.2f}x / {cv / call:.2f}x" if cv else "-",
                      f"{rec['max_error']:.1e}"))
-    return _table(["implementation", "conversion", "pixels", "median ms", "GB/s (read + write)",
-                   "% of copy bandwidth", "max error vs reference"], rows) if rows else \
+    return _table(["implementation", "conversion", "pixels", "median ms", "call ms (enqueue to done)",
+                   "GB/s (read + write)", "% of copy bandwidth (128 MiB)", "% of a copy of the same bytes",
+                   "speed vs OpenCV (kernel / call)",
+                   "max error vs reference"], rows) if rows else \
         "(not measured: phongcl.colour missing, or skipped)"
+
+
+def colour_opencv_md(run: Run) -> str:
+    """phongcl's fast colour kernel against OpenCV's cvtColor in alternating rounds (one test)."""
+    rows = []
+    for rec in run.of("colour_vs_opencv"):
+        med = rec["impl_time_median_s"]
+        for k, ratio in rec["speed_ratio_median"].items():
+            q = np.percentile(rec["speed_ratio_rounds"][k], [25, 75])
+            rows.append((rec["pair"], k, _fmt_ms(med[k]), _fmt_ms(med["opencv"]),
+                         f"{ratio:.2f}x [{q[0]:.2f}-{q[1]:.2f}]"))
+    return _table(["conversion", "phongcl (time, memory)", "phongcl ms", "OpenCV cvtColor ms",
+                   "phongcl speed / OpenCV's (median of per-round ratios) [quartiles]"], rows) \
+        if rows else "(not measured: OpenCV missing, or skipped)"
 
 
 def roofline_md(run: Run) -> str:
@@ -388,7 +486,14 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
               "## Shininess", "", shininess_md(run), "", "## Resolution (16 point lights, local viewer)", "",
               resolution_md(run), "", "## Finite light ranges", "", ranged_md(run), "",
               "## Peers (same G-buffer and lights; checked against the reference before timing)", "",
-              peers_md(run), "", "## Colour conversion", "", colour_md(run), "", "## Builds", "", build_md(run)]
+              peers_md(run), "", "## Speed targets (headline case, kernel times of this run)", "", targets_md(run), "",
+              "## Many lights: tiled culling (fast kernel)", "", cull_md(run), "",
+              "## Peak memory (one process per size)", "", memory_md(run), "",
+              "## End to end: `phongcl shade` to EXR, warm program cache (the command's --verbose split)", "",
+              e2e_md(run), "",
+              "## Colour conversion", "", colour_md(run), "",
+              "### Against OpenCV, alternating rounds (kernel = event time; call = enqueue to done, like "
+              "OpenCV's wall time)", "", colour_opencv_md(run), "", "## Builds", "", build_md(run)]
     if compare is not None:
         parts += ["", "## Change against the compared run", "", compare_md(run, compare)]
     if plots:
@@ -401,7 +506,7 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
 def key_time(rec) -> float | None:
     """The one time that stands for a record: kernel median for shading, else its median."""
     for k in ("kernel_median_s", "time_median_s"):
-        if rec.get(k) is not None:
+        if isinstance(rec.get(k), (int, float)):
             return rec[k]
     if rec.get("kind") in ("limit", "pow"):
         return rec.get("seconds_median")
@@ -441,7 +546,9 @@ def terminal_summary(run: Run, compare: "Run | None" = None) -> str:
     if peers:
         lines += ["", "Throughput, G pixel-lights/s (headline case):"]
         for rec in sorted(peers, key=lambda r: (r["impl"], r["case"]["specular"])):
-            lines.append(f"  {rec['impl']:8s} {rec['case']['specular']:6s} {rec['pixel_lights_per_s'] / 1e9:8.4f}")
+            kernel = (f"  (its kernel {rec['kernel_pixel_lights_per_s'] / 1e9:.4f})"
+                      if "kernel_pixel_lights_per_s" in rec else "")
+            lines.append(f"  {rec['impl']:8s} {rec['case']['specular']:6s} {rec['pixel_lights_per_s'] / 1e9:8.4f}{kernel}")
         for rec in run.of("shading"):
             if any(p["case_id"] == rec["case_id"] for p in peers):
                 lines.append(f"  {'phongcl':8s} {rec['case']['specular']:6s} {rec['pixel_lights_per_s'] / 1e9:8.4f}"

@@ -122,6 +122,33 @@ def scene_dict(case: Case, *, seed: int = LIGHT_SEED) -> dict:
     }
 
 
+def scene_toml(case: Case, *, seed: int = LIGHT_SEED, gbuffer: dict | None = None) -> str:
+    """The case as the text of a phongcl/1 scene file (for runs of the `phongcl shade` command);
+    `gbuffer` replaces its [gbuffer] table (e.g. {"path": "file.exr"})."""
+    import json
+
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(float(v)) if isinstance(v, float) else str(v)
+
+    doc = scene_dict(case, seed=seed)
+    if gbuffer is not None:
+        doc["gbuffer"] = dict(gbuffer)
+    lines = [f"format = {value(doc['format'])}"]
+    for table in ("camera", "gbuffer", "shading"):
+        lines.append(f"[{table}]")
+        lines += [f"{k} = {value(v)}" for k, v in doc[table].items()]
+    for light in doc["lights"]:
+        lines.append("[[lights]]")
+        lines += [f"{k} = {value(v)}" for k, v in light.items()]
+    return "\n".join(lines) + "\n"
+
+
 def make_scene(case: Case, gbuffer: GBuffer | None = None) -> Scene:
     """The Scene of a case. With a fixed shininess, the G-buffer's materials are copied with it."""
     scene = parse_scene(scene_dict(case), source=f"<bench case {case.id}>")
@@ -165,7 +192,7 @@ def rows_step(gbuffer: GBuffer, lights: int, budget: float = 2e6) -> int:
 
 
 __all__ = ["Case", "LIGHT_KINDS", "UNBOUNDED", "light_dicts", "make_gbuffer", "make_scene", "rows_step",
-           "scene_dict", "subsample"]
+           "scene_dict", "scene_toml", "subsample"]
 
 
 def lobe_fractions(case: Case, step: int = 8, device=None) -> dict:

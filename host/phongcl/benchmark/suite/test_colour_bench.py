@@ -38,14 +38,23 @@ def _timed(benchmark, fn, rounds):
     return walls
 
 
+# Where the pixels live: "buffers" = the device's own buffers (PoCL: 4 KB pages); "numpy" = buffers
+# wrapping the NumPy arrays (Runtime.wrap, what colour.convert does on CPU devices; huge pages where
+# NumPy gets them), the memory OpenCV's cvtColor works on.
+MEMORY = ("buffers", "numpy")
+
+
+@pytest.mark.parametrize("memory", MEMORY)
 @pytest.mark.parametrize("kernel", KERNELS)
 @pytest.mark.parametrize("pair", PAIRS, ids=["-".join(p) for p in PAIRS])
-def test_colour_kernel(benchmark, pair, kernel, rounds, device, preset):
+def test_colour_kernel(benchmark, pair, kernel, memory, rounds, device, preset):
     colour = pytest.importorskip("phongcl.colour")
     import pyopencl as cl
 
     from phongcl.runtime import event_seconds
 
+    if memory == "numpy" and (kernel != "fast" or not device.shares_host_memory):
+        pytest.skip("NumPy-array buffers: the fast kernel on a device that shares host memory")
     benchmark.group = "colour"
     src, dst = pair
     image = _image(preset)
@@ -53,23 +62,124 @@ def test_colour_kernel(benchmark, pair, kernel, rounds, device, preset):
         image = image * np.float32([360.0, 1.0, 1.0])
     n = image.shape[0] * image.shape[1]
     conv = colour.Converter(src, dst, alpha=False, device=device, kernel=kernel)
-    src_buf = device.buffer(image.reshape(n, 3))
-    dst_buf = device.empty(n * 4 * conv.out_channels)
     out = np.empty((n, conv.out_channels), np.float32)
-    conv(src_buf, dst_buf, n).wait()
-    cl.enqueue_copy(device.queue, out, dst_buf)
-    device.queue.finish()
+    if memory == "numpy":
+        pixels = np.ascontiguousarray(image.reshape(n, 3))
+        src_buf, dst_buf = device.wrap(pixels), device.wrap(out, writable=True)
+        conv(src_buf, dst_buf, n).wait()
+        device.sync(dst_buf, out)
+    else:
+        src_buf = device.buffer(image.reshape(n, 3))
+        dst_buf = device.empty(n * 4 * conv.out_channels)
+        conv(src_buf, dst_buf, n).wait()
+        cl.enqueue_copy(device.queue, out, dst_buf)
+        device.queue.finish()
     ref = colour.reference.convert(image, src, dst).reshape(n, -1)
     err = _hsv_error(out, ref) if dst == "hsv" else float(np.abs(out - ref).max())
     assert err < 1e-4, f"colour kernel {src}->{dst} differs from the reference by {err:g}"
-    kernel_s = []
-    benchmark.pedantic(lambda: kernel_s.append(event_seconds(conv(src_buf, dst_buf, n))), rounds=rounds,
-                       iterations=1, warmup_rounds=0)
+    kernel_s, call_s = [], []
+
+    def one():
+        t = time.perf_counter()
+        event = conv(src_buf, dst_buf, n)
+        event.wait()
+        call_s.append(time.perf_counter() - t)        # enqueue to done: what OpenCV's wall time compares to
+        kernel_s.append(event_seconds(event))
+
+    benchmark.pedantic(one, rounds=rounds, iterations=1, warmup_rounds=0)
     nin, nout = conv.nbytes(n)
     med = float(np.median(kernel_s))
-    benchmark.extra_info.update(kind="colour", impl=f"opencl {kernel}", pair=f"{src}->{dst}", pixels=n, bytes=nin + nout,
+    impl = f"opencl {kernel}" + (" (NumPy arrays)" if memory == "numpy" else "")
+    benchmark.extra_info.update(kind="colour", impl=impl, pair=f"{src}->{dst}", pixels=n, bytes=nin + nout,
                                 time_s=kernel_s, time_median_s=med, bytes_per_s=(nin + nout) / med,
-                                max_error=err)
+                                call_s=call_s, call_median_s=float(np.median(call_s)), max_error=err)
+
+
+OPENCV_PAIRS = (("rgb", "hsv"), ("hsv", "rgb"))     # what cvtColor converts in float32 as phongcl does
+
+
+@pytest.mark.parametrize("pair", OPENCV_PAIRS, ids=["-".join(p) for p in OPENCV_PAIRS])
+def test_colour_against_opencv(benchmark, pair, rounds, device, preset):
+    """phongcl's fast kernel (device buffers and NumPy-array buffers) and OpenCV's cvtColor in
+    alternating rounds, so background load hits all alike: the figures are medians of per-round
+    ratios of median call times. In a round each implementation runs a block: WARM untimed calls,
+    then CALLS timed ones. Why blocks: both libraries keep thread pools, and OpenCV's workers spin
+    for a while after a call (its pthreads pool waits actively); on a 2-core machine that takes a
+    core from the next PoCL call (measured: 2.5 ms instead of 1.2), and a pool woken from sleep makes
+    its first call slow (OpenCV 4.7 ms instead of 1.0 after a 20 ms pause). The untimed calls let
+    each library reach its own steady state, as in a program that converts many images."""
+    cv2 = pytest.importorskip("cv2")
+    colour = pytest.importorskip("phongcl.colour")
+    import pyopencl as cl
+
+    from phongcl.runtime import event_seconds
+
+    benchmark.group = "colour vs OpenCV"
+    src, dst = pair
+    code = {("rgb", "hsv"): cv2.COLOR_RGB2HSV, ("hsv", "rgb"): cv2.COLOR_HSV2RGB}[pair]
+    image = _image(preset)
+    if src == "hsv":
+        image = image * np.float32([359.0, 1.0, 1.0])
+    n = image.shape[0] * image.shape[1]
+    ref = colour.reference.convert(image, src, dst).reshape(n, -1)
+    conv = colour.Converter(src, dst, alpha=False, device=device, kernel="fast")
+    cv_out = np.empty_like(image)
+    pixels = np.ascontiguousarray(image.reshape(n, 3))
+    out = np.empty((n, 3), np.float32)
+    bufs = {"buffers": (device.buffer(pixels), device.empty(out.nbytes))}
+    if device.shares_host_memory:
+        bufs["numpy"] = (device.wrap(pixels), device.wrap(out, writable=True))
+
+    def err(got):
+        return _hsv_error(got, ref) if dst == "hsv" else float(np.abs(got - ref).max())
+
+    cv2.cvtColor(image, code, dst=cv_out)
+    assert err(cv_out.reshape(n, 3)) < 1e-4, "OpenCV differs from the reference"
+    for name, (a, b) in bufs.items():
+        conv(a, b, n).wait()
+        if name == "numpy":
+            device.sync(b, out)
+        else:
+            cl.enqueue_copy(device.queue, out, b)
+            device.queue.finish()
+        assert err(out) < 1e-4, f"phongcl ({name}) differs from the reference"
+
+    calls, warm = 5, 2
+    times = {"opencv": [], **{f"kernel {k}": [] for k in bufs}, **{f"call {k}": [] for k in bufs}}
+    ratios = {k: [] for k in times if k != "opencv"}
+
+    def one_round():
+        here = {k: [] for k in times}
+        for _ in range(warm):
+            cv2.cvtColor(image, code, dst=cv_out)
+        for _ in range(calls):
+            t = time.perf_counter()
+            cv2.cvtColor(image, code, dst=cv_out)
+            here["opencv"].append(time.perf_counter() - t)
+        for name, (a, b) in bufs.items():
+            for _ in range(warm):
+                conv(a, b, n).wait()
+            for _ in range(calls):
+                t = time.perf_counter()
+                event = conv(a, b, n)
+                event.wait()
+                here[f"call {name}"].append(time.perf_counter() - t)
+                here[f"kernel {name}"].append(event_seconds(event))
+        cv = float(np.median(here["opencv"]))
+        for k, v in here.items():
+            times[k] += v
+            if k != "opencv":
+                ratios[k].append(cv / float(np.median(v)))      # > 1: phongcl is faster
+
+    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    benchmark.extra_info.update(kind="colour_vs_opencv", pair=f"{src}->{dst}", pixels=n, calls_per_round=calls,
+                                warm_calls_per_round=warm,
+                                threads=cv2.getNumThreads(), impl_time_s=times,
+                                time_median_s=float(np.median(times["kernel numpy" if "call numpy" in times
+                                                                   else "kernel buffers"])),
+                                impl_time_median_s={k: float(np.median(v)) for k, v in times.items()},
+                                speed_ratio_rounds=ratios,
+                                speed_ratio_median={k: float(np.median(v)) for k, v in ratios.items()})
 
 
 def test_colour_opencv(benchmark, rounds, preset):

@@ -1,7 +1,7 @@
 """Device limits measured here: FP32 FMA throughput, copy bandwidth, and each pow
 implementation's cost per evaluation beside its max error against float64."""
 from phongcl.benchmark import limits
-from phongcl.benchmark.matrix import SHININESS, limit_scale
+from phongcl.benchmark.matrix import SHININESS, colour_size, limit_scale
 from phongcl.benchmark.measure import event_rounds, rate_summary
 
 
@@ -23,6 +23,19 @@ def test_copy_bandwidth(benchmark, rounds, device, preset):
     benchmark.extra_info.update(kind="limit", limit="copy_bytes", unit="B/s", nbytes=copy.nbytes,
                                 **rate_summary(results),
                                 enqueue_copy=rate_summary(enqueue))
+
+
+def test_copy_bandwidth_colour_size(benchmark, rounds, device, preset):
+    """The same copy kernel on the bytes of one colour case (a 1080p float32 RGB image): on a CPU
+    whose last-level cache holds the image this is far faster than the 128 MiB copy, so the colour
+    kernels are shown against both."""
+    benchmark.group = "limits"
+    w, h = colour_size(preset)
+    copy = limits.CopyBandwidth(device, nbytes=w * h * 12)
+    results = event_rounds(benchmark, copy.run_kernel, max(rounds, 7))
+    assert copy.check(), "copy kernel produced wrong data"
+    benchmark.extra_info.update(kind="limit", limit="copy_bytes_colour", unit="B/s", nbytes=copy.nbytes,
+                                **rate_summary(results))
 
 
 def test_pow(benchmark, pow_impl, rounds, device, preset):

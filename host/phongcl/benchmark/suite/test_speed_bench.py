@@ -1,0 +1,123 @@
+"""The many-lights figures of the speed targets, in the same run as the rest of the suite:
+
+- culling: ranged point lights (matrix.many_lights_case) shaded by the fast kernel with its tile
+  lists, without them (every light tested per 16-pixel pack, the per-pack early exits kept) and with
+  no early exit at all (-DFAST_NO_SKIP: every light at every pixel); alternating rounds, so ratios
+  are medians of per-round ratios;
+- memory: peak resident memory of shading the case at each matrix.memory_sizes size, one process
+  each (phongcl.benchmark.peak_memory);
+- end to end: `phongcl shade SCENE.toml -o out.exr --verbose` on the case with its G-buffer read
+  from an EXR (written once by `phongcl gbuffer`), warm PoCL program cache; the split is the command's own.
+Every image is checked against the NumPy reference (culling) before anything is timed.
+"""
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from phongcl.benchmark.matrix import PRESETS, e2e_engines, many_lights_case, memory_sizes
+from phongcl.benchmark.workload import make_gbuffer, make_scene, rows_step, scene_toml, subsample
+
+CULL_VARIANTS = {"culled": {"cull": True},
+                 "brute force (per-pack early exits)": {"cull": False},
+                 "every light at every pixel": {"cull": False, "defines": {"FAST_NO_SKIP": None}}}
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_culling(benchmark, specular, rounds, device, preset):
+    from phongcl import fast, reference
+    from phongcl.shading import ShadeStats
+
+    benchmark.group = "culling"
+    case = many_lights_case(preset, specular)
+    gbuffer = make_gbuffer(case.width, case.height, device=device)
+    scene = make_scene(case, gbuffer)
+    if fast.unsupported(scene, gbuffer, runtime=device) is not None:
+        pytest.skip("the fast kernel does not run this case here")
+    step = rows_step(gbuffer, case.lights, budget=5e5)
+    want = reference.shade(scene, subsample(gbuffer, step))
+    for name, options in CULL_VARIANTS.items():       # also builds each variant: not a round
+        got = fast.shade(scene, gbuffer, device, ShadeStats(), **options)[::step]
+        err = float(np.abs(got - want).max() / max(1.0, float(np.abs(want).max())))
+        assert err < 1e-4, f"{name}: differs from the reference by {err:g}"
+    times = {name: [] for name in CULL_VARIANTS}
+    cull_s = []
+
+    def one_round():
+        for name, options in CULL_VARIANTS.items():
+            st = ShadeStats()
+            fast.shade(scene, gbuffer, device, st, **options)
+            times[name].append(st.kernel)
+            if name == "culled":
+                cull_s.append(st.extra.get("cull (in kernel)", 0.0))
+
+    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    culled = times["culled"]
+    benchmark.extra_info.update(
+        kind="cull", case=case.as_dict(), case_id=case.id, kernel_s=times, cull_kernel_s=cull_s,
+        kernel_median_s=statistics.median(culled),
+        variant_kernel_median_s={k: statistics.median(v) for k, v in times.items()},
+        speedup_median={k: statistics.median(b / a for a, b in zip(culled, v)) for k, v in times.items()})
+
+
+ALL_MEMORY_SIZES = sorted({s for p in PRESETS for s in memory_sizes(p)}, key=lambda s: s[0] * s[1])
+
+
+@pytest.mark.parametrize("size", ALL_MEMORY_SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+def test_peak_memory(benchmark, size, preset):
+    if size not in memory_sizes(preset):
+        pytest.skip(f"{size[0]}x{size[1]} is not in the {preset} preset")
+    benchmark.group = "memory"
+    case = many_lights_case(preset)
+    out = {}
+
+    def one():
+        res = subprocess.run([sys.executable, "-m", "phongcl.benchmark.peak_memory", str(size[0]), str(size[1]),
+                              str(case.lights)], capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+        out.update(json.loads(res.stdout.strip().splitlines()[-1]))
+
+    benchmark.pedantic(one, rounds=1, iterations=1, warmup_rounds=0)
+    benchmark.extra_info.update(kind="memory", **out)
+
+
+_SPLIT = re.compile(r"^\s+(\S.*?)\s+([0-9.]+) ms$")
+
+
+@pytest.mark.parametrize("engine", e2e_engines("results"))
+def test_end_to_end(benchmark, engine, rounds, preset, tmp_path):
+    if engine not in e2e_engines(preset):
+        pytest.skip(f"engine {engine} end to end is not in the {preset} preset")
+    benchmark.group = "end to end"
+    case = many_lights_case(preset)
+    gb = tmp_path / "gbuffer.exr"
+    made = subprocess.run([sys.executable, "-m", "phongcl.cli", "gbuffer", "spheres", "-o", str(gb),
+                           "--size", f"{case.width}x{case.height}", "--seed", "7"], capture_output=True, text=True)
+    assert made.returncode == 0, made.stderr
+    scene = tmp_path / "scene.toml"
+    scene.write_text(scene_toml(case, gbuffer={"path": gb.name}))
+    command = [sys.executable, "-m", "phongcl.cli", "shade", str(scene), "-o", str(tmp_path / "out.exr"),
+               "--verbose", "--engine", engine]
+    # warm cache, as a user's second run has: PoCL's on-disk cache on (the suite turns it off for its
+    # own build timings), in a folder of this test, filled by the first, untimed run
+    env = {k: v for k, v in os.environ.items() if k not in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE")}
+    env["POCL_CACHE_DIR"] = str(tmp_path / "pocl-cache")
+    splits = []
+
+    def one():
+        res = subprocess.run(command, capture_output=True, text=True, env=env)
+        assert res.returncode == 0, res.stderr
+        splits.append({m.group(1): float(m.group(2)) * 1e-3 for m in map(_SPLIT.match, res.stderr.splitlines()) if m})
+
+    one()                                                 # fills PoCL's program cache: not a round
+    splits.clear()
+    benchmark.pedantic(one, rounds=max(1, min(rounds, 3)), iterations=1, warmup_rounds=0)
+    medians = {k: statistics.median(s[k] for s in splits if k in s) for k in splits[0]}
+    benchmark.extra_info.update(kind="e2e", engine=engine, case=case.as_dict(), case_id=case.id,
+                                command="phongcl shade SCENE.toml -o out.exr --verbose", splits=splits,
+                                split_median_s=medians)
