@@ -21,6 +21,21 @@
 #define PACKS_PER_ITEM 1
 #endif
 
+/* COLOUR_PREFETCH (-D, pixels; from host/phongcl/colour.py): software prefetch of the input and
+ * output that far ahead, where the compiler has clang's __builtin_prefetch (PoCL). Why: between two
+ * packs' loads a work-item runs 40-70 instructions, so the out-of-order window holds few loads and a
+ * pass over an image in DRAM stalls on them (30% of the samples sat on the loads); prefetching
+ * 512 pixels ahead made RGB->HSV 1.2x and RGB->sRGB 1.27x faster from DRAM (after a 128 MiB copy
+ * evicted the caches), 1.03x YIQ, and no change on cache-resident images (side by side, 21 rounds). */
+#if defined(COLOUR_PREFETCH) && defined(__has_builtin)
+#if __has_builtin(__builtin_prefetch)
+#define HAS_PREFETCH 1
+#endif
+#endif
+#ifndef HAS_PREFETCH
+#define HAS_PREFETCH 0
+#endif
+
 /* float16 at any float-aligned address (clang: unaligned vector moves, no slower when aligned) */
 #if defined(__clang__)
 typedef float16 colour_pack __attribute__((aligned(4)));
@@ -122,6 +137,16 @@ __kernel void convert_fast(__global const float *restrict src, __global float *r
         if (p0 >= n_pixels)
             return;
         const int count = n_pixels - p0 < 16 ? n_pixels - p0 : 16;
+#if HAS_PREFETCH
+        if (p0 + COLOUR_PREFETCH < n_pixels) {           /* the pack COLOUR_PREFETCH pixels ahead */
+            __global const float *ahead = src + (size_t)IN_CH * (p0 + COLOUR_PREFETCH);
+            __global float *ahead_out = dst + (size_t)OUT_CH * (p0 + COLOUR_PREFETCH);
+            for (int k = 0; k < IN_CH; ++k)
+                __builtin_prefetch(ahead + 16 * k);
+            for (int k = 0; k < OUT_CH; ++k)
+                __builtin_prefetch(ahead_out + 16 * k, 1);     /* for writing: no read-for-ownership stall */
+        }
+#endif
         float16 c0 = 0.0f, c1 = 0.0f, c2 = 0.0f, a = 0.0f;
         (void)a;
 

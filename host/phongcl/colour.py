@@ -35,6 +35,9 @@ _ENCODE = {"rgb": "RGB", "cmy": "CMY", "hsv": "HSV", "yiq": "YIQ", "y": "LUMA", 
 #: 16-pixel packs per work-item of the fast kernel (colour_fast.cl's PACKS_PER_ITEM): on PoCL 4 ran
 #: ~15% faster than 1 at 1080p RGB->HSV (2 to 8 alike; bench/RESULTS.md, "Colour conversion speed").
 FAST_PACKS_PER_ITEM = 4
+#: colour_fast.cl's software prefetch distance in pixels (COLOUR_PREFETCH; 512 measured best of 512
+#: and 2048 on images in DRAM, and neutral on cache-resident ones).
+FAST_PREFETCH_PIXELS = 512
 
 #: kernel kind -> (source, kernel name, build options, pixels per work-item). "fast" (colour_fast.cl,
 #: 16-pixel packs in float16 vectors, FAST_PACKS_PER_ITEM per work-item, no built-in calls; errors in
@@ -42,7 +45,8 @@ FAST_PACKS_PER_ITEM = 4
 #: kernel, tested alike.
 #: -cl-denorms-are-zero: denormal inputs (|x| < 1.2e-38) count as 0, as in the fast shading kernel.
 KERNELS = {"fast": ("colour_fast.cl", "convert_fast",
-                    ("-cl-denorms-are-zero", "-cl-mad-enable", f"-DPACKS_PER_ITEM={FAST_PACKS_PER_ITEM}"),
+                    ("-cl-denorms-are-zero", "-cl-mad-enable", f"-DPACKS_PER_ITEM={FAST_PACKS_PER_ITEM}",
+                     f"-DCOLOUR_PREFETCH={FAST_PREFETCH_PIXELS}"),
                     16 * FAST_PACKS_PER_ITEM),
            "simple": ("colour.cl", "convert", (), 1)}
 WORK_GROUP = 256    # work-items per group; measured best of 8..256 on PoCL (64 to 1024 alike with 4 packs)

@@ -342,26 +342,28 @@ def peers_md(run: Run) -> str:
 
 
 def targets_md(run: Run) -> str:
-    """The speed targets' figures for the headline case (each peer's case; kernel times, this run):
-    phongcl's kernel rate, its share of the compute roof, and its ratio to each peer's call and, where
-    the peer reports it, to the peer's own kernel. 'roof for 10x' is what 10x that kernel would need."""
-    peak = run.limit("fma_flops")
-    cases = run.shading()
+    """The speed targets' figures for the headline case, from the interleaved test (kernel, FMA
+    peak, Dr.Jit and Numba in the same rounds): medians of per-round figures, quartiles in brackets.
+    '10x Dr.Jit's kernel' is the share of the roof that 10 times that peer's kernel rate would need."""
     rows = []
-    for rec in sorted(run.of("peer"), key=lambda r: (r["case"]["specular"], r["impl"])):
-        ocl = cases.get(rec["case_id"])
-        if ocl is None:
-            continue
+    for rec in sorted(run.of("targets"), key=lambda r: r["case"]["specular"]):
         case = _case(rec)
-        rate = ocl["pixel_lights_per_s"]
-        roof = peak / ocl["flops_per_pixel_light"] if math.isfinite(peak) else float("nan")
-        kernel_rate = rec.get("kernel_pixel_lights_per_s")
-        rows.append((case.specular, rec["impl"], _fmt_g(rate), f"{100 * rate / roof:.0f}%" if math.isfinite(roof) else "n/a",
-                     f"{rate / rec['pixel_lights_per_s']:.1f}x",
-                     f"{rate / kernel_rate:.1f}x" if kernel_rate else "-",
-                     f"{100 * 10 * kernel_rate / roof:.0f}%" if kernel_rate and math.isfinite(roof) else "-"))
-    return _table(["model", "peer", "phongcl kernel G pixel-lights/s", "% of compute roof", "vs the peer's call",
-                   "vs the peer's own kernel", "10x the peer's kernel, % of roof"], rows) if rows else "(not measured)"
+        pr = rec["per_round"]
+
+        def cell(key, fmt):
+            if key not in pr:
+                return "-"
+            q = np.percentile(pr[key], [25, 75])
+            return f"{fmt(statistics.median(pr[key]))} [{fmt(q[0])}-{fmt(q[1])}]"
+        x = lambda v: f"{v:.1f}x"  # noqa: E731
+        need = ("-" if "vs_drjit_kernel" not in pr else
+                f"{100 * statistics.median(10 * r / v for r, v in zip(pr['roof_share'], pr['vs_drjit_kernel'])):.0f}%")
+        rows.append((case.specular, f"{case.lights} {case.kind} @ {case.width}x{case.height}",
+                     cell("rate", lambda v: f"{v / 1e9:.2f}"), cell("roof_share", lambda v: f"{100 * v:.0f}%"),
+                     cell("vs_drjit_call", x), cell("vs_drjit_kernel", x), cell("vs_numba_call", x), need))
+    return _table(["model", "case", "fast kernel G pixel-lights/s", "% of the round's compute roof",
+                   "vs Dr.Jit's call", "vs Dr.Jit's own kernel", "vs Numba", "10x Dr.Jit's kernel needs, % of roof"],
+                  rows) if rows else "(not measured)"
 
 
 def cull_md(run: Run) -> str:
@@ -409,8 +411,10 @@ def e2e_md(run: Run) -> str:
 
 def colour_md(run: Run) -> str:
     """Colour cases: kernel (event) time for phongcl, wall time of the call for OpenCV and NumPy; for
-    phongcl also the call's wall time (enqueue to done, the like-for-like figure against OpenCV's)."""
-    copy, same = run.limit("copy_bytes"), run.limit("copy_bytes_colour")
+    phongcl also the call's wall time (enqueue to done, the like-for-like figure against OpenCV's),
+    its share of a copy of the same bytes measured in the same rounds (median of per-round shares),
+    and its share of the run's copy-bandwidth limit (the 128 MiB copy of test_limits)."""
+    copy = run.limit("copy_bytes")
     recs = run.of("colour")
     opencv = {r["pair"]: r["time_median_s"] for r in recs if r["impl"] == "opencv"}
     rows = []
@@ -420,12 +424,13 @@ def colour_md(run: Run) -> str:
         rows.append((rec["impl"], rec["pair"], f"{rec['pixels']}", _fmt_ms(rec["time_median_s"]),
                      _fmt_ms(rec["call_median_s"]) if "call_median_s" in rec else "-",
                      f"{rec['bytes_per_s'] / 1e9:.2f}",
+                     f"{100 * rec['copy_share_median']:.0f}%" if "copy_share_median" in rec else "-",
                      f"{100 * rec['bytes_per_s'] / copy:.0f}%" if math.isfinite(copy) else "n/a",
-                     f"{100 * rec['bytes_per_s'] / same:.0f}%" if math.isfinite(same) else "n/a",
                      f"{cv / rec['time_median_s']:.2f}x / {cv / call:.2f}x" if cv else "-",
                      f"{rec['max_error']:.1e}"))
     return _table(["implementation", "conversion", "pixels", "median ms", "call ms (enqueue to done)",
-                   "GB/s (read + write)", "% of copy bandwidth (128 MiB)", "% of a copy of the same bytes",
+                   "GB/s (read + write)", "% of a copy of the same bytes (same rounds)",
+                   "% of the run's copy bandwidth (128 MiB)",
                    "speed vs OpenCV (kernel / call)",
                    "max error vs reference"], rows) if rows else \
         "(not measured: phongcl.colour missing, or skipped)"
@@ -486,7 +491,7 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
               "## Shininess", "", shininess_md(run), "", "## Resolution (16 point lights, local viewer)", "",
               resolution_md(run), "", "## Finite light ranges", "", ranged_md(run), "",
               "## Peers (same G-buffer and lights; checked against the reference before timing)", "",
-              peers_md(run), "", "## Speed targets (headline case, kernel times of this run)", "", targets_md(run), "",
+              peers_md(run), "", "## Speed targets (headline case; kernel, FMA peak and peers in the same rounds)", "", targets_md(run), "",
               "## Many lights: tiled culling (fast kernel)", "", cull_md(run), "",
               "## Peak memory (one process per size)", "", memory_md(run), "",
               "## End to end: `phongcl shade` to EXR, warm program cache (the command's --verbose split)", "",

@@ -1,6 +1,6 @@
-"""Colour conversion: phongcl.colour's kernel on device buffers (GB/s, against the copy bandwidth
-that test_limits measures), OpenCV's cvtColor (float32, preallocated output) and NumPy
-(phongcl.colour_reference) in the same run, on the same 1080p float32 RGB image (seeded).
+"""Colour conversion: phongcl.colour's kernels (GB/s, and as a share of a copy of the same bytes
+measured in the same rounds), OpenCV's cvtColor (float32, preallocated output) and NumPy
+(phongcl.colour_reference), on the same 1080p float32 RGB image (seeded).
 Every implementation is checked against the NumPy reference before it is timed."""
 import time
 
@@ -11,6 +11,23 @@ from phongcl.benchmark.matrix import colour_size
 
 PAIRS = (("rgb", "hsv"), ("hsv", "rgb"), ("rgb", "srgb"), ("rgb", "yiq"), ("rgb", "log"))
 KERNELS = ("fast", "simple")          # phongcl.colour.KERNELS: colour_fast.cl and the readable colour.cl
+
+
+_COPIES = {}
+
+
+def _same_bytes_copy(device, preset):
+    """The suite's copy kernel (limits.CopyBandwidth) on the bytes of one colour case (a 1080p float32
+    RGB image in and out), one per device: run inside each colour round, so '% of copy' compares two
+    figures taken at the same moment in the same cache state (the shared machine drifts between rounds)."""
+    from phongcl.benchmark import limits
+
+    key = (id(device), preset)
+    if key not in _COPIES:
+        w, h = colour_size(preset)
+        _COPIES[key] = limits.CopyBandwidth(device, nbytes=w * h * 12)
+        _COPIES[key].run_kernel()
+    return _COPIES[key]
 
 
 def _image(preset):
@@ -77,22 +94,32 @@ def test_colour_kernel(benchmark, pair, kernel, memory, rounds, device, preset):
     ref = colour.reference.convert(image, src, dst).reshape(n, -1)
     err = _hsv_error(out, ref) if dst == "hsv" else float(np.abs(out - ref).max())
     assert err < 1e-4, f"colour kernel {src}->{dst} differs from the reference by {err:g}"
-    kernel_s, call_s = [], []
+    nin, nout = conv.nbytes(n)
+    copy = _same_bytes_copy(device, preset)
+    rec = {k: [] for k in ("kernel_s", "call_s", "copy_rate")}
 
     def one():
+        # a copy of the same bytes and the conversion, each the second of two calls in a row, so both
+        # run in the same cache state and at the same moment of the shared machine
+        copy.run_kernel()
+        rec["copy_rate"].append(copy.run_kernel().rate)
+        conv(src_buf, dst_buf, n).wait()
         t = time.perf_counter()
         event = conv(src_buf, dst_buf, n)
         event.wait()
-        call_s.append(time.perf_counter() - t)        # enqueue to done: what OpenCV's wall time compares to
-        kernel_s.append(event_seconds(event))
+        rec["call_s"].append(time.perf_counter() - t)     # enqueue to done: what OpenCV's wall time compares to
+        rec["kernel_s"].append(event_seconds(event))
 
     benchmark.pedantic(one, rounds=rounds, iterations=1, warmup_rounds=0)
-    nin, nout = conv.nbytes(n)
-    med = float(np.median(kernel_s))
+    nbytes = nin + nout
+    med = float(np.median(rec["kernel_s"]))
+    share = [nbytes / t / r for t, r in zip(rec["kernel_s"], rec["copy_rate"])]
     impl = f"opencl {kernel}" + (" (NumPy arrays)" if memory == "numpy" else "")
-    benchmark.extra_info.update(kind="colour", impl=impl, pair=f"{src}->{dst}", pixels=n, bytes=nin + nout,
-                                time_s=kernel_s, time_median_s=med, bytes_per_s=(nin + nout) / med,
-                                call_s=call_s, call_median_s=float(np.median(call_s)), max_error=err)
+    benchmark.extra_info.update(kind="colour", impl=impl, pair=f"{src}->{dst}", pixels=n, bytes=nbytes,
+                                time_s=rec["kernel_s"], time_median_s=med, bytes_per_s=nbytes / med,
+                                call_s=rec["call_s"], call_median_s=float(np.median(rec["call_s"])), max_error=err,
+                                copy_rate=rec["copy_rate"], copy_share_rounds=share,
+                                copy_share_median=float(np.median(share)))
 
 
 OPENCV_PAIRS = (("rgb", "hsv"), ("hsv", "rgb"))     # what cvtColor converts in float32 as phongcl does

@@ -16,12 +16,78 @@ import re
 import statistics
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
 
 from phongcl.benchmark.matrix import PRESETS, e2e_engines, many_lights_case, memory_sizes
 from phongcl.benchmark.workload import make_gbuffer, make_scene, rows_step, scene_toml, subsample
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_speed_targets(benchmark, specular, rounds, device, preset):
+    """The headline case (16 point lights, local viewer, matrix.peer_cases' size): the fast kernel,
+    the FMA peak and the Dr.Jit and Numba peers in the same interleaved rounds, so the rate, the
+    % of roof (against that round's peak) and the ratios to each peer are per-round figures whose
+    medians hold even when the shared machine's speed drifts between rounds."""
+    from phongcl import fast
+    from phongcl.benchmark import flops
+    from phongcl.benchmark.limits import FmaPeak
+    from phongcl.benchmark.matrix import limit_scale, peer_cases
+    from phongcl.benchmark.peers import PeerUnavailable, check, make_peer
+    from phongcl.shading import ShadeStats
+
+    benchmark.group = "speed targets"
+    case = next(c for name, c in peer_cases(preset) if c.specular == specular)
+    gbuffer = make_gbuffer(case.width, case.height, device=device)
+    scene = make_scene(case, gbuffer)
+    if fast.unsupported(scene, gbuffer, runtime=device) is not None:
+        pytest.skip("the fast kernel does not run this case here")
+    peak = FmaPeak(device, iterations=max(16, int(2048 * limit_scale(preset))))
+    fpl = flops.flops_per_pixel_light(case.specular, case.viewer, case.kind, case.pow, case.shininess)
+    check_gb = subsample(gbuffer, rows_step(gbuffer, case.lights, budget=5e5))
+    peers = {}
+    for name in ("drjit", "numba"):
+        try:
+            peer = make_peer(name)
+        except PeerUnavailable:
+            continue
+        check(peer, scene, check_gb)                       # raises if it disagrees with the reference
+        prepared = peer.prepare(scene, gbuffer)
+        peer.run(prepared)                                 # JIT / trace: not a round
+        peers[name] = (peer, prepared)
+    fast.shade(scene, gbuffer, device, ShadeStats())       # build: not a round
+    peak.run()
+    rec = {"kernel_s": [], "peak_flops": []}
+    for name in peers:
+        rec[f"{name}_call_s"], rec[f"{name}_kernel_s"] = [], []
+
+    def one_round():
+        rec["peak_flops"].append(peak.run().rate)
+        st = ShadeStats()
+        fast.shade(scene, gbuffer, device, st)
+        rec["kernel_s"].append(st.kernel)
+        for name, (peer, prepared) in peers.items():
+            t = time.perf_counter()
+            peer.run(prepared)
+            rec[f"{name}_call_s"].append(time.perf_counter() - t)
+            if getattr(peer, "last_kernel_s", None) is not None:
+                rec[f"{name}_kernel_s"].append(peer.last_kernel_s)
+
+    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    kernel = rec["kernel_s"]
+    per_round = {"rate": [case.pixel_lights / k for k in kernel],
+                 "roof_share": [case.pixel_lights / k * fpl / p for k, p in zip(kernel, rec["peak_flops"])]}
+    for name in peers:
+        for what in ("call", "kernel"):
+            times = rec[f"{name}_{what}_s"]
+            if times:
+                per_round[f"vs_{name}_{what}"] = [t / k for t, k in zip(times, kernel)]
+    benchmark.extra_info.update(kind="targets", case=case.as_dict(), case_id=case.id, flops_per_pixel_light=fpl,
+                                rounds_data=rec, per_round=per_round,
+                                median={k: statistics.median(v) for k, v in per_round.items()},
+                                kernel_median_s=statistics.median(kernel))
+
 
 CULL_VARIANTS = {"culled": {"cull": True},
                  "brute force (per-pack early exits)": {"cull": False},
