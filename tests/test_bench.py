@@ -147,13 +147,37 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(json_path.read_text())
     kinds = {b["extra_info"].get("kind") for b in data["benchmarks"]}
-    assert {"shading", "rh_pair", "peer", "limit", "pow"} <= kinds
+    assert {"shading", "rh_pair", "peer", "limit", "pow", "targets", "cull", "memory", "e2e", "colour"} <= kinds
+    by_kind = {}
+    for b in data["benchmarks"]:
+        by_kind.setdefault(b["extra_info"].get("kind"), []).append(b["extra_info"])
+    memory = by_kind["memory"][0]
+    assert memory["peak"] >= memory["rss_before"] > 0 and memory["output"] == memory["width"] * memory["height"] * 16
+    e2e = by_kind["e2e"][0]["split_median_s"]
+    assert {"read", "kernel", "write", "total"} <= set(e2e) and e2e["total"] >= e2e["kernel"]
+    cull = by_kind["cull"][0]
+    assert set(cull["variant_kernel_median_s"]) == {"culled", "brute force (per-pack early exits)",
+                                                    "every light at every pixel"}
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "Is H (Blinn) cheaper than R (Phong)?" in summary
+    for section in ("## Speed targets", "## Many lights: tiled culling", "## Peak memory", "## End to end"):
+        assert section in summary and "(not measured)" not in summary.split(section, 1)[1].split("\n## ", 1)[0]
     for png in ("time_vs_lights.png", "rh_ratio.png", "roofline.png", "cos_ns.png", "highlight_phong_vs_blinn.png"):
         assert (tmp_path / "report" / png).stat().st_size > 1000
     run = report.load(json_path)
     assert report.compare_rows(run, run) and all(abs(x - 1.0) < 1e-12 for *_, x in report.compare_rows(run, run))
+
+
+def test_scene_toml_is_the_scene_dict():
+    """workload.scene_toml (the scene file the end-to-end case runs) parses back to scene_dict."""
+    import tomllib
+
+    from phongcl.benchmark.workload import scene_dict, scene_toml
+
+    case = Case(kind="warn", lights=3, width=W, height=H, ranged=True)
+    assert tomllib.loads(scene_toml(case)) == scene_dict(case)
+    on_file = tomllib.loads(scene_toml(case, gbuffer={"path": "gb.exr"}))
+    assert on_file["gbuffer"] == {"path": "gb.exr"} and on_file["lights"] == scene_dict(case)["lights"]
 
 
 def test_bench_command_benchmark_disable(tmp_path):

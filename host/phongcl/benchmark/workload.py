@@ -134,6 +134,8 @@ def scene_toml(case: Case, *, seed: int = LIGHT_SEED, gbuffer: dict | None = Non
             return json.dumps(v)
         if isinstance(v, (list, tuple)):
             return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, dict):                       # an inline table (Warn flaps)
+            return "{ " + ", ".join(f"{k} = {value(x)}" for k, x in v.items()) + " }"
         return repr(float(v)) if isinstance(v, float) else str(v)
 
     doc = scene_dict(case, seed=seed)
