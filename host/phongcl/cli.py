@@ -68,8 +68,11 @@ def cmd_shade(args) -> int:
     else:
         from .colour import check_space_output
         check_space_output(Path(args.output), space, getattr(args, "bits", 8) or 8)
+    t_setup = time.perf_counter()
     rt = get_runtime(args.device)
     stats = ShadeStats()
+    stats.extra["scene"] = t_setup - t0
+    stats.extra["device"] = time.perf_counter() - t_setup   # platform and context (PoCL's first start)
     t_read = time.perf_counter()
     gbuffer = load_gbuffer(scene, size=args.size, device=rt)
     stats.extra["read"] = time.perf_counter() - t_read
@@ -100,9 +103,14 @@ def cmd_shade(args) -> int:
         print(f"device: {rt.info.label}", file=sys.stderr)
         print(f"{w}x{h}, {len(scene.lights)} lights, specular {scene.shading.specular}, viewer {scene.shading.viewer}",
               file=sys.stderr)
-        for key, value in stats.as_dict().items():
-            print(f"  {key:9s} {value * 1e3:9.2f} ms", file=sys.stderr)
-        print(f"  {'total':9s} {(time.perf_counter() - t0) * 1e3:9.2f} ms", file=sys.stderr)
+        times = stats.as_dict()
+        order = ["scene", "device", "read", "build", "upload", "kernel", "cull (in kernel)", "download", "write"]
+        for key in [k for k in order if k in times] + [k for k in times if k not in order]:
+            print(f"  {key:16s} {times[key] * 1e3:9.2f} ms", file=sys.stderr)
+        total = time.perf_counter() - t0
+        listed = sum(v for k, v in times.items() if k != "cull (in kernel)")   # cull is inside kernel
+        print(f"  {'other':16s} {(total - listed) * 1e3:9.2f} ms", file=sys.stderr)   # shading host, checks
+        print(f"  {'total':16s} {total * 1e3:9.2f} ms", file=sys.stderr)
     print(f"wrote {args.output}")
     return 0
 

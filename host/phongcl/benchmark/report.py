@@ -402,11 +402,12 @@ def e2e_md(run: Run) -> str:
     rows = []
     for rec in recs:
         case = _case(rec)
-        total = rec["split_median_s"].get("total", float("nan"))
+        total = rec["split_median_s"].get("command wall", rec["split_median_s"].get("total", float("nan")))
         rows.append((rec["engine"], f"{case.lights} @ {case.width}x{case.height}") +
                     tuple(f"{1e3 * rec['split_median_s'][k]:.1f}" if k in rec["split_median_s"] else "-" for k in names) +
                     (f"{100 * rec['split_median_s'].get('kernel', float('nan')) / total:.0f}%",))
-    return _table(["engine", "ranged point lights"] + [f"{k} ms" for k in names] + ["kernel share of total"], rows)
+    return _table(["engine", "ranged point lights"] + [f"{k} ms" for k in names] +
+                  ["kernel share of the command's wall time"], rows)
 
 
 def colour_md(run: Run) -> str:

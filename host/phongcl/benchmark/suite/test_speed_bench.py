@@ -176,9 +176,12 @@ def test_end_to_end(benchmark, engine, rounds, preset, tmp_path):
     splits = []
 
     def one():
+        t = time.perf_counter()
         res = subprocess.run(command, capture_output=True, text=True, env=env)
+        wall = time.perf_counter() - t                  # what the user waits for: interpreter start and imports too
         assert res.returncode == 0, res.stderr
         splits.append({m.group(1): float(m.group(2)) * 1e-3 for m in map(_SPLIT.match, res.stderr.splitlines()) if m})
+        splits[-1]["command wall"] = wall
 
     one()                                                 # fills PoCL's program cache: not a round
     splits.clear()
