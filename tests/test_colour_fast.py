@@ -86,6 +86,22 @@ def test_convert_in_place_and_through_copies_agree(rng, kernel, device):
     assert_close(wrapped, reference.convert(image, "rgb", "hsv"), "hsv")
 
 
+def test_portable_math_without_prefetch_agrees(rng, monkeypatch, device):
+    """colour_fast.cl on fast_math.h's portable path (no x86 estimate or getmant instructions:
+    log2_encode falls back to log2_colour) and without COLOUR_PREFETCH, as a non-x86 device builds
+    it: every conversion still within the tolerances of the reference."""
+    source, name, options, pixels = colour.KERNELS["fast"]
+    options = tuple(o for o in options if not o.startswith("-DCOLOUR_PREFETCH")) + ("-DFAST_MATH=FAST_MATH_PORTABLE",)
+    monkeypatch.setitem(colour.KERNELS, "fast", (source, name, options, pixels))
+    image = rgba_image(rng, 9, 29)                  # 261 pixels: 16 packs and a tail of 5
+    image[1:, :, :3] = image[1:, :, :3] * 6.0 - 1.0
+    for dst in ("hsv", "srgb", "gamma", "log", "yiq"):
+        fast = colour.convert(image, "rgb", dst, device=device, kernel="fast")
+        assert_close(fast, reference.convert(image, "rgb", dst), dst)
+        back = colour.convert(fast, dst, "rgb", device=device, kernel="fast")
+        assert_close(back, reference.convert(fast, dst, "rgb"), "rgb")
+
+
 def _relative_error(got, want):
     want = np.asarray(want, np.float64)
     return float((np.abs(got - want) / np.abs(want)).max())
