@@ -1,5 +1,7 @@
-"""The many-lights figures of the speed targets, in the same run as the rest of the suite:
+"""The speed targets' figures, in the same run as the rest of the suite:
 
+- speed targets: the headline case (16 point lights, 1080p in the results preset) with the fast
+  kernel, the FMA peak and the Dr.Jit and Numba peers interleaved round by round;
 - culling: ranged point lights (matrix.many_lights_case) shaded by the fast kernel with its tile
   lists, without them (every light tested per 16-pixel pack, the per-pack early exits kept) and with
   no early exit at all (-DFAST_NO_SKIP: every light at every pixel); alternating rounds, so ratios
@@ -8,7 +10,8 @@
   each (phongcl.benchmark.peak_memory);
 - end to end: `phongcl shade SCENE.toml -o out.exr --verbose` on the case with its G-buffer read
   from an EXR (written once by `phongcl gbuffer`), warm PoCL program cache; the split is the command's own.
-Every image is checked against the NumPy reference (culling) before anything is timed.
+Every image (the fast kernel's and the peers') is checked against the NumPy reference before
+anything is timed.
 """
 import json
 import os
@@ -22,7 +25,16 @@ import numpy as np
 import pytest
 
 from phongcl.benchmark.matrix import PRESETS, e2e_engines, many_lights_case, memory_sizes
-from phongcl.benchmark.workload import make_gbuffer, make_scene, rows_step, scene_toml, subsample
+from phongcl.benchmark.workload import GBUFFER_SEED, make_gbuffer, make_scene, rows_step, scene_toml, subsample
+
+
+def _assert_matches_reference(image, scene, gbuffer, step, what):
+    from phongcl import reference
+
+    want = reference.shade(scene, subsample(gbuffer, step))
+    err = float(np.abs(image[::step] - want).max() / max(1.0, float(np.abs(want).max())))
+    assert err < 1e-4, f"{what}: differs from the reference by {err:g}"
+
 
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
 def test_speed_targets(benchmark, specular, rounds, device, preset):
@@ -45,7 +57,8 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
         pytest.skip("the fast kernel does not run this case here")
     peak = FmaPeak(device, iterations=max(16, int(2048 * limit_scale(preset))))
     fpl = flops.flops_per_pixel_light(case.specular, case.viewer, case.kind, case.pow, case.shininess)
-    check_gb = subsample(gbuffer, rows_step(gbuffer, case.lights, budget=5e5))
+    step = rows_step(gbuffer, case.lights, budget=5e5)
+    check_gb = subsample(gbuffer, step)
     peers = {}
     for name in ("drjit", "numba"):
         try:
@@ -56,7 +69,8 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
         prepared = peer.prepare(scene, gbuffer)
         peer.run(prepared)                                 # JIT / trace: not a round
         peers[name] = (peer, prepared)
-    fast.shade(scene, gbuffer, device, ShadeStats())       # build: not a round
+    _assert_matches_reference(fast.shade(scene, gbuffer, device, ShadeStats()), scene, gbuffer, step,
+                              "fast kernel")                # also the build: not a round
     peak.run()
     rec = {"kernel_s": [], "peak_flops": []}
     for name in peers:
@@ -96,7 +110,7 @@ CULL_VARIANTS = {"culled": {"cull": True},
 
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
 def test_culling(benchmark, specular, rounds, device, preset):
-    from phongcl import fast, reference
+    from phongcl import fast
     from phongcl.shading import ShadeStats
 
     benchmark.group = "culling"
@@ -106,11 +120,9 @@ def test_culling(benchmark, specular, rounds, device, preset):
     if fast.unsupported(scene, gbuffer, runtime=device) is not None:
         pytest.skip("the fast kernel does not run this case here")
     step = rows_step(gbuffer, case.lights, budget=5e5)
-    want = reference.shade(scene, subsample(gbuffer, step))
     for name, options in CULL_VARIANTS.items():       # also builds each variant: not a round
-        got = fast.shade(scene, gbuffer, device, ShadeStats(), **options)[::step]
-        err = float(np.abs(got - want).max() / max(1.0, float(np.abs(want).max())))
-        assert err < 1e-4, f"{name}: differs from the reference by {err:g}"
+        _assert_matches_reference(fast.shade(scene, gbuffer, device, ShadeStats(), **options), scene, gbuffer,
+                                  step, name)
     times = {name: [] for name in CULL_VARIANTS}
     cull_s = []
 
@@ -163,7 +175,7 @@ def test_end_to_end(benchmark, engine, rounds, preset, tmp_path):
     case = many_lights_case(preset)
     gb = tmp_path / "gbuffer.exr"
     made = subprocess.run([sys.executable, "-m", "phongcl.cli", "gbuffer", "spheres", "-o", str(gb),
-                           "--size", f"{case.width}x{case.height}", "--seed", "7"], capture_output=True, text=True)
+                           "--size", f"{case.width}x{case.height}", "--seed", str(GBUFFER_SEED)], capture_output=True, text=True)
     assert made.returncode == 0, made.stderr
     scene = tmp_path / "scene.toml"
     scene.write_text(scene_toml(case, gbuffer={"path": gb.name}))
