@@ -117,6 +117,12 @@ def colour_size(preset: str) -> tuple[int, int]:
     return {"tiny": (48, 32)}.get(preset, (1920, 1080))
 
 
+def colour_image_bytes(preset: str) -> int:
+    """Bytes of one colour case's float32 RGB image (what the same-bytes copy kernels copy)."""
+    w, h = colour_size(preset)
+    return w * h * 3 * 4
+
+
 def limit_scale(preset: str) -> float:
     """Work of the limit kernels relative to the default (tiny runs them small)."""
     return 1.0 / 64 if preset == "tiny" else 1.0

@@ -129,6 +129,14 @@ def paired_case(benchmark, case: Case, rounds: int, *, device=None) -> dict:
     return info
 
 
+def timed_peer_run(peer, prepared) -> tuple[float, float | None]:
+    """One call of a peer: its wall seconds, and its own kernel seconds where it reports them
+    (Dr.Jit's kernel history, `last_kernel_s`), else None."""
+    t = time.perf_counter()
+    peer.run(prepared)
+    return time.perf_counter() - t, getattr(peer, "last_kernel_s", None)
+
+
 def peer_case(benchmark, peer_name: str, case: Case, rounds: int, *, device=None) -> dict:
     """Benchmark a peer on a case after checking it against the reference (raises if it disagrees)."""
     peer = make_peer(peer_name)                              # PeerUnavailable: the caller skips
@@ -145,11 +153,10 @@ def peer_case(benchmark, peer_name: str, case: Case, rounds: int, *, device=None
     kernels: list[float] = []          # a peer's own kernel time where it reports one (Dr.Jit)
 
     def one_round():
-        t = time.perf_counter()
-        peer.run(prepared)
-        walls.append(time.perf_counter() - t)
-        if getattr(peer, "last_kernel_s", None) is not None:
-            kernels.append(peer.last_kernel_s)
+        wall, kernel = timed_peer_run(peer, prepared)
+        walls.append(wall)
+        if kernel is not None:
+            kernels.append(kernel)
 
     benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
     med = _median(walls)

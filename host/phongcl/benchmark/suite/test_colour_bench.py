@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from phongcl.benchmark.matrix import colour_size
+from phongcl.benchmark.matrix import colour_image_bytes, colour_size
 
 PAIRS = (("rgb", "hsv"), ("hsv", "rgb"), ("rgb", "srgb"), ("rgb", "yiq"), ("rgb", "log"))
 KERNELS = ("fast", "simple")          # phongcl.colour.KERNELS: colour_fast.cl and the readable colour.cl
@@ -24,8 +24,7 @@ def _same_bytes_copy(device, preset):
 
     key = (id(device), preset)
     if key not in _COPIES:
-        w, h = colour_size(preset)
-        _COPIES[key] = limits.CopyBandwidth(device, nbytes=w * h * 12)
+        _COPIES[key] = limits.CopyBandwidth(device, nbytes=colour_image_bytes(preset))
         _COPIES[key].run_kernel()
     return _COPIES[key]
 

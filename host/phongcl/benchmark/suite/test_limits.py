@@ -1,7 +1,7 @@
 """Device limits measured here: FP32 FMA throughput, copy bandwidth, and each pow
 implementation's cost per evaluation beside its max error against float64."""
 from phongcl.benchmark import limits
-from phongcl.benchmark.matrix import SHININESS, colour_size, limit_scale
+from phongcl.benchmark.matrix import SHININESS, colour_image_bytes, limit_scale
 from phongcl.benchmark.measure import event_rounds, rate_summary
 
 
@@ -30,8 +30,7 @@ def test_copy_bandwidth_colour_size(benchmark, rounds, device, preset):
     whose last-level cache holds the image this is far faster than the 128 MiB copy, so the colour
     kernels are shown against both."""
     benchmark.group = "limits"
-    w, h = colour_size(preset)
-    copy = limits.CopyBandwidth(device, nbytes=w * h * 12)
+    copy = limits.CopyBandwidth(device, nbytes=colour_image_bytes(preset))
     results = event_rounds(benchmark, copy.run_kernel, max(rounds, 7))
     assert copy.check(), "copy kernel produced wrong data"
     benchmark.extra_info.update(kind="limit", limit="copy_bytes_colour", unit="B/s", nbytes=copy.nbytes,

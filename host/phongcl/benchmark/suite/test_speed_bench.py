@@ -46,6 +46,7 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
     from phongcl.benchmark import flops
     from phongcl.benchmark.limits import FmaPeak
     from phongcl.benchmark.matrix import limit_scale, peer_cases
+    from phongcl.benchmark.measure import timed_peer_run
     from phongcl.benchmark.peers import PeerUnavailable, check, make_peer
     from phongcl.shading import ShadeStats
 
@@ -82,11 +83,10 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
         fast.shade(scene, gbuffer, device, st)
         rec["kernel_s"].append(st.kernel)
         for name, (peer, prepared) in peers.items():
-            t = time.perf_counter()
-            peer.run(prepared)
-            rec[f"{name}_call_s"].append(time.perf_counter() - t)
-            if getattr(peer, "last_kernel_s", None) is not None:
-                rec[f"{name}_kernel_s"].append(peer.last_kernel_s)
+            wall, kernel = timed_peer_run(peer, prepared)
+            rec[f"{name}_call_s"].append(wall)
+            if kernel is not None:
+                rec[f"{name}_kernel_s"].append(kernel)
 
     benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
     kernel = rec["kernel_s"]
