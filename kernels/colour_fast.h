@@ -22,8 +22,8 @@
  *                log2_colour): <= 2.4e-7 + e ln2 (4.1e-7 + 2^-24 |log2 x|), i.e. <= 5.2e-7 for x in
  *                [2^-8, 256] (4.9e-7 measured at e = 1/2.2)
  *   log code:    log2_encode / span + the code's own rounding (16 stops: <= 2.6e-8 + 1.2e-7)
- *   hsv: 1/C and 1/V by recip16 (relative error <= 2.7e-7, so H within 1e-4 degrees and S
- *        within 3e-7 S), valid for max(R, G, B) < 2^125; the hue sector by selects as in colour.h;
+ *   hsv: 1/C and 1/V by recip16 (relative error <= 1.2e-7, so H within 1e-4 degrees and S
+ *        within 2e-7 S), valid for max(R, G, B) < 2^125; the hue sector by selects as in colour.h;
  *        hsv_to_rgb16's floor goes through a rounding trick that is exact for |H| < 2^22 degrees
  *        (colour.h: any H)
  *   every other space: the same multiply-adds as colour.h (contraction into FMAs may differ by 1 ulp)
@@ -98,13 +98,14 @@ FAST_INLINE float16 floor16(float16 t)
     return r > t ? r - 1.0f : r;
 }
 
-/* 1/x for FLT_MIN <= x < 2^125: fast_math.h's estimate and Newton steps (relative error <= 2.7e-7,
- * see there) instead of a division, which costs more than the rest of rgb_to_hsv16 together. */
+/* 1/x for FLT_MIN <= x < 2^125: fast_math.h's estimate and Newton steps, as recip_fast without its
+ * clamp (relative error <= 1.2e-7, see there) instead of a division, which costs more than the rest
+ * of rgb_to_hsv16 together. */
 FAST_INLINE float16 recip16(float16 x)
 {
     float16 r = recip_estimate(x);
     for (int k = 0; k < FAST_NEWTON_STEPS; ++k)
-        r = r * (2.0f - x * r);
+        r = r + r * (1.0f - x * r);
     return r;
 }
 

@@ -1,6 +1,6 @@
 /* fast_math.h: inline float16 approximations of rsqrt, log2 and exp2 for the fast shading kernel.
  *
- * Provides: any16/all16 (lane masks -> int), rsqrt_fast, recip_fast, log2_fast,
+ * Provides: any16/all16 (lane masks -> int), rsqrt_fast, rsqrt_accurate, recip_fast, log2_fast,
  * exp2_fast, pow_fast, pow_int_fast (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
  * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
  * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
@@ -12,8 +12,10 @@
  * bit casts), and none produces or relies on inf or NaN for finite inputs.
  *
  * Errors (measured over every float of the stated range, see tests/test_fast.py):
- *   rsqrt_fast, recip_fast  x >= 1e-30: relative error <= 1.4e-7 (AVX-512: 14-bit estimate + 1 Newton step),
- *                                    2.7e-7 (AVX: 12-bit estimate + 1 step), 1.4e-7 (portable: bit-trick seed + 3 steps)
+ *   rsqrt_fast, recip_fast  x >= 1e-30: relative error <= 8e-8 (AVX-512: 14-bit estimate + 1 Newton step;
+ *                                    portable: bit-trick seed + 3 steps), 2.2e-7 / 1.2e-7 (AVX: 12-bit
+ *                                    estimate + 1 step); exactly 1 at x = 1 except on AVX
+ *   rsqrt_accurate          x >= 1e-30: relative error <= 8e-8 on every path, exactly 1 at x = 1
  *   log2_fast   x > 0 normal:        absolute error <= 7.5e-6, relative <= 7.7e-6 (degree-5 minimax of log2(1+f),
  *                                    f in [sqrt(1/2) - 1, sqrt(2) - 1] or, AVX-512, [-1/4, 1/2])
  *   exp2_fast   -126 < t <= 127:     relative error <= 2.4e-7 (degree-5 minimax of 2^r, |r| <= 1/2); t <= -126
@@ -133,9 +135,23 @@ FAST_INLINE float16 rsqrt_fast(float16 x)
     x = x > 1e-30f ? x : 1e-30f;
     float16 y = rsqrt_estimate(x);
     const float16 hx = 0.5f * x;
-    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)   /* each step: e -> 1.5 e^2 */
-        y = y * (1.5f - hx * y * y);
+    /* Newton, e -> 1.5 e^2, written as y + y (1/2 - (x/2) y^2): the correction is small and added
+     * last (two FMAs and a multiply, as y (3/2 - (x/2) y^2) would take), so the result is within
+     * about one rounding and exactly 1 at x = 1 (a unit normal stays unit). */
+    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)
+        y = y + y * (0.5f - (hx * y) * y);
     return y;
+}
+
+/* rsqrt_fast plus one more Newton step: within about one rounding on every path (the AVX estimate's
+ * single step leaves 2.2e-7) and exactly 1 at x = 1. For the per-pixel normalisations (N, V), where
+ * the step is paid once per pixel rather than once per light, and the base of x^ns (which multiplies
+ * its relative error by ns) must not start a few roundings off. */
+FAST_INLINE float16 rsqrt_accurate(float16 x)
+{
+    x = x > 1e-30f ? x : 1e-30f;
+    const float16 y = rsqrt_fast(x);
+    return y + y * (0.5f - (0.5f * x * y) * y);
 }
 
 /* 1/x for x >= 1e-30 (smaller x is taken as 1e-30). Newton: e -> e^2. */
@@ -143,8 +159,8 @@ FAST_INLINE float16 recip_fast(float16 x)
 {
     x = x > 1e-30f ? x : 1e-30f;
     float16 r = recip_estimate(x);
-    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)
-        r = r * (2.0f - x * r);
+    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)   /* r + r (1 - x r): the small correction last, as above */
+        r = r + r * (1.0f - x * r);
     return r;
 }
 

@@ -219,13 +219,13 @@ __kernel void shade_fast(__constant FastParams *prm,
     if (!any16(surface)) {                               /* background pack: early exit */
         out_r = prm->background.x; out_g = prm->background.y; out_b = prm->background.z; out_a = 0.0f;
     } else {
-        const float16 inv_n = rsqrt_fast(nlen2);
+        const float16 inv_n = rsqrt_accurate(nlen2);
         nx *= inv_n; ny *= inv_n; nz *= inv_n;
         float16 px, py, pz;
         load_xyz(P, prm->stride_P, p0, count, &px, &py, &pz);
         const float16 ex = prm->eye.x - px, ey = prm->eye.y - py, ez = prm->eye.z - pz;
         const float16 eye_d2 = ex * ex + ey * ey + ez * ez;
-        const float16 inv_eye = rsqrt_fast(eye_d2);
+        const float16 inv_eye = rsqrt_accurate(eye_d2);
 #ifdef VIEWER_INFINITE
         const float16 vx = prm->view_dir.x, vy = prm->view_dir.y, vz = prm->view_dir.z;
 #else

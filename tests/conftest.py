@@ -24,6 +24,16 @@ def pytest_generate_tests(metafunc):
                              ids=[f"dev{d.index}" for d in devices], scope="session")
 
 
+@pytest.fixture(autouse=True)
+def _cli_follows_test_device(request, monkeypatch):
+    """A test run on a device (the `device` parameter) makes the command line pick it too: tests that
+    call phongcl.cli next to library calls on `device` compare one device with itself."""
+    callspec = getattr(request.node, "callspec", None)
+    runtime = callspec.params.get("device") if callspec is not None else None
+    if runtime is not None:
+        monkeypatch.setenv("PHONGCL_DEVICE", str(runtime.info.index))
+
+
 def assert_close(actual, expected, atol=1e-4, rtol_above_one=1e-4):
     """|a - e| <= atol where |e| <= 1, relative error <= rtol_above_one where |e| > 1."""
     actual = np.asarray(actual, np.float64)

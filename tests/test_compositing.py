@@ -132,7 +132,7 @@ def test_exr_output_keeps_window_aspect_metadata_and_adds_settings(tmp_path, dev
     h, w = 6, 8
     P = np.zeros((h, w, 3)); P[..., 2] = -4.0
     N = np.zeros((h, w, 3)); N[..., 2] = 1.0
-    src = write_exr(tmp_path / "in.exr", {**vector("P", P), **vector("N", N), "A": np.ones((h, w))},
+    write_exr(tmp_path / "in.exr", {**vector("P", P), **vector("N", N), "A": np.ones((h, w))},
                     window=(3, 2, 16, 12), attributes={"studio:shot": "A01", "PixelAspectRatio": 1.0})
     scene = parse_scene({"camera": {}, "gbuffer": {"path": "in.exr", "space": "view"},
                          "lights": [{"type": "point", "position": [0, 1, 0]}]}, tmp_path / "s.toml")

@@ -42,6 +42,23 @@ def check(scene, gbuffer, device, **options):
 
 # --- structs and math ---------------------------------------------------------------------------
 
+_MACROS = {}
+
+
+def _defines_macro(device, name):
+    """Whether the device's OpenCL C compiler predefines `name` (which fast_math.h path it picks)."""
+    key = (device.info.index, name)
+    if key not in _MACROS:
+        src = f"__kernel void k(__global int *o) {{\n#ifdef {name}\n o[0] = 1;\n#else\n o[0] = 0;\n#endif\n}}\n"
+        prog = cl.Program(device.context, src).build()
+        flag = np.zeros(1, np.int32)
+        buf = cl.Buffer(device.context, cl.mem_flags.WRITE_ONLY, flag.nbytes)
+        prog.k(device.queue, (1,), None, buf)
+        cl.enqueue_copy(device.queue, flag, buf)
+        _MACROS[key] = bool(flag[0])
+    return _MACROS[key]
+
+
 @pytest.mark.parametrize("struct_name", sorted(fast.FAST_STRUCTS))
 def test_struct_matches_header(device, struct_name):
     """Each 4-byte slot of each field read back through the C struct, and sizeof."""
@@ -58,17 +75,20 @@ __kernel void probe(__global const float *x, __global const float *n, __global f
     STORE(out, 2, i, log2_fast(v));
     STORE(out, 3, i, exp2_fast(-v));
     STORE(out, 4, i, (v <= 1.0f) ? pow_fast(v, e) : 0.0f);
+    STORE(out, 5, i, rsqrt_accurate(v));
 }
 """
 
 
-@pytest.mark.parametrize("math", [None, "FAST_MATH_PORTABLE"], ids=["default", "portable"])
+@pytest.mark.parametrize("math", [None, "FAST_MATH_AVX", "FAST_MATH_PORTABLE"], ids=["default", "avx", "portable"])
 def test_math_error_bounds(device, math):
     """The bounds fast_math.h states, over float values spread log-uniformly (1e-30 .. 1e30) and
-    densely around 1 (where log2 and pow matter most); pow over exponents 0.5 .. 256."""
+    densely around 1 (where log2 and pow matter most, 1 itself and its float neighbours included);
+    pow over exponents 0.5 .. 256. The AVX path is forced where the compiler targets an AVX CPU."""
     rng = np.random.default_rng(3)
     x = np.concatenate([np.geomspace(1e-30, 1e30, 1 << 14), rng.uniform(0.5, 2.0, 1 << 14),
-                        rng.uniform(1e-3, 125.0, 1 << 14)]).astype(np.float32)
+                        rng.uniform(1e-3, 125.0, 1 << 14), np.ones(16),
+                        1.0 + np.arange(-8, 8) * 2.0 ** -23]).astype(np.float32)
     n = np.exp2(rng.uniform(-1, 8, x.size)).astype(np.float32)
     loads = ("#define LOAD(p, i) ((float16)(" + ", ".join(f"(p)[16 * (i) + {k}]" for k in range(16)) + "))\n"
              "#define STORE(p, f, i, v) do { float16 t_ = (v); " +
@@ -76,17 +96,26 @@ def test_math_error_bounds(device, math):
              " } while (0)\n")
     defines = f"#define FAST_MATH {math}\n" if math else ""
     src = defines + load_source("fast_math.h") + loads + MATH_PROBE
+    if math == "FAST_MATH_AVX" and not _defines_macro(device, "__AVX__"):
+        pytest.skip("the OpenCL compiler does not target an AVX CPU")
     prog = cl.Program(device.context, src).build(options=["-cl-denorms-are-zero"])
     mf = cl.mem_flags
-    out = np.empty((5, x.size), np.float32)
+    out = np.empty((6, x.size), np.float32)
     bufs = [cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=a) for a in (x, n)]
     o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
     prog.probe(device.queue, (x.size // 16,), None, *bufs, o_buf)
     cl.enqueue_copy(device.queue, out, o_buf)
     device.queue.finish()
     x64, n64 = x.astype(np.float64), n.astype(np.float64)
-    assert np.max(np.abs(out[0] * np.sqrt(x64) - 1)) <= 5e-7
-    assert np.max(np.abs(out[1] * x64 - 1)) <= 5e-7
+    avx = math == "FAST_MATH_AVX" or (math is None and _defines_macro(device, "__AVX__")
+                                      and not _defines_macro(device, "__AVX512F__"))
+    assert np.max(np.abs(out[0] * np.sqrt(x64) - 1)) <= (2.2e-7 if avx else 8e-8)
+    assert np.max(np.abs(out[1] * x64 - 1)) <= (1.2e-7 if avx else 8e-8)
+    assert np.max(np.abs(out[5] * np.sqrt(x64) - 1)) <= 8e-8
+    one = x == 1.0
+    assert np.all(out[5][one] == 1.0)
+    if not avx:
+        assert np.all(out[0][one] == 1.0) and np.all(out[1][one] == 1.0)
     log2 = np.log2(x64)
     assert np.max(np.abs(out[2] - log2) / np.maximum(np.abs(log2), 1.0)) <= 1.2e-5
     normal = x64 < 125.0                                 # 2^-x stays a normal float
