@@ -125,7 +125,7 @@ typedef float16 colour_pack;
 #define STORE_PACK(V) do { PUT(V, 0, c0); } while (0)
 #endif
 
-__kernel void convert_fast(__global const float *restrict src, __global float *restrict dst, const int n_pixels,
+PACKED_KERNEL void convert_fast(__global const float *restrict src, __global float *restrict dst, const int n_pixels,
                            const float exposure_scale,
                            const float gamma, const float inv_gamma,
                            const float log_low, const float log_span, const float log_inv_span,

@@ -1,7 +1,8 @@
 /* fast_math.h: inline float16 approximations of rsqrt, log2 and exp2 for the fast shading kernel.
  *
- * Provides: any16/all16 (lane masks -> int), rsqrt_fast, rsqrt_accurate, recip_fast, log2_fast,
- * exp2_fast, pow_fast, pow_int_fast (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
+ * Provides: PACKED_KERNEL (kernel qualifier: work-items already vectorised), any16/all16 (lane
+ * masks -> int), rsqrt_fast, rsqrt_accurate, recip_fast, log2_fast, exp2_fast, pow_fast,
+ * pow_int_fast (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
  * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
  * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
  * lacks one of those features (e.g. 'rocketlake' has no clwb): LLVM only inlines a callee whose
@@ -32,6 +33,15 @@
 #define FAST_INLINE inline __attribute__((always_inline))
 #else
 #define FAST_INLINE inline
+#endif
+
+/* For kernels whose work-items already work on float16 packs. A compiler that vectorises across
+ * work-items (Intel's CPU runtime: 16 work-items at a time) would otherwise widen every float16 by
+ * 16 again and spill. Measured with Intel's runtime 2026.2 on this 2-core Xeon, alternating rounds:
+ * shading the 1080p 16-point-light case 3.9x (Blinn) / 4.9x (Phong) faster, colour conversions
+ * 2.8-4.5x; PoCL 3.0 ran within +-2% either way (bench/RESULTS.md). */
+#ifndef PACKED_KERNEL    /* overridable only to measure the hint's effect */
+#define PACKED_KERNEL __kernel __attribute__((vec_type_hint(float16)))
 #endif
 
 /* Which rsqrt/reciprocal: FAST_MATH_AVX512 / FAST_MATH_AVX use the x86 estimate instructions

@@ -14,7 +14,8 @@
 #define CHAINS 8
 #endif
 
-__kernel void fma_peak(__global float *out, const float a, const float b, const int iterations)
+/* vec_type_hint: see fast_math.h's PACKED_KERNEL (the peak must be measured as the fast kernels run) */
+__kernel __attribute__((vec_type_hint(float16))) void fma_peak(__global float *out, const float a, const float b, const int iterations)
 {
     const float seed = (float)get_global_id(0) * 1e-9f;
     const float16 lane = (float16)(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f,

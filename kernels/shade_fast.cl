@@ -187,7 +187,7 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
         sr += (fs) * (I).x; sg += (fs) * (I).y; sb += (fs) * (I).z; \
     } while (0)
 
-__kernel void shade_fast(__constant FastParams *prm,
+PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                          __constant FastLight *lights,
                          __constant FastMaterial *materials,
                          __global const float *P,          /* band rows x width x 3 */

@@ -147,7 +147,7 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(json_path.read_text())
     kinds = {b["extra_info"].get("kind") for b in data["benchmarks"]}
-    assert {"shading", "rh_pair", "peer", "limit", "pow", "targets", "cull", "memory", "e2e", "colour"} <= kinds
+    assert {"shading", "rh_pair", "peer", "limit", "pow", "targets", "cull", "memory", "e2e", "colour", "devices"} <= kinds
     by_kind = {}
     for b in data["benchmarks"]:
         by_kind.setdefault(b["extra_info"].get("kind"), []).append(b["extra_info"])
@@ -158,9 +158,13 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     cull = by_kind["cull"][0]
     assert set(cull["variant_kernel_median_s"]) == {"culled", "brute force (per-pack early exits)",
                                                     "every light at every pixel"}
+    devices = {(row["index"], row["engine"]) for rec in by_kind["devices"] for row in rec["rows"]}
+    default = [row for rec in by_kind["devices"] for row in rec["rows"] if row["default"]]
+    assert {engine for _, engine in devices} == {"fast", "simple"} and default
+    assert all(row["vs_default_median"] == 1.0 for row in default)     # the default against itself
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "Is H (Blinn) cheaper than R (Phong)?" in summary
-    for section in ("## Speed targets", "## Many lights: tiled culling", "## Peak memory", "## End to end"):
+    for section in ("## Speed targets", "## Devices", "## Many lights: tiled culling", "## Peak memory", "## End to end"):
         assert section in summary and "(not measured)" not in summary.split(section, 1)[1].split("\n## ", 1)[0]
     for png in ("time_vs_lights.png", "rh_ratio.png", "roofline.png", "cos_ns.png", "highlight_phong_vs_blinn.png"):
         assert (tmp_path / "report" / png).stat().st_size > 1000

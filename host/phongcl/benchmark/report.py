@@ -366,6 +366,24 @@ def targets_md(run: Run) -> str:
                   rows) if rows else "(not measured)"
 
 
+def devices_md(run: Run) -> str:
+    """The headline case on every device the run saw, both engines, alternating rounds: medians of
+    per-round figures; "vs default" is the default device's kernel time over this one's, same engine."""
+    rows = []
+    for rec in sorted(run.of("devices"), key=lambda r: r["case"]["specular"]):
+        case = _case(rec)
+        for row in rec["rows"]:
+            vs = row["vs_default_median"]
+            rows.append((case.specular, f"{case.lights} {case.kind} @ {case.width}x{case.height}",
+                         f"{row['index']}: {row['device']}" + (" (default)" if row["default"] else ""),
+                         row["driver"], row["engine"], _fmt_ms(row["kernel_median_s"]),
+                         f"{row['rate_median'] / 1e9:.2f}", f"{row['peak_flops_median'] / 1e9:.0f}",
+                         f"{100 * row['roof_share_median']:.0f}%", "-" if vs is None else f"{vs:.2f}x"))
+    return _table(["model", "case", "device", "driver", "engine", "kernel ms", "G pixel-lights/s",
+                   "device's FMA peak GFLOP/s (same rounds)", "% of its roof", "speed vs default device"],
+                  rows) if rows else "(not measured)"
+
+
 def cull_md(run: Run) -> str:
     """Culling: the fast kernel with tile lists against itself without them, same rounds."""
     rows = []
@@ -493,6 +511,7 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
               resolution_md(run), "", "## Finite light ranges", "", ranged_md(run), "",
               "## Peers (same G-buffer and lights; checked against the reference before timing)", "",
               peers_md(run), "", "## Speed targets (headline case; kernel, FMA peak and peers in the same rounds)", "", targets_md(run), "",
+              "## Devices (headline case on every OpenCL device of the run, alternating rounds)", "", devices_md(run), "",
               "## Many lights: tiled culling (fast kernel)", "", cull_md(run), "",
               "## Peak memory (one process per size)", "", memory_md(run), "",
               "## End to end: `phongcl shade` to EXR, warm program cache (the command's --verbose split)", "",

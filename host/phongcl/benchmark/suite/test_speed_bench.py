@@ -6,6 +6,10 @@
   lists, without them (every light tested per 16-pixel pack, the per-pack early exits kept) and with
   no early exit at all (-DFAST_NO_SKIP: every light at every pixel); alternating rounds, so ratios
   are medians of per-round ratios;
+- devices: the headline case on every OpenCL device this process sees (`phongcl devices`; another
+  runtime is added through the ICD loader, e.g. OCL_ICD_VENDORS), the fast and the readable kernel,
+  all in alternating rounds with each device's FMA peak, so device-to-device ratios are per-round
+  (with one device: its two kernels);
 - memory: peak resident memory of shading the case at each matrix.memory_sizes size, one process
   each (phongcl.benchmark.peak_memory);
 - end to end: `phongcl shade SCENE.toml -o out.exr --verbose` on the case with its G-buffer read
@@ -141,6 +145,73 @@ def test_culling(benchmark, specular, rounds, device, preset):
         kernel_median_s=statistics.median(culled),
         variant_kernel_median_s={k: statistics.median(v) for k, v in times.items()},
         speedup_median={k: statistics.median(b / a for a, b in zip(culled, v)) for k, v in times.items()})
+
+
+DEVICE_ENGINES = ("fast", "simple")
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_devices(benchmark, specular, rounds, preset):
+    """The headline case (matrix.peer_cases' size, 16 point lights) on each device and engine; the
+    order of the variants alternates round by round. Per device: both engines' kernel times, its
+    FMA peak in the same rounds (so its own % of roof), and its rate over the default device's."""
+    from dataclasses import replace
+
+    from phongcl import fast
+    from phongcl.benchmark import flops
+    from phongcl.benchmark.limits import FmaPeak
+    from phongcl.benchmark.matrix import limit_scale, peer_cases
+    from phongcl.runtime import get_runtime, list_devices, select_device
+    from phongcl.shading import ShadeStats, shade
+
+    benchmark.group = "devices"
+    infos = list_devices()                                 # with one device: its fast vs readable kernel
+    case = next(c for name, c in peer_cases(preset) if c.specular == specular)
+    gbuffer = make_gbuffer(case.width, case.height)
+    step = rows_step(gbuffer, case.lights, budget=5e5)
+    fpl = flops.flops_per_pixel_light(case.specular, case.viewer, case.kind, case.pow, case.shininess)
+    default = select_device().index
+    variants, peaks = {}, {}
+    for info in infos:
+        rt = get_runtime(info)
+        peaks[info.index] = FmaPeak(rt, iterations=max(16, int(2048 * limit_scale(preset))))
+        peaks[info.index].run()                            # builds: not a round
+        for engine in DEVICE_ENGINES:
+            scene = make_scene(replace(case, engine=engine), gbuffer)
+            if engine == "fast" and fast.unsupported(scene, gbuffer, runtime=rt) is not None:
+                continue
+            _assert_matches_reference(shade(scene, gbuffer, device=rt), scene, gbuffer, step,
+                                      f"{engine} kernel on {info.label}")   # also the build: not a round
+            variants[(info.index, engine)] = (rt, scene)
+    kernel_s = {key: [] for key in variants}
+    peak_flops = {index: [] for index in peaks}
+    order = list(variants)
+
+    def one_round():
+        forward = len(peak_flops[default]) % 2 == 0
+        for index in (peaks if forward else reversed(list(peaks))):
+            peak_flops[index].append(peaks[index].run().rate)
+        for key in (order if forward else order[::-1]):
+            rt, scene = variants[key]
+            st = ShadeStats()
+            shade(scene, gbuffer, device=rt, stats=st)
+            kernel_s[key].append(st.kernel)
+
+    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    rows = []
+    for (index, engine), times in kernel_s.items():
+        base = kernel_s.get((default, engine))
+        rows.append({
+            "device": infos[index].label, "driver": infos[index].device.driver_version.strip(), "index": index,
+            "default": index == default, "engine": engine, "kernel_s": times,
+            "kernel_median_s": statistics.median(times),
+            "rate_median": statistics.median(case.pixel_lights / t for t in times),
+            "roof_share_median": statistics.median(case.pixel_lights / t * fpl / p
+                                                   for t, p in zip(times, peak_flops[index])),
+            "peak_flops_median": statistics.median(peak_flops[index]),
+            "vs_default_median": statistics.median(b / t for t, b in zip(times, base)) if base else None})
+    benchmark.extra_info.update(kind="devices", case=case.as_dict(), case_id=case.id, flops_per_pixel_light=fpl,
+                                rows=rows)
 
 
 ALL_MEMORY_SIZES = sorted({s for p in PRESETS for s in memory_sizes(p)}, key=lambda s: s[0] * s[1])
