@@ -71,12 +71,13 @@ def versions() -> dict:
             out[name] = getattr(mod, "__version__", None) or getattr(mod, "VERSION", None)
         except Exception:      # an optional peer that fails to import is just absent
             out[name] = None
-    try:
-        from importlib.metadata import version
+    from importlib.metadata import version
 
-        out["pocl-binary-distribution"] = version("pocl-binary-distribution")
-    except Exception:
-        out["pocl-binary-distribution"] = None
+    for dist in ("pocl-binary-distribution", "intel-opencl-rt"):     # OpenCL runtimes from PyPI
+        try:
+            out[dist] = version(dist)
+        except Exception:
+            out[dist] = None
     return out
 
 
@@ -118,7 +119,7 @@ def pytest_benchmark_update_machine_info(config, machine_info):
         "driver_version": dev.driver_version.strip(), "compute_units": dev.max_compute_units,
         "versions": versions(),
         "env": {k: os.environ[k] for k in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE", "PHONGCL_DEVICE",
-                                           "NUMBA_NUM_THREADS") if k in os.environ},
+                                           "NUMBA_NUM_THREADS", "OCL_ICD_VENDORS") if k in os.environ},
         "argv": sys.argv,
     }
 

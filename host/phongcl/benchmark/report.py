@@ -187,9 +187,15 @@ def environment_md(run: Run) -> str:
         f"- OpenCL device: {info.get('device')} ({info.get('device_version')}); platform {info.get('platform_version')}",
         f"- pocl-binary-distribution {v.get('pocl-binary-distribution')}, pyopencl {v.get('pyopencl')}, "
         f"numpy {v.get('numpy')}, numba {v.get('numba')}, drjit {v.get('drjit')}, opencv {v.get('opencv')}, "
-        f"python {v.get('python')}, pytest-benchmark {v.get('pytest-benchmark')}",
+        f"python {v.get('python')}, pytest-benchmark {v.get('pytest-benchmark')}" +
+        (f", intel-opencl-rt {v['intel-opencl-rt']}" if v.get("intel-opencl-rt") else ""),
         f"- environment: {info.get('env') or {}}",
     ]
+    others = {(row["index"], row["device"], row["driver"]) for rec in run.of("devices") for row in rec["rows"]
+              if not row["default"]}
+    if others:
+        lines.insert(3, "- other OpenCL devices (the devices case only): " +
+                     "; ".join(f"{i}: {label}, driver {driver}" for i, label, driver in sorted(others)))
     if run.commit:
         lines.append(f"- commit: {run.commit.get('id', '')[:12]} (dirty: {run.commit.get('dirty')})")
     return "\n".join(lines)
