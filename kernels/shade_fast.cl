@@ -13,7 +13,7 @@
  * Why it is written this way: explicit float16 vectors and plain x*a+b (FP_CONTRACT gives FMAs) are
  * what PoCL turns into full-width AVX-512 code; no built-in function is called anywhere on the hot
  * path (see fast_math.h for why and for the error bounds). Blinn uses (N.H)^ns = (c^2)^(ns/2) with
- * c^2 = (N.L + N.V)^2 / (2 + 2 L.V), which needs no normalisation of H; Phong uses
+ * c^2 = (N.L + N.V)^2 / |L + V|^2 (|L + V|^2 from the vector: see spec_lv), no normalised H; Phong uses
  * V.R = 2 (N.L)(N.V) - L.V. Packs where no lane is lit by a light skip it (lights behind the surface,
  * out of range, outside the cone or a Warn light's flaps); packs where no lane's specular term can
  * reach 2^-24 skip the pow (material threshold, host-computed). Background packs exit at once. A pack of one material whose
@@ -140,32 +140,47 @@ FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16
     return on ? pow_fast(base, exponent) * scale : 0.0f;
 }
 
-/* Blinn: base c^2 = (N.L + N.V)^2 / |L + V|^2 with |L + V|^2 = 2 + 2 L.V; the caller's exponent is ns/2.
- * Phong: base V.R = 2 (N.L)(N.V) - L.V. */
-FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 ldotv)
+/* What the specular base needs of L and V besides N.L and N.V, for L = (lx, ly, lz) s (unit up to
+ * rounding: s = 1/d for a positional light, 1 for a directional one). Phong: L.V. Blinn: |L + V|^2
+ * from the vector L + V itself, not as 2 + 2 L.V: that form takes |L| = |V| = 1, and where L is near
+ * -V (a rim light behind the surface) the few roundings by which they are not cancel against the 2
+ * into a large relative error of |L + V|^2, which x^ns then multiplies by ns: with the Blender
+ * scene's rim light at ns = 500, 1.4e-4 of the image that way, 2.9e-5 this way (tests/test_fast.py),
+ * for one instruction more per light (Blinn point lights 4% slower, bench/RESULTS.md). */
+FAST_INLINE float16 spec_lv(float16 lx, float16 ly, float16 lz, float16 s, float16 vx, float16 vy, float16 vz)
 {
 #ifdef SPECULAR_PHONG
-    return 2.0f * ndotl * ndotv - ldotv;
+    return (vx * lx + vy * ly + vz * lz) * s;
+#else
+    const float16 hx = lx * s + vx, hy = ly * s + vy, hz = lz * s + vz;
+    return hx * hx + hy * hy + hz * hz;
+#endif
+}
+
+/* Blinn: base c^2 = (N.L + N.V)^2 / |L + V|^2 with lv = |L + V|^2; the caller's exponent is ns/2.
+ * Phong: base V.R = 2 (N.L)(N.V) - L.V with lv = L.V. */
+FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 lv)
+{
+#ifdef SPECULAR_PHONG
+    return 2.0f * ndotl * ndotv - lv;
 #else
     const float16 sum = ndotl + ndotv;
-    const float16 len2 = 2.0f + 2.0f * ldotv;
-    const float16 c2 = sum * sum * recip_fast(len2);
+    const float16 c2 = sum * sum * recip_fast(lv);       /* lv = 0 only for L = -V exactly: recip_fast keeps it finite */
     return sum > 0.0f ? c2 : 0.0f;
 #endif
 }
 
-/* The specular base of a point/spot light and its attenuation 1/att_den, sharing one reciprocal
- * for Blinn (1/(att_den |L+V|^2) gives both 1/att_den and 1/|L+V|^2). */
-FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 ldotv, float16 att_den, float16 *att)
+/* The specular base of a point/spot light (lv as for spec_base) and its attenuation 1/att_den,
+ * sharing one reciprocal for Blinn (1/(att_den |L+V|^2) gives both 1/att_den and 1/|L+V|^2). */
+FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 lv, float16 att_den, float16 *att)
 {
 #ifdef SPECULAR_PHONG
     *att = recip_fast(att_den);
-    return 2.0f * ndotl * ndotv - ldotv;
+    return 2.0f * ndotl * ndotv - lv;
 #else
     const float16 sum = ndotl + ndotv;
-    const float16 len2 = 2.0f + 2.0f * ldotv;        /* 0 only for L = -V exactly: recip_fast keeps it finite */
-    const float16 q = recip_fast(att_den * len2);
-    *att = len2 * q;
+    const float16 q = recip_fast(att_den * lv);
+    *att = lv * q;
     return sum > 0.0f ? sum * sum * (att_den * q) : 0.0f;
 #endif
 }
@@ -300,8 +315,8 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             const float16 c = nx * lt->halfway.x + ny * lt->halfway.y + nz * lt->halfway.z;
             const float16 fs = specular_term(lit & (c > 0.0f), c * c, skip, exponent, int_exponent, 1.0f);
 #else
-            const float16 ldotv = vx * lt->direction.x + vy * lt->direction.y + vz * lt->direction.z;
-            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, ldotv), skip, exponent, int_exponent, 1.0f);
+            const float16 lv = spec_lv(lt->direction.x, lt->direction.y, lt->direction.z, 1.0f, vx, vy, vz);
+            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, lv), skip, exponent, int_exponent, 1.0f);
 #endif
             ACCUMULATE(lt->color, ndotl, fs);
         }
@@ -341,14 +356,14 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             const float16 inv_d = rsqrt_fast(d2);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
+            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz);
             float16 att;
 #ifdef ATT_NO_LINEAR
             const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
 #else
             const float16 att_den = lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z);
 #endif
-            const float16 base = spec_base_att(ndotl, ndotv, ldotv, att_den, &att);
+            const float16 base = spec_base_att(ndotl, ndotv, lv, att_den, &att);
             const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
             const float16 fd = lit ? ndotl * att : 0.0f;
 #endif
@@ -380,9 +395,9 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                 s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
+            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz);
             float16 att;
-            const float16 base = spec_base_att(ndotl, ndotv, ldotv,
+            const float16 base = spec_base_att(ndotl, ndotv, lv,
                                                lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
             att *= s;
             const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
@@ -431,9 +446,9 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                 s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 ldotv = (vx * lx + vy * ly + vz * lz) * inv_d;
+            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz);
             float16 att;
-            const float16 base = spec_base_att(ndotl, ndotv, ldotv,
+            const float16 base = spec_base_att(ndotl, ndotv, lv,
                                                lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
             att *= s;
             const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);

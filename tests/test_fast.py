@@ -3,9 +3,11 @@
 Error bound of the fast path, stated once and used by every comparison below:
     |fast - reference| <= 1e-4 where |reference| <= 1, and <= 1e-4 * |reference| above 1
 (the same bound the readable kernel is held to). It comes from fast_math.h's approximations:
-1/sqrt and 1/x to ~1.3e-7 (float rounding), log2 to 1.1e-5 relative, which bounds the specular
+1/sqrt and 1/x to 8e-8 (2.2e-7 on the AVX path), log2 to 1.1e-5 relative, which bounds the specular
 term's absolute error by 1.1e-5/e per unit of ks * I_l * att whatever the shininess (see
-fast_math.h), exp2 to 2.4e-7; specular terms below 2^-24 are skipped.
+fast_math.h), exp2 to 2.4e-7; specular terms below 2^-24 are skipped. What the approximations do
+not bound is float32 itself: the power multiplies the base's rounding by ns, which the kernel keeps
+small by forming Blinn's |L + V|^2 from the vector (the rim-light test below).
 Culling and bands must not change the image at all: they are compared bit for bit.
 """
 from dataclasses import replace
@@ -245,6 +247,36 @@ def test_portable_math_matches_reference(device):
     """The implementation-independent code path (what a GPU or non-x86 CPU runs)."""
     check(ts.scene(LIGHTS), ts.synthetic_gbuffer(29, 11, matid=True), device,
           defines={"FAST_MATH": "FAST_MATH_PORTABLE"})
+
+
+@pytest.fixture(scope="module")
+def blender():
+    """The Blender Cycles scene shipped in scenes/ (640x360) and its G-buffer."""
+    from pathlib import Path
+
+    from phongcl.gbuffer import load_gbuffer
+    from phongcl.scene import load_scene
+
+    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "blender_suzanne.toml")
+    return scene, load_gbuffer(scene)
+
+
+@pytest.mark.parametrize("kind", ["directional", "point", "spot", "warn"])
+@pytest.mark.parametrize("math", [None, "FAST_MATH_PORTABLE"], ids=["default", "portable"])
+def test_blinn_rim_light_at_high_shininess(device, blender, kind, math):
+    """The Blender scene's rim light alone (behind the objects: L near -V) with every material at
+    ns = 1000. Blinn's |L + V|^2 is small there, so a rounding in it is magnified by 1/|L + V|^2 and
+    then by ns/2 in the power. As 2 + 2 L.V (which takes |L| = |V| = 1) it broke the bound at ns =
+    500 already (1.4e-4; 1.9e-4 at 1000); from the vector L + V: 4.5e-5 (the readable kernel: 3.2e-5)."""
+    scene, gbuffer = blender
+    rim = next(light for light in scene.lights if light.name == "rim")
+    if kind == "directional":
+        away = np.array(rim.position) / np.linalg.norm(rim.position)
+        rim = replace(rim, type="directional", direction=tuple(-away), intensity=1.0)
+    else:
+        rim = replace(rim, type=kind)
+    scene = replace(scene, lights=[rim], materials=[replace(m, shininess=1000.0) for m in scene.materials])
+    check(scene, gbuffer, device, **({"defines": {"FAST_MATH": math}} if math else {}))
 
 
 # --- culling, bands, layouts: the same image ----------------------------------------------------
