@@ -370,7 +370,9 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             ACCUMULATE(lt->color, fd, fs);
         }
 
-        /* Spot lights: as point lights, times the smooth-edged cone and cos^a of the angle to the axis. */
+        /* Spot lights: as point lights, times the smooth-edged cone and cos^a of the angle to the axis.
+         * The cone edge and the tail below are repeated in the Warn loop on purpose: moving either into
+         * an inline function or a macro made PoCL 3.0's compiler (LLVM 14) crash at build time. */
         for (int e = point_end; e < spot_end; ++e) {
             __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
             const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
