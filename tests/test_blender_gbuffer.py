@@ -2,7 +2,6 @@
 must agree with its sidecar camera, and the relighting scene must shade it. Expected numbers are
 from the sidecar JSON and README (measured with OpenImageIO by whoever made the file)."""
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,8 @@ from phongcl.compositing import render
 from phongcl.gbuffer import load_gbuffer, position_from_depth
 from phongcl.layouts import read_passes
 from phongcl.scene import Camera, GBufferSpec, load_scene
+from testscenes import SCENES
 
-SCENES = Path(__file__).resolve().parents[1] / "scenes"
 EXR = SCENES / "blender_cycles_suzanne_640x360.exr"
 SIDECAR = json.loads((SCENES / "blender_cycles_suzanne_640x360.json").read_text())
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import colorsys
 import functools
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+import testscenes as ts
 from phongcl import colour
 from phongcl.colour import reference
 from phongcl.colour_reference import ColourError
@@ -308,7 +308,7 @@ def test_converter_on_preallocated_buffers(image, device):
 
 def _spheres_scene():
     from phongcl import load_scene
-    return load_scene(Path(__file__).resolve().parents[1] / "scenes" / "spheres.toml")
+    return load_scene(ts.SCENES / "spheres.toml")
 
 
 @pytest.mark.parametrize("space", ["yiq", "y"])
@@ -407,7 +407,7 @@ def test_cli_shade_with_output_space(tmp_path):
     from phongcl import shade
     from phongcl.cli import main
     out = tmp_path / "hsv.exr"
-    scene_file = Path(__file__).resolve().parents[1] / "scenes" / "spheres.toml"
+    scene_file = ts.SCENES / "spheres.toml"
     assert main(["shade", str(scene_file), "-o", str(out), "--output-space", "hsv", "--size", "32x24"]) == 0
     data, names, spec = _read(out)
     assert sorted(names) == ["A", "H", "S", "V"] and spec.getattribute("phongcl:colour_space") == "hsv"

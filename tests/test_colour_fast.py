@@ -6,11 +6,10 @@ a multiple of the pack of 16, every channel layout, buffers that are only float-
 error bounds of colour_fast.h's log2/exp2/reciprocal, and shade(space=...) against the separate pass."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+import testscenes as ts
 from phongcl import colour
 from phongcl.colour import reference
 
@@ -130,7 +129,7 @@ def test_stated_error_bounds_of_the_fast_math(device):
 
 def _scene():
     from phongcl import load_scene
-    return load_scene(Path(__file__).resolve().parents[1] / "scenes" / "spheres.toml")
+    return load_scene(ts.SCENES / "spheres.toml")
 
 
 @pytest.mark.parametrize("engine", ["fast", "simple"])

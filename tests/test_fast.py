@@ -252,12 +252,10 @@ def test_portable_math_matches_reference(device):
 @pytest.fixture(scope="module")
 def blender():
     """The Blender Cycles scene shipped in scenes/ (640x360) and its G-buffer."""
-    from pathlib import Path
-
     from phongcl.gbuffer import load_gbuffer
     from phongcl.scene import load_scene
 
-    scene = load_scene(Path(__file__).resolve().parents[1] / "scenes" / "blender_suzanne.toml")
+    scene = load_scene(ts.SCENES / "blender_suzanne.toml")
     return scene, load_gbuffer(scene)
 
 

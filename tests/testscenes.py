@@ -1,8 +1,12 @@
-"""Small scenes and synthetic G-buffers built in code for the tests."""
+"""Small scenes and synthetic G-buffers built in code for the tests, and where the shipped scenes are."""
+from pathlib import Path
+
 import numpy as np
 
 from phongcl.gbuffer import finalize
 from phongcl.scene import parse_scene
+
+SCENES = Path(__file__).resolve().parents[1] / "scenes"     # the repository's scenes/ folder
 
 CAMERA = {"position": [1.0, 2.0, 3.0], "look_at": [0.0, 0.0, -5.0], "up": [0.0, 1.0, 0.0], "fov_y": 50.0}
 
