@@ -15,6 +15,7 @@
  * address, which NumPy aligns to 16 bytes only (aligned float16 loads crashed there).
  */
 #include "fast_math.h"
+#include "pack16.h"
 #include "colour_fast.h"
 
 #ifndef PACKS_PER_ITEM
@@ -36,25 +37,9 @@
 #define HAS_PREFETCH 0
 #endif
 
-/* float16 at any float-aligned address (clang: unaligned vector moves, no slower when aligned) */
-#if defined(__clang__)
-typedef float16 colour_pack __attribute__((aligned(4)));
-#else
-typedef float16 colour_pack;
-#endif
-
-/* SHUF16(a, b, i0, .., i15): lanes of the 32-lane concatenation (a, b), i.e. OpenCL's shuffle2(); on
- * clang-based compilers (PoCL) the clang builtin, which becomes one permute instruction (vpermt2ps)
- * where shuffle2 or a vector literal of swizzles were lowered piece by piece (3x the instructions). */
-#if defined(__clang__)
-#define SHUF16(a, b, ...) __builtin_shufflevector((a), (b), __VA_ARGS__)
-#else
-#define SHUF16(a, b, ...) shuffle2((a), (b), (uint16)(__VA_ARGS__))
-#endif
-
 /* LOAD_PACK(V): V[0 .. IN_CH-1] (float16 each, 16 interleaved pixels) -> c0, c1, c2 (colour) and a (alpha);
- * STORE_PACK(V): c0, c1, c2, a -> V[0 .. OUT_CH-1] through PUT(V, k, value). Generated index tables:
- * channel k of pixel j sits at float CH*j + k, i.e. lane (CH*j + k) % 16 of vector (CH*j + k) / 16. */
+ * STORE_PACK(V): c0, c1, c2, a -> V[0 .. OUT_CH-1] through PUT(V, k, value). Index tables as in
+ * pack16.h (3-channel input and 4-channel output are pack16.h's, shared with shade_fast.cl). */
 #if IN_CH == 4
 #define LOAD_PACK(V) do { \
     c0 = SHUF16(SHUF16((V)[0], (V)[1], 0, 4, 8, 12, 16, 20, 24, 28, 0, 0, 0, 0, 0, 0, 0, 0), \
@@ -71,14 +56,7 @@ typedef float16 colour_pack;
                     0, 1, 2, 3, 4, 5, 6, 7, 24, 25, 26, 27, 28, 29, 30, 31); \
     } while (0)
 #elif IN_CH == 3
-#define LOAD_PACK(V) do { \
-    c0 = SHUF16(SHUF16((V)[0], (V)[1], 0, 3, 6, 9, 12, 15, 18, 21, 24, 27, 30, 0, 0, 0, 0, 0), (V)[2], \
-                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 17, 20, 23, 26, 29); \
-    c1 = SHUF16(SHUF16((V)[0], (V)[1], 1, 4, 7, 10, 13, 16, 19, 22, 25, 28, 31, 0, 0, 0, 0, 0), (V)[2], \
-                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 18, 21, 24, 27, 30); \
-    c2 = SHUF16(SHUF16((V)[0], (V)[1], 2, 5, 8, 11, 14, 17, 20, 23, 26, 29, 0, 0, 0, 0, 0, 0), (V)[2], \
-                    0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 16, 19, 22, 25, 28, 31); \
-    } while (0)
+#define LOAD_PACK(V) DEINTERLEAVE3((V)[0], (V)[1], (V)[2], c0, c1, c2)
 #elif IN_CH == 2
 #define LOAD_PACK(V) do { \
     c0 = SHUF16((V)[0], (V)[1], 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30); \
@@ -94,18 +72,8 @@ typedef float16 colour_pack;
 
 #if OUT_CH == 4
 #define STORE_PACK(V) do { \
-    PUT(V, 0, SHUF16(SHUF16(c0, c1, 0, 16, 0, 0, 1, 17, 0, 0, 2, 18, 0, 0, 3, 19, 0, 0), \
-                    SHUF16(c2, a, 0, 0, 0, 16, 0, 0, 1, 17, 0, 0, 2, 18, 0, 0, 3, 19), \
-                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
-    PUT(V, 1, SHUF16(SHUF16(c0, c1, 4, 20, 0, 0, 5, 21, 0, 0, 6, 22, 0, 0, 7, 23, 0, 0), \
-                    SHUF16(c2, a, 0, 0, 4, 20, 0, 0, 5, 21, 0, 0, 6, 22, 0, 0, 7, 23), \
-                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
-    PUT(V, 2, SHUF16(SHUF16(c0, c1, 8, 24, 0, 0, 9, 25, 0, 0, 10, 26, 0, 0, 11, 27, 0, 0), \
-                    SHUF16(c2, a, 0, 0, 8, 24, 0, 0, 9, 25, 0, 0, 10, 26, 0, 0, 11, 27), \
-                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
-    PUT(V, 3, SHUF16(SHUF16(c0, c1, 12, 28, 0, 0, 13, 29, 0, 0, 14, 30, 0, 0, 15, 31, 0, 0), \
-                    SHUF16(c2, a, 0, 0, 12, 28, 0, 0, 13, 29, 0, 0, 14, 30, 0, 0, 15, 31), \
-                    0, 1, 18, 19, 4, 5, 22, 23, 8, 9, 26, 27, 12, 13, 30, 31)); \
+    PUT(V, 0, INTERLEAVE4(c0, c1, c2, a, 0)); PUT(V, 1, INTERLEAVE4(c0, c1, c2, a, 1)); \
+    PUT(V, 2, INTERLEAVE4(c0, c1, c2, a, 2)); PUT(V, 3, INTERLEAVE4(c0, c1, c2, a, 3)); \
     } while (0)
 #elif OUT_CH == 3
 #define STORE_PACK(V) do { \
@@ -151,7 +119,7 @@ PACKED_KERNEL void convert_fast(__global const float *restrict src, __global flo
         (void)a;
 
         if (count == 16) {
-            __global const colour_pack *in = (__global const colour_pack *)(src + (size_t)IN_CH * p0);
+            __global const float16_u *in = (__global const float16_u *)(src + (size_t)IN_CH * p0);
             LOAD_PACK(in);
         } else {
             float16 part[IN_CH];
@@ -169,7 +137,7 @@ PACKED_KERNEL void convert_fast(__global const float *restrict src, __global flo
         encode16_rgb(&c0, &c1, &c2, inv_gamma, log_low, log_inv_span, log_x0, log_slope);
 
         if (count == 16) {
-            __global colour_pack *out = (__global colour_pack *)(dst + (size_t)OUT_CH * p0);
+            __global float16_u *out = (__global float16_u *)(dst + (size_t)OUT_CH * p0);
             STORE_PACK(out);
         } else {
             float16 part[OUT_CH];

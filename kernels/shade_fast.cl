@@ -36,6 +36,7 @@
 #include "phong_types.h"
 #include "shade_fast.h"
 #include "fast_math.h"
+#include "pack16.h"
 #include "colour_output.h"
 
 /* Per-lane code without private arrays (PoCL copies a private array once per work-item of the
@@ -47,9 +48,7 @@
                                    E(8, 8), E(9, 9), E(a, 10), E(b, 11), E(c, 12), E(d, 13), E(e, 14), E(f, 15)))
 #define LANE_INDEX (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
 
-/* 16 consecutive floats from any address (the compiler merges them into one unaligned load). */
-#define LOAD16(q) ((float16)((q)[0], (q)[1], (q)[2], (q)[3], (q)[4], (q)[5], (q)[6], (q)[7], \
-                             (q)[8], (q)[9], (q)[10], (q)[11], (q)[12], (q)[13], (q)[14], (q)[15]))
+#define LOAD16(q) LOAD16U(q)    /* 16 consecutive floats from any float-aligned address (pack16.h) */
 
 /* x, y, z of `count` (1..16) pixels from pixel p0 of an xyz source: planar (three planes `stride`
  * floats apart) or, stride 0, interleaved; a short pack repeats its last pixel so that nothing past
@@ -78,10 +77,7 @@ FAST_INLINE void load_xyz(__global const float *src, int stride, int p0, int cou
     }
     if (count == FAST_PACK) {
         __global const float *q = src + 3 * p0;
-        const float16 a = LOAD16(q), b = LOAD16(q + 16), c = LOAD16(q + 32);
-        *x = (float16)(a.s0, a.s3, a.s6, a.s9, a.sc, a.sf, b.s2, b.s5, b.s8, b.sb, b.se, c.s1, c.s4, c.s7, c.sa, c.sd);
-        *y = (float16)(a.s1, a.s4, a.s7, a.sa, a.sd, b.s0, b.s3, b.s6, b.s9, b.sc, b.sf, c.s2, c.s5, c.s8, c.sb, c.se);
-        *z = (float16)(a.s2, a.s5, a.s8, a.sb, a.se, b.s1, b.s4, b.s7, b.sa, b.sd, c.s0, c.s3, c.s6, c.s9, c.sc, c.sf);
+        DEINTERLEAVE3(LOAD16(q), LOAD16(q + 16), LOAD16(q + 32), *x, *y, *z);
         return;
     }
     const int16 idx = 3 * (p0 + (LANE_INDEX < count ? LANE_INDEX : (int16)(count - 1)));
@@ -254,12 +250,16 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         int int_exponent = 0;                            /* see specular_term; 0 for a mixed pack */
 #ifdef HAS_MATID
         int16 id;
+        if (count == FAST_PACK) {     /* one vector load of the 16 ids' bits (per-lane loads: ~80 instructions) */
+            id = as_int16(LOAD16U((__global const float *)(matid + p0)));
+        } else {
 #define MATID_LANE(c, k) matid[p0 + (k < count ? k : count - 1)]
-        id = (int16)(MATID_LANE(0, 0), MATID_LANE(1, 1), MATID_LANE(2, 2), MATID_LANE(3, 3), MATID_LANE(4, 4),
-                     MATID_LANE(5, 5), MATID_LANE(6, 6), MATID_LANE(7, 7), MATID_LANE(8, 8), MATID_LANE(9, 9),
-                     MATID_LANE(a, 10), MATID_LANE(b, 11), MATID_LANE(c, 12), MATID_LANE(d, 13), MATID_LANE(e, 14),
-                     MATID_LANE(f, 15));
+            id = (int16)(MATID_LANE(0, 0), MATID_LANE(1, 1), MATID_LANE(2, 2), MATID_LANE(3, 3), MATID_LANE(4, 4),
+                         MATID_LANE(5, 5), MATID_LANE(6, 6), MATID_LANE(7, 7), MATID_LANE(8, 8), MATID_LANE(9, 9),
+                         MATID_LANE(a, 10), MATID_LANE(b, 11), MATID_LANE(c, 12), MATID_LANE(d, 13), MATID_LANE(e, 14),
+                         MATID_LANE(f, 15));
 #undef MATID_LANE
+        }
         id = id < 0 ? 0 : (id >= prm->n_materials ? (int16)(prm->n_materials - 1) : id);
         if (all16(id == (int16)id.s0)) {
             __constant FastMaterial *m = &materials[id.s0];
@@ -490,9 +490,19 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
     __global float *o = out + OUTPUT_CH * (size_t)p0;
 #define STORE_LANE(c, k) STORE_OUTPUT_LANE(o, k, out_r, out_g, out_b, out_a, c)
 #define STORE_LANE_IF(c, k) if (k < count) { STORE_LANE(c, k) }
+#if OUTPUT_CH == 4
+    if (count == FAST_PACK) {                        /* four vector stores of interleaved RGBA (pack16.h) */
+        STORE16U(INTERLEAVE4(out_r, out_g, out_b, out_a, 0), o);
+        STORE16U(INTERLEAVE4(out_r, out_g, out_b, out_a, 1), o + 16);
+        STORE16U(INTERLEAVE4(out_r, out_g, out_b, out_a, 2), o + 32);
+        STORE16U(INTERLEAVE4(out_r, out_g, out_b, out_a, 3), o + 48);
+    } else
+#else
     if (count == FAST_PACK) {
         FOR_LANES(STORE_LANE)
-    } else {
+    } else
+#endif
+    {
         FOR_LANES(STORE_LANE_IF)
     }
 #undef STORE_LANE
