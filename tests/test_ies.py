@@ -93,7 +93,8 @@ def test_hand_written_1995_file(tmp_path):
                                                               [90, 70, 30, 0], [100, 80, 40, 0]]))
 
 
-@pytest.mark.parametrize("version,first_line", [("LM-63-2002", "IESNA:LM-63-2002"), ("LM-63-1995", "IESNA:LM-63-1995"),
+@pytest.mark.parametrize("version,first_line", [("LM-63-2019", "IES:LM-63-2019"),
+                                                ("LM-63-2002", "IESNA:LM-63-2002"), ("LM-63-1995", "IESNA:LM-63-1995"),
                                                 ("LM-63-1991", "IESNA91"), ("LM-63-1986", None)])
 def test_header_versions(tmp_path, version, first_line):
     text = ies.format_ies([0, 45, 90], [0], [[3, 2, 1]], version=version, keywords={"TEST": "v"})
@@ -103,6 +104,28 @@ def test_header_versions(tmp_path, version, first_line):
     f = ies.read_ies(path)
     assert f.version == version
     np.testing.assert_array_equal(f.candela, [[3, 2, 1]])
+
+
+def test_lm63_2019_file(tmp_path):
+    """LM-63-2019: the format line IES:LM-63-2019, and the ballast line's second number is the file
+    generation type (a code, reported), not a factor: the table is the 2002 file's with the same data."""
+    text_2019 = HAND_WRITTEN.replace("IESNA:LM-63-1995", "IES:LM-63-2019").replace("1.0 0.95 60", "1.0 1.10000 60")
+    text_2002 = HAND_WRITTEN.replace("IESNA:LM-63-1995", "IESNA:LM-63-2002").replace("1.0 0.95 60", "1.0 1 60")
+    (tmp_path / "a.ies").write_text(text_2019)
+    (tmp_path / "b.ies").write_text(text_2002)
+    f, g = ies.read_ies(tmp_path / "a.ies"), ies.read_ies(tmp_path / "b.ies")
+    assert f.version == "LM-63-2019" and g.version == "LM-63-2002"
+    assert (f.file_generation_type, f.ballast_lamp_factor, f.ballast_factor, f.input_watts) == (1.1, 1.0, 1.0, 60.0)
+    assert g.file_generation_type is None
+    np.testing.assert_array_equal(f.photometry().candela, g.photometry().candela)
+    np.testing.assert_array_equal(f.photometry().candela[0], 0.5 * np.array([100, 80, 40, 0]))
+    info = ies.info_text(tmp_path / "a.ies")
+    assert "format:             LM-63-2019" in info and "file generation:    1.10000" in info
+    assert "ballast-lamp factor" not in info
+    (tmp_path / "c.ies").write_text(HAND_WRITTEN)
+    assert "ballast-lamp factor: 0.95 (reported, not applied)" in ies.info_text(tmp_path / "c.ies")
+    written = ies.format_ies([0, 90], [0], [[2, 1]], version="LM-63-2019", file_generation_type=1.0001)
+    assert written.splitlines()[0] == "IES:LM-63-2019" and "1 1.00010 0" in written
 
 
 def _angular(case):

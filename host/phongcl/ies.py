@@ -7,7 +7,10 @@ which points toward the light's `up`; C90 is C0 turned 90 degrees counter-clockw
 above the luminaire (looking along the axis). With the axis a and e0 = `up` made orthogonal to it,
 e90 = e0 x a. Angles are degrees in files and in the arrays here.
 
-Supported: format lines IESNA:LM-63-2002, IESNA:LM-63-1995, IESNA91 and none (1986); TILT=NONE
+Supported: format lines IES:LM-63-2019, IESNA:LM-63-2002, IESNA:LM-63-1995, IESNA91 and none (1986)
+(the second number of the ballast line is the ballast-lamp photometric factor up to LM-63-1995, "future
+use" in 2002 and the file generation type in 2019, a code such as 1.00001: read and reported, never
+applied as a factor); TILT=NONE
 (TILT=INCLUDE and tilt files are refused: their factors depend on how the lamp is mounted);
 photometric type C only. Horizontal symmetry: a single plane C0 (rotationally symmetric), 0-90
 (symmetric about both the C0-C180 and the C90-C270 planes), 0-180 (about the C0-C180 plane), 90-270
@@ -30,7 +33,9 @@ import numpy as np
 
 from .images import atomic_write
 
-VERSIONS = {"IESNA:LM-63-2002": "LM-63-2002", "IESNA:LM-63-1995": "LM-63-1995", "IESNA91": "LM-63-1991"}
+VERSIONS = {"IES:LM-63-2019": "LM-63-2019", "IESNA:LM-63-2002": "LM-63-2002", "IESNA:LM-63-1995": "LM-63-1995",
+            "IESNA91": "LM-63-1991"}
+FORMAT_LINES = {version: line for line, version in VERSIONS.items()}
 PHOTOMETRIC_TYPES = {1: "C", 2: "B", 3: "A"}
 UNITS = {1: "feet", 2: "metres"}
 SYMMETRIES = {
@@ -203,7 +208,7 @@ def photometry_from_table(vertical, horizontal, candela, *, source: str = "<tabl
 class IESFile:
     """An LM-63 file as written (angles in degrees, candela before the multiplier)."""
     source: str
-    version: str                      # "LM-63-2002", "LM-63-1995", "LM-63-1991" or "LM-63-1986"
+    version: str                      # "LM-63-2019", "LM-63-2002", "LM-63-1995", "LM-63-1991" or "LM-63-1986"
     keywords: dict                    # "TEST" -> text, in file order; [MORE] lines joined with newlines
     n_lamps: int
     lumens_per_lamp: float            # -1: absolute photometry
@@ -214,12 +219,13 @@ class IESFile:
     length: float
     height: float
     ballast_factor: float
-    ballast_lamp_factor: float        # "future use" in LM-63-2002
+    ballast_lamp_factor: float        # "future use" in LM-63-2002; 1.0 in LM-63-2019 (no such field)
     input_watts: float
     vertical: np.ndarray
     horizontal: np.ndarray
     candela: np.ndarray               # (n_h, n_v)
     symmetry: str = "none"
+    file_generation_type: float | None = None   # LM-63-2019 only: the code in the ballast line's second field
     _photometry: list = field(default_factory=list, repr=False)
 
     def photometry(self) -> Photometry:
@@ -281,7 +287,7 @@ def parse_ies(text: str, source: str = "<ies>") -> IESFile:
     if first.upper() in VERSIONS:
         version, start = VERSIONS[first.upper()], 1
     elif first.upper().startswith(("IESNA", "IES:")):
-        _fail(source, "line 1", "expected a format line IESNA:LM-63-2002, IESNA:LM-63-1995 or IESNA91, "
+        _fail(source, "line 1", "expected a format line IES:LM-63-2019, IESNA:LM-63-2002, IESNA:LM-63-1995 or IESNA91, "
                                 f"got {first!r}")
     else:
         version, start = "LM-63-1986", 0          # no format line: free label lines up to TILT=
@@ -344,7 +350,12 @@ def parse_ies(text: str, source: str = "<ies>") -> IESFile:
     ballast, line = nums.take("ballast factor")
     if not ballast > 0:
         _fail(source, f"line {line}", f"ballast factor: expected a value > 0, got {ballast:g}")
-    ballast_lamp, _ = nums.take("ballast-lamp photometric factor" if version != "LM-63-2002" else "future use")
+    field_2 = {"LM-63-2019": "file generation type", "LM-63-2002": "future use"}.get(version,
+                                                                                   "ballast-lamp photometric factor")
+    ballast_lamp, _ = nums.take(field_2)
+    generation = None
+    if version == "LM-63-2019":               # a code, not a factor: kept as written, not checked
+        generation, ballast_lamp = ballast_lamp, 1.0
     watts, _ = nums.take("input watts")
     vertical, v_lines = nums.many(n_vertical, "vertical angles", counts_line)
     horizontal, h_lines = nums.many(n_horizontal, "horizontal angles", counts_line)
@@ -362,7 +373,8 @@ def parse_ies(text: str, source: str = "<ies>") -> IESFile:
     return IESFile(source=source, version=version, keywords=keywords, n_lamps=n_lamps, lumens_per_lamp=lumens,
                    candela_multiplier=multiplier, photometric_type=ptype, units=units, width=width, length=length,
                    height=height, ballast_factor=ballast, ballast_lamp_factor=ballast_lamp, input_watts=watts,
-                   vertical=vertical, horizontal=horizontal, candela=candela, symmetry=symmetry)
+                   vertical=vertical, horizontal=horizontal, candela=candela, symmetry=symmetry,
+                   file_generation_type=generation)
 
 
 def read_ies(path: str | Path) -> IESFile:
@@ -391,10 +403,12 @@ def _numbers(values, per_line: int = 10) -> list[str]:
 
 def format_ies(vertical, horizontal, candela, *, keywords: dict | None = None, version: str = "LM-63-2002",
                n_lamps: int = 1, lumens_per_lamp: float = -1.0, multiplier: float = 1.0, units: int = 2,
-               dimensions=(0.0, 0.0, 0.0), ballast_factor: float = 1.0, input_watts: float = 0.0) -> str:
+               dimensions=(0.0, 0.0, 0.0), ballast_factor: float = 1.0, input_watts: float = 0.0,
+               file_generation_type: float = 1.00001) -> str:
     """LM-63 text for a type C table: candela[h][v], one row per horizontal angle (not checked
-    here, so tests can write bad files; read it back with parse_ies to check)."""
-    header = {"LM-63-2002": "IESNA:LM-63-2002", "LM-63-1995": "IESNA:LM-63-1995", "LM-63-1991": "IESNA91"}
+    here, so tests can write bad files; read it back with parse_ies to check). The ballast line's
+    second number is `file_generation_type` for LM-63-2019, else 1."""
+    header = FORMAT_LINES
     lines = [header[version]] if version in header else []
     for key, value in (keywords or {"TEST": "generated by phongcl"}).items():
         lines.append(f"[{key}] {value}" if version in header else str(value))
@@ -402,7 +416,8 @@ def format_ies(vertical, horizontal, candela, *, keywords: dict | None = None, v
     lines.append("TILT=NONE")
     lines.append(f"{n_lamps} {lumens_per_lamp:g} {multiplier:g} {len(vertical)} {len(horizontal)} 1 {units} "
                  + " ".join(f"{d:g}" for d in dimensions))
-    lines.append(f"{ballast_factor:g} 1 {input_watts:g}")
+    field_2 = f"{file_generation_type:.5f}" if version == "LM-63-2019" else "1"
+    lines.append(f"{ballast_factor:g} {field_2} {input_watts:g}")
     lines += _numbers(vertical) + _numbers(horizontal)
     for row in candela:
         lines += _numbers(row)
@@ -463,6 +478,7 @@ def summary(ies: IESFile) -> dict:
            "photometric_type": "C", "n_lamps": ies.n_lamps, "lumens_per_lamp": ies.lumens_per_lamp,
            "candela_multiplier": ies.candela_multiplier, "units": UNITS[ies.units],
            "dimensions": (ies.width, ies.length, ies.height), "ballast_factor": ies.ballast_factor,
+           "file_generation_type": ies.file_generation_type,
            "input_watts": ies.input_watts, "vertical": (float(ies.vertical[0]), float(ies.vertical[-1]), len(ies.vertical)),
            "horizontal": (float(ies.horizontal[0]), float(ies.horizontal[-1]), len(ies.horizontal)),
            "symmetry": ies.symmetry, "peak_cd": ph.peak, "peak_at": (float(ph.vertical[v]), float(ph.horizontal[h])),
@@ -499,6 +515,12 @@ def info_text(path: str | Path) -> str:
         f"candela multiplier: {s['candela_multiplier']:g}",
         f"luminous opening:   {' x '.join(f'{d:g}' for d in s['dimensions'])} ({s['units']}; width x length x height)",
         f"ballast factor:     {s['ballast_factor']:g} (reported, not applied); input watts {s['input_watts']:g}",
+    ]
+    if s["file_generation_type"] is not None:
+        lines.append(f"file generation:    {s['file_generation_type']:.5f} (LM-63-2019 file generation type)")
+    elif ies.version in ("LM-63-1995", "LM-63-1991", "LM-63-1986"):
+        lines.append(f"ballast-lamp factor: {ies.ballast_lamp_factor:g} (reported, not applied)")
+    lines += [
         f"vertical angles:    {s['vertical'][0]:g} .. {s['vertical'][1]:g} deg, {_count(s['vertical'][2])}"
         + _steps(ies.vertical),
         f"horizontal angles:  {s['horizontal'][0]:g} .. {s['horizontal'][1]:g} deg, {_count(s['horizontal'][2])}"
