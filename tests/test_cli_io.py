@@ -8,6 +8,7 @@ from phongcl import cli, runtime
 from phongcl.gbuffer import read_gbuffer
 from phongcl.images import read_image, srgb_encode
 from phongcl.scene import GBufferSpec, load_scene
+from testscenes import SCENES
 
 SCENE = """
 format = "phongcl/1"
@@ -170,3 +171,22 @@ def test_changed_header_or_option_rebuilds(tmp_path, monkeypatch, device):
     n_builds = len(rt.builds)
     assert run(EXTRA=10) == 12 and len(rt.builds) == n_builds, "unchanged source and options reuse the program"
     assert all(runtime.CL_STD in b.options for b in rt.builds), "every program is built as OpenCL C 1.2"
+
+
+def test_output_into_a_closed_pipe_is_not_an_error():
+    """`phongcl light info x.ies | head`: when the reader has gone, the command stops quietly with
+    status 0 instead of a BrokenPipeError traceback."""
+    import os
+    import subprocess
+    import sys
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)                              # the reader is gone before the first write
+    try:
+        done = subprocess.run([sys.executable, "-m", "phongcl.cli", "light", "info",
+                               str(SCENES / "ies" / "narrow_spot.ies")],
+                              stdout=write_end, stderr=subprocess.PIPE, timeout=120)
+    finally:
+        os.close(write_end)
+    assert done.returncode == 0, done.stderr.decode()
+    assert b"Traceback" not in done.stderr
