@@ -27,8 +27,9 @@
  * (convert to a colour space at the store, colour_output.h: out holds OUTPUT_CH floats per pixel).
  *
  * Layout: P, N, albedo and specular are the G-buffer's own (H, W, 3) float32 arrays, interleaved or
- * planar as they are in memory (FastParams.stride_*; no host-side re-layout); matid (H, W) int32;
- * out (H, W, 4) RGBA float32. A band is rows [row0, row0 + rows) of these buffers.
+ * planar as they are in memory (FastParams.stride_*; no host-side re-layout; a full pack of interleaved
+ * pixels is three vector loads and pack16.h's permutes); matid (H, W) int32; out (H, W, 4) RGBA float32
+ * (a full pack: four permuted vector stores). A band is rows [row0, row0 + rows) of these buffers.
  * A background pixel has N = (0, 0, 0). Nothing relies on inf or NaN.
  */
 #pragma OPENCL FP_CONTRACT ON
@@ -48,8 +49,6 @@
                                    E(8, 8), E(9, 9), E(a, 10), E(b, 11), E(c, 12), E(d, 13), E(e, 14), E(f, 15)))
 #define LANE_INDEX (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
 
-#define LOAD16(q) LOAD16U(q)    /* 16 consecutive floats from any float-aligned address (pack16.h) */
-
 /* x, y, z of `count` (1..16) pixels from pixel p0 of an xyz source: planar (three planes `stride`
  * floats apart) or, stride 0, interleaved; a short pack repeats its last pixel so that nothing past
  * the band is read. */
@@ -58,9 +57,9 @@ FAST_INLINE void load_xyz(__global const float *src, int stride, int p0, int cou
     if (stride != 0) {
         if (count == FAST_PACK) {
             __global const float *q = src + p0;
-            *x = LOAD16(q);
-            *y = LOAD16(q + stride);
-            *z = LOAD16(q + 2 * stride);
+            *x = LOAD16U(q);
+            *y = LOAD16U(q + stride);
+            *z = LOAD16U(q + 2 * stride);
         } else {
             const int16 idx = p0 + (LANE_INDEX < count ? LANE_INDEX : (int16)(count - 1));
 #define PLANE_X(c, k) src[idx.s##c]
@@ -77,7 +76,7 @@ FAST_INLINE void load_xyz(__global const float *src, int stride, int p0, int cou
     }
     if (count == FAST_PACK) {
         __global const float *q = src + 3 * p0;
-        DEINTERLEAVE3(LOAD16(q), LOAD16(q + 16), LOAD16(q + 32), *x, *y, *z);
+        DEINTERLEAVE3(LOAD16U(q), LOAD16U(q + 16), LOAD16U(q + 32), *x, *y, *z);
         return;
     }
     const int16 idx = 3 * (p0 + (LANE_INDEX < count ? LANE_INDEX : (int16)(count - 1)));
@@ -553,9 +552,9 @@ __kernel void cull_tiles(__constant FastParams *prm,
         const float bx0 = hmin16(lox), bx1 = hmax16(hix), by0 = hmin16(loy), by1 = hmax16(hiy),
                     bz0 = hmin16(loz), bz1 = hmax16(hiz);
         for (int k = 0; k < n_cull_padded; k += 16) {
-            const float16 cx = LOAD16(cull_lights + k), cy = LOAD16(cull_lights + n_cull_padded + k),
-                          cz = LOAD16(cull_lights + 2 * n_cull_padded + k),
-                          r2 = LOAD16(cull_lights + 3 * n_cull_padded + k);
+            const float16 cx = LOAD16U(cull_lights + k), cy = LOAD16U(cull_lights + n_cull_padded + k),
+                          cz = LOAD16U(cull_lights + 2 * n_cull_padded + k),
+                          r2 = LOAD16U(cull_lights + 3 * n_cull_padded + k);
             /* distance from the centre to the box, per axis: 0 inside the slab */
             const float16 dx = cx < bx0 ? bx0 - cx : (cx > bx1 ? cx - bx1 : 0.0f);
             const float16 dy = cy < by0 ? by0 - cy : (cy > by1 ? cy - by1 : 0.0f);
