@@ -1,7 +1,8 @@
 /* fast_math.h: inline float16 approximations of rsqrt, log2 and exp2 for the fast shading kernel.
  *
  * Provides: PACKED_KERNEL (kernel qualifier: work-items already vectorised), any16/all16 (lane
- * masks -> int), rsqrt_fast, rsqrt_accurate, recip_fast, log2_fast, exp2_fast, pow_fast,
+ * masks -> int), rsqrt_fast, rsqrt_accurate, recip_fast (and rsqrt_fast_pos, recip_fast_pos: the same
+ * without the clamp of x below 1e-30, for callers that bound x themselves), log2_fast, exp2_fast, pow_fast,
  * pow_int_fast (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
  * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
  * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
@@ -15,7 +16,8 @@
  * Errors (measured over every float of the stated range, see tests/test_fast.py):
  *   rsqrt_fast, recip_fast  x >= 1e-30: relative error <= 8e-8 (AVX-512: 14-bit estimate + 1 Newton step;
  *                                    portable: bit-trick seed + 3 steps), 2.2e-7 / 1.2e-7 (AVX: 12-bit
- *                                    estimate + 1 step); exactly 1 at x = 1 except on AVX
+ *                                    estimate + 1 step); exactly 1 at x = 1 except on AVX; the same for
+ *                                    rsqrt_fast_pos and recip_fast_pos
  *   rsqrt_accurate          x >= 1e-30: relative error <= 8e-8 on every path, exactly 1 at x = 1
  *   log2_fast   x > 0 normal:        absolute error <= 7.5e-6, relative <= 7.7e-6 (degree-5 minimax of log2(1+f),
  *                                    f in [sqrt(1/2) - 1, sqrt(2) - 1] or, AVX-512, [-1/4, 1/2])
@@ -138,11 +140,13 @@ FAST_INLINE float16 recip_estimate(float16 a)
 #define FAST_NEWTON_STEPS 3
 #endif
 
-/* 1/sqrt(x) for x >= 1e-30; smaller x (0 included) is taken as 1e-30, so the result is always finite
- * (the x86 estimate of 0 would be inf). */
-FAST_INLINE float16 rsqrt_fast(float16 x)
+/* rsqrt_fast_pos, recip_fast_pos: 1/sqrt(x) and 1/x for x >= 1e-30 that the caller guarantees, usually
+ * by folding "+ 1e-30" into an FMA it computes anyway (|L|^2 = lz lz + (ly ly + (lx lx + 1e-30))).
+ * Why: the per-light work is one long dependency chain (|L|^2, rsqrt, |L + V|^2, reciprocal, x^n)
+ * and the out-of-order window holds only a few lights, so a clamp costs its latency, not just an
+ * instruction (llvm-mca: the light loop is bound by register dependencies, not by ports). */
+FAST_INLINE float16 rsqrt_fast_pos(float16 x)
 {
-    x = x > 1e-30f ? x : 1e-30f;
     float16 y = rsqrt_estimate(x);
     const float16 hx = 0.5f * x;
     /* Newton, e -> 1.5 e^2, written as y + y (1/2 - (x/2) y^2): the correction is small and added
@@ -151,6 +155,13 @@ FAST_INLINE float16 rsqrt_fast(float16 x)
     for (int k = 0; k < FAST_NEWTON_STEPS; ++k)
         y = y + y * (0.5f - (hx * y) * y);
     return y;
+}
+
+/* 1/sqrt(x) for x >= 1e-30; smaller x (0 included) is taken as 1e-30, so the result is always finite
+ * (the x86 estimate of 0 would be inf). */
+FAST_INLINE float16 rsqrt_fast(float16 x)
+{
+    return rsqrt_fast_pos(x > 1e-30f ? x : 1e-30f);
 }
 
 /* rsqrt_fast plus one more Newton step: within about one rounding on every path (the AVX estimate's
@@ -164,14 +175,19 @@ FAST_INLINE float16 rsqrt_accurate(float16 x)
     return y + y * (0.5f - (0.5f * x * y) * y);
 }
 
-/* 1/x for x >= 1e-30 (smaller x is taken as 1e-30). Newton: e -> e^2. */
-FAST_INLINE float16 recip_fast(float16 x)
+/* 1/x for x >= 1e-30 guaranteed by the caller (see rsqrt_fast_pos). Newton: e -> e^2. */
+FAST_INLINE float16 recip_fast_pos(float16 x)
 {
-    x = x > 1e-30f ? x : 1e-30f;
     float16 r = recip_estimate(x);
     for (int k = 0; k < FAST_NEWTON_STEPS; ++k)   /* r + r (1 - x r): the small correction last, as above */
         r = r + r * (1.0f - x * r);
     return r;
+}
+
+/* 1/x for x >= 1e-30 (smaller x is taken as 1e-30). */
+FAST_INLINE float16 recip_fast(float16 x)
+{
+    return recip_fast_pos(x > 1e-30f ? x : 1e-30f);
 }
 
 #if FAST_MATH == FAST_MATH_AVX512

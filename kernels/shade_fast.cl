@@ -13,7 +13,7 @@
  * Why it is written this way: explicit float16 vectors and plain x*a+b (FP_CONTRACT gives FMAs) are
  * what PoCL turns into full-width AVX-512 code; no built-in function is called anywhere on the hot
  * path (see fast_math.h for why and for the error bounds). Blinn uses (N.H)^ns = (c^2)^(ns/2) with
- * c^2 = (N.L + N.V)^2 / |L + V|^2 (|L + V|^2 from the vector: see spec_lv), no normalised H; Phong uses
+ * c^2 = (N.h)^2 / |h|^2, both from the vector h = L + V (see spec_lv), no normalised H; Phong uses
  * V.R = 2 (N.L)(N.V) - L.V. Packs where no lane is lit by a light skip it (lights behind the surface,
  * out of range, outside the cone or a Warn light's flaps); packs where no lane's specular term can
  * reach 2^-24 skip the pow (material threshold, host-computed). Background packs exit at once. A pack of one material whose
@@ -136,47 +136,65 @@ FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16
 }
 
 /* What the specular base needs of L and V besides N.L and N.V, for L = (lx, ly, lz) s (unit up to
- * rounding: s = 1/d for a positional light, 1 for a directional one). Phong: L.V. Blinn: |L + V|^2
- * from the vector L + V itself, not as 2 + 2 L.V: that form takes |L| = |V| = 1, and where L is near
- * -V (a rim light behind the surface) the few roundings by which they are not cancel against the 2
- * into a large relative error of |L + V|^2, which x^ns then multiplies by ns: with the Blender
- * scene's rim light at ns = 500, 1.4e-4 of the image that way, 2.9e-5 this way (tests/test_fast.py),
- * for one instruction more per light (Blinn point lights 4% slower, bench/RESULTS.md). */
-FAST_INLINE float16 spec_lv(float16 lx, float16 ly, float16 lz, float16 s, float16 vx, float16 vy, float16 vz)
+ * rounding: s = 1/d for a positional light, 1 for a directional one). Phong: L.V (*ndoth unused).
+ * Blinn: |h|^2 and *ndoth = N.h for h = L + V, both from the vector h itself:
+ * - |h|^2 not as 2 + 2 L.V: that form takes |L| = |V| = 1, and where L is near -V (a rim light
+ *   behind the surface) the few roundings by which they are not cancel against the 2 into a large
+ *   relative error of |h|^2, which x^ns then multiplies by ns: with the Blender scene's rim light at
+ *   ns = 500, 1.4e-4 of the image that way, 2.9e-5 this way (tests/test_fast.py);
+ * - N.h not as N.L + N.V: near L = -V that sum cancels independently of |h|^2, and c^2 = (N.h)^2/|h|^2
+ *   came out far above 1 (x^16 = 3.4e8 for L = -V exactly); from the same rounded h it stays <= 1 up
+ *   to a few roundings (Cauchy-Schwarz). Two instructions more per light, off the dependency chain.
+ * |h|^2 carries + 1e-10 (on its first FMA, free): never 0, so the shared reciprocal below needs no
+ * clamp and L = -V exactly keeps its attenuation; where |h| < ~1e-5 (L within ~1e-5 rad of -V) h is
+ * a few roundings of L and V pointing anywhere, and the highlight fades out instead of following it
+ * (the reference: no highlight where L = -V); above |h|^2 = 1e-4 c^2 changes by < 1e-6 relative
+ * (the rim-light test above: no change). */
+FAST_INLINE float16 spec_lv(float16 lx, float16 ly, float16 lz, float16 s, float16 vx, float16 vy, float16 vz,
+                            float16 nx, float16 ny, float16 nz, float16 *ndoth)
 {
 #ifdef SPECULAR_PHONG
+    *ndoth = 0.0f;
     return (vx * lx + vy * ly + vz * lz) * s;
 #else
     const float16 hx = lx * s + vx, hy = ly * s + vy, hz = lz * s + vz;
-    return hx * hx + hy * hy + hz * hz;
+    *ndoth = nx * hx + ny * hy + nz * hz;
+    return hz * hz + (hy * hy + (hx * hx + 1e-10f));
 #endif
 }
 
-/* Blinn: base c^2 = (N.L + N.V)^2 / |L + V|^2 with lv = |L + V|^2; the caller's exponent is ns/2.
- * Phong: base V.R = 2 (N.L)(N.V) - L.V with lv = L.V. */
-FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 lv)
+/* |L|^2 + 1e-30 for the vector L to a light (the 1e-30 rides on the first FMA): never 0, so
+ * rsqrt_fast_pos needs no clamp; nothing else notices 1e-30 (ranges and attenuation use d^2 >= ~1e-12). */
+FAST_INLINE float16 dist2(float16 lx, float16 ly, float16 lz)
+{
+    return lz * lz + (ly * ly + (lx * lx + 1e-30f));
+}
+
+/* Blinn: base c^2 = (N.h)^2 / |h|^2 for h = L + V, with lv = |h|^2 and ndoth = N.h from spec_lv; the
+ * caller's exponent is ns/2. Phong: base V.R = 2 (N.L)(N.V) - L.V with lv = L.V. */
+FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 lv, float16 ndoth)
 {
 #ifdef SPECULAR_PHONG
     return 2.0f * ndotl * ndotv - lv;
 #else
-    const float16 sum = ndotl + ndotv;
-    const float16 c2 = sum * sum * recip_fast(lv);       /* lv = 0 only for L = -V exactly: recip_fast keeps it finite */
-    return sum > 0.0f ? c2 : 0.0f;
+    const float16 c2 = ndoth * ndoth * recip_fast_pos(lv);   /* lv >= 1e-10 (spec_lv) */
+    return ndoth > 0.0f ? c2 : 0.0f;
 #endif
 }
 
 /* The specular base of a point/spot light (lv as for spec_base) and its attenuation 1/att_den,
- * sharing one reciprocal for Blinn (1/(att_den |L+V|^2) gives both 1/att_den and 1/|L+V|^2). */
-FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 lv, float16 att_den, float16 *att)
+ * sharing one reciprocal for Blinn (1/(att_den |L+V|^2) gives both 1/att_den and 1/|L+V|^2; its
+ * + 1e-30 keeps it finite for any att_den >= 0 and costs nothing: the multiply becomes an FMA). */
+FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 lv, float16 ndoth, float16 att_den,
+                                   float16 *att)
 {
 #ifdef SPECULAR_PHONG
     *att = recip_fast(att_den);
     return 2.0f * ndotl * ndotv - lv;
 #else
-    const float16 sum = ndotl + ndotv;
-    const float16 q = recip_fast(att_den * lv);
+    const float16 q = recip_fast_pos(att_den * lv + 1e-30f);
     *att = lv * q;
-    return sum > 0.0f ? sum * sum * (att_den * q) : 0.0f;
+    return ndoth > 0.0f ? ndoth * ndoth * (att_den * q) : 0.0f;
 #endif
 }
 
@@ -314,8 +332,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             const float16 c = nx * lt->halfway.x + ny * lt->halfway.y + nz * lt->halfway.z;
             const float16 fs = specular_term(lit & (c > 0.0f), c * c, skip, exponent, int_exponent, 1.0f);
 #else
-            const float16 lv = spec_lv(lt->direction.x, lt->direction.y, lt->direction.z, 1.0f, vx, vy, vz);
-            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, lv), skip, exponent, int_exponent, 1.0f);
+            float16 ndoth;
+            const float16 lv = spec_lv(lt->direction.x, lt->direction.y, lt->direction.z, 1.0f, vx, vy, vz,
+                                       nx, ny, nz, &ndoth);
+            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, lv, ndoth), skip, exponent, int_exponent,
+                                             1.0f);
 #endif
             ACCUMULATE(lt->color, ndotl, fs);
         }
@@ -335,34 +356,36 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         for (int e = 0; e < point_end; ++e) {
             __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
             const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
-            const float16 d2 = lx * lx + ly * ly + lz * lz;
+            const float16 d2 = dist2(lx, ly, lz);
             const float16 ndl = nx * lx + ny * ly + nz * lz;          /* N.L times d */
             const int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
             SKIP_IF_NONE(lit);
 #if defined(ATT_NO_LINEAR) && defined(SPECULAR_PHONG)
             /* a1 = 0: att_den = a0 + a2 d^2 needs no d, so one rsqrt gives r = 1/(d att_den) and with it
              * 1/d = att_den r and att = 1/att_den = d2 (1/d) r (no reciprocal). d2 att_den^2 is capped
-             * below overflow (1e36: beyond it att < 1e-18, so the light adds nothing visible). */
+             * below overflow (1e36: beyond it att < 1e-18, so the light adds nothing visible) and
+             * kept >= 1e-30 by its last FMA (so rsqrt_fast_pos). */
             const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
-            float16 dd = d2 * att_den * att_den;
+            float16 dd = (d2 * att_den) * att_den + 1e-30f;
             dd = dd < 1e36f ? dd : 1e36f;
-            const float16 r = rsqrt_fast(dd);
+            const float16 r = rsqrt_fast_pos(dd);
             const float16 inv_d = att_den * r;
             const float16 base = (ndl * two_ndotv - (vx * lx + vy * ly + vz * lz)) * inv_d;   /* V.R */
             const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, d2 * inv_d * r);
             const float16 fd = lit ? ndl * r : 0.0f;
 #else
-            const float16 inv_d = rsqrt_fast(d2);
+            const float16 inv_d = rsqrt_fast_pos(d2);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz);
+            float16 ndoth;
+            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth);
             float16 att;
 #ifdef ATT_NO_LINEAR
             const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
 #else
             const float16 att_den = lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z);
 #endif
-            const float16 base = spec_base_att(ndotl, ndotv, lv, att_den, &att);
+            const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth, att_den, &att);
             const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
             const float16 fd = lit ? ndotl * att : 0.0f;
 #endif
@@ -375,11 +398,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         for (int e = point_end; e < spot_end; ++e) {
             __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
             const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
-            const float16 d2 = lx * lx + ly * ly + lz * lz;
+            const float16 d2 = dist2(lx, ly, lz);
             const float16 ndl = nx * lx + ny * ly + nz * lz;
             int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
             SKIP_IF_NONE(lit);
-            const float16 inv_d = rsqrt_fast(d2);
+            const float16 inv_d = rsqrt_fast_pos(d2);
             const float16 cos_axis = -(lx * lt->direction.x + ly * lt->direction.y + lz * lt->direction.z) * inv_d;
             float16 s;
             if (lt->cone.y == 0.0f) {                                 /* hard edge */
@@ -396,9 +419,10 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                 s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz);
+            float16 ndoth;
+            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth);
             float16 att;
-            const float16 base = spec_base_att(ndotl, ndotv, lv,
+            const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth,
                                                lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
             att *= s;
             const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
@@ -411,11 +435,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         for (int e = spot_end; e < warn_end; ++e) {
             __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
             const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
-            const float16 d2 = lx * lx + ly * ly + lz * lz;
+            const float16 d2 = dist2(lx, ly, lz);
             const float16 ndl = nx * lx + ny * ly + nz * lz;
             int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
             SKIP_IF_NONE(lit);
-            const float16 inv_d = rsqrt_fast(d2);
+            const float16 inv_d = rsqrt_fast_pos(d2);
             const float4 fz = lt->direction, fy = lt->halfway;
             const float16 qz = -(lx * fz.x + ly * fz.y + lz * fz.z);   /* q = -(L d) in the light frame */
             const float16 cos_axis = qz * inv_d;
@@ -447,9 +471,10 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                 s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
             const float16 d = d2 * inv_d;
             const float16 ndotl = ndl * inv_d;
-            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz);
+            float16 ndoth;
+            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth);
             float16 att;
-            const float16 base = spec_base_att(ndotl, ndotv, lv,
+            const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth,
                                                lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
             att *= s;
             const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);

@@ -364,3 +364,34 @@ def test_engine_choice(device):
                  atol=ATOL, rtol_above_one=RTOL)
     with pytest.raises(SceneError, match="engine = 'fast'"):
         shade_any(other_pow, gb, device=device, engine="fast")
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+@pytest.mark.parametrize("kind", ["point", "spot"])
+@pytest.mark.parametrize("math", [None, "FAST_MATH_PORTABLE"], ids=["default", "portable"])
+def test_light_exactly_behind_the_point_seen(device, specular, kind, math):
+    """A light exactly behind the surface point as seen from the eye (L = -V) on surfaces facing it
+    (N.L = 0.8, so N.V = -0.8): the diffuse term is N.L / (1 + 0.15 d^2) exactly, and there is no
+    highlight (Blinn's H = L + V is 0; Phong's V.R = -0.28). In the fast kernel Blinn's shared
+    reciprocal had lost the attenuation there (diffuse 0), and N.L + N.V for N.H made x^ns of rounding
+    noise (3.4e8); the reference had taken normalize(0) as NaN."""
+    pts = np.array([[0.0, 0.0, -4.0], [0.0, 0.0, -2.0], [0.0, 0.0, -5.0]])
+    normals = np.array([[0.0, 0.6, -0.8], [0.6, 0.0, -0.8], [-0.48, 0.36, -0.8]])
+    light = {"type": kind, "position": [0.0, 0.0, -8.0], "attenuation": [1.0, 0.0, 0.15]}
+    if kind == "spot":
+        light |= {"direction": [0.0, 0.0, 1.0], "cutoff": 30.0}
+    scene = parse_scene({"camera": {"position": [0, 0, 0], "look_at": [0, 0, -1], "fov_y": 60.0},
+                         "gbuffer": {"procedural": "plane"},
+                         "shading": {"ambient": [0.0, 0.0, 0.0], "specular": specular},
+                         "materials": [{"ka": [0, 0, 0], "kd": [1, 1, 1], "ks": [0.5, 0.5, 0.5], "shininess": 8.0}],
+                         "lights": [light]})
+    gb = finalize(pts[None], normals[None], space="world")
+    got = run_fast(scene, gb, device, **({"defines": {"FAST_MATH": math}} if math else {}))[0, :, :3]
+    d = 8.0 + pts[:, 2]
+    expected = 0.8 / (1.0 + 0.15 * d * d)
+    for channel in range(3):
+        np.testing.assert_allclose(got[:, channel], expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(reference.shade(scene, gb)[0, :, 0], expected, rtol=1e-6)   # float32 output
+    if math is None:                                             # the readable kernel too
+        readable = shade_any(scene, gb, device=device, engine="simple")[0, :, 0]
+        np.testing.assert_allclose(readable, expected, rtol=1e-5, atol=1e-6)

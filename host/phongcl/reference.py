@@ -118,7 +118,11 @@ def light_terms(scene: Scene, light, P, N, V):
     n_dot_l = _dot(N, L)
     lit = n_dot_l > 0
     if scene.shading.specular == "blinn":
-        H = _normalize(L + V)
+        # where L = -V exactly, H is undefined: taken as 0 (no highlight), as OpenCL's
+        # normalize(0) = 0 gives the readable kernel
+        L_plus_V = L + V
+        length = np.linalg.norm(L_plus_V, axis=-1, keepdims=True)
+        H = np.divide(L_plus_V, length, out=np.zeros_like(L_plus_V), where=length > 0)
         base = _dot(N, H)
     else:
         R = 2.0 * n_dot_l[..., None] * N - L
