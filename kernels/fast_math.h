@@ -143,8 +143,9 @@ FAST_INLINE float16 recip_estimate(float16 a)
 /* rsqrt_fast_pos, recip_fast_pos: 1/sqrt(x) and 1/x for x >= 1e-30 that the caller guarantees, usually
  * by folding "+ 1e-30" into an FMA it computes anyway (|L|^2 = lz lz + (ly ly + (lx lx + 1e-30))).
  * Why: the per-light work is one long dependency chain (|L|^2, rsqrt, |L + V|^2, reciprocal, x^n)
- * and the out-of-order window holds only a few lights, so a clamp costs its latency, not just an
- * instruction (llvm-mca: the light loop is bound by register dependencies, not by ports). */
+ * and the out-of-order window holds only a few lights (llvm-mca: the Blinn light loop is bound by
+ * register dependencies, not by ports); folding its two clamps into FMAs made the 1080p 16-light
+ * Blinn case 1.05-1.07x faster (bench/RESULTS.md). */
 FAST_INLINE float16 rsqrt_fast_pos(float16 x)
 {
     float16 y = rsqrt_estimate(x);

@@ -164,7 +164,8 @@ FAST_INLINE float16 spec_lv(float16 lx, float16 ly, float16 lz, float16 s, float
 }
 
 /* |L|^2 + 1e-30 for the vector L to a light (the 1e-30 rides on the first FMA): never 0, so
- * rsqrt_fast_pos needs no clamp; nothing else notices 1e-30 (ranges and attenuation use d^2 >= ~1e-12). */
+ * rsqrt_fast_pos needs no clamp. The 1e-30 changes |L|^2 only where it is below ~1e-23 (a light
+ * within ~3e-12 of the point), where it is what keeps 1/d finite. */
 FAST_INLINE float16 dist2(float16 lx, float16 ly, float16 lz)
 {
     return lz * lz + (ly * ly + (lx * lx + 1e-30f));
@@ -363,8 +364,8 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 #if defined(ATT_NO_LINEAR) && defined(SPECULAR_PHONG)
             /* a1 = 0: att_den = a0 + a2 d^2 needs no d, so one rsqrt gives r = 1/(d att_den) and with it
              * 1/d = att_den r and att = 1/att_den = d2 (1/d) r (no reciprocal). d2 att_den^2 is capped
-             * below overflow (1e36: beyond it att < 1e-18, so the light adds nothing visible) and
-             * kept >= 1e-30 by its last FMA (so rsqrt_fast_pos). */
+             * below overflow (1e36: beyond it d att_den > 1e18, so att < d 1e-18, nothing visible for a
+             * light nearer than ~1e6 scene units) and kept >= 1e-30 by its last FMA (so rsqrt_fast_pos). */
             const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
             float16 dd = (d2 * att_den) * att_den + 1e-30f;
             dd = dd < 1e36f ? dd : 1e36f;
