@@ -141,7 +141,7 @@ FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16
  * - |h|^2 not as 2 + 2 L.V: that form takes |L| = |V| = 1, and where L is near -V (a rim light
  *   behind the surface) the few roundings by which they are not cancel against the 2 into a large
  *   relative error of |h|^2, which x^ns then multiplies by ns: with the Blender scene's rim light at
- *   ns = 500, 1.4e-4 of the image that way, 2.9e-5 this way (tests/test_fast.py);
+ *   ns = 500, 1.4e-4 of the image that way, 2.9e-5 this way, 1.2e-5 with N.h below (tests/test_fast.py);
  * - N.h not as N.L + N.V: near L = -V that sum cancels independently of |h|^2, and c^2 = (N.h)^2/|h|^2
  *   came out far above 1 (x^16 = 3.4e8 for L = -V exactly); from the same rounded h it stays <= 1 up
  *   to a few roundings (Cauchy-Schwarz). Two instructions more per light, off the dependency chain.

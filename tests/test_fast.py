@@ -265,7 +265,8 @@ def test_blinn_rim_light_at_high_shininess(device, blender, kind, math):
     """The Blender scene's rim light alone (behind the objects: L near -V) with every material at
     ns = 1000. Blinn's |L + V|^2 is small there, so a rounding in it is magnified by 1/|L + V|^2 and
     then by ns/2 in the power. As 2 + 2 L.V (which takes |L| = |V| = 1) it broke the bound at ns =
-    500 already (1.4e-4; 1.9e-4 at 1000); from the vector L + V: 4.5e-5 (the readable kernel: 3.2e-5)."""
+    500 already (1.4e-4; 1.9e-4 at 1000); from the vector L + V: 4.5e-5, with N.h from the same vector
+    2.2e-5 (the readable kernel: 3.2e-5)."""
     scene, gbuffer = blender
     rim = next(light for light in scene.lights if light.name == "rim")
     if kind == "directional":
