@@ -396,3 +396,29 @@ def test_light_exactly_behind_the_point_seen(device, specular, kind, math):
     if math is None:                                             # the readable kernel too
         readable = shade_any(scene, gb, device=device, engine="simple")[0, :, 0]
         np.testing.assert_allclose(readable, expected, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_directional_light_toward_an_infinite_viewer(device, specular, engine):
+    """A directional light shining straight at an infinite viewer (L = -V for every pixel): Blinn's
+    constant H is undefined and taken as 0, so only surfaces facing the light are lit, by N.L, with
+    no highlight; the host's H used to be 0/0 (a NaN it warned about, which the kernels masked)."""
+    import warnings
+
+    pts = np.array([[0.0, 0.0, -4.0], [0.3, 0.0, -2.0], [0.0, 0.2, -5.0]])
+    normals = np.array([[0.0, 0.6, -0.8], [0.0, 0.0, 1.0], [0.0, 0.6, 0.8]])
+    scene = parse_scene({"camera": {"position": [0, 0, 0], "look_at": [0, 0, -1], "fov_y": 60.0},
+                         "gbuffer": {"procedural": "plane"},
+                         "shading": {"ambient": [0.0, 0.0, 0.0], "specular": specular, "viewer": "infinite"},
+                         "materials": [{"ka": [0, 0, 0], "kd": [1, 1, 1], "ks": [0.5, 0.5, 0.5], "shininess": 8.0}],
+                         "lights": [{"type": "directional", "direction": [0.0, 0.0, 1.0]}]})
+    gb = finalize(pts[None], normals[None], space="world")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        got = shade_any(scene, gb, device=device, engine=engine)[0, :, :3]
+        ref = reference.shade(scene, gb)[0, :, 0]
+    expected = np.array([0.8, 0.0, 0.0])                  # N.L, L = (0, 0, -1)
+    for channel in range(3):
+        np.testing.assert_allclose(got[:, channel], expected, atol=1e-6)
+    np.testing.assert_allclose(ref, expected, atol=1e-6)

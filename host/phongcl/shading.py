@@ -104,7 +104,10 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
         rec["color"][:3] = np.asarray(light.color) * light.intensity
         rec["attenuation"][:3] = (1.0, 0.0, 0.0) if light.type == "directional" else light.attenuation
         if light.type == "directional":
-            rec["halfway"][:3] = _unit(-axis + view_dir)
+            # L = -V (a light shining straight at an infinite viewer): H is undefined, taken as 0
+            # (no highlight), as in the reference and OpenCL's normalize(0)
+            l_plus_v = -axis + view_dir
+            rec["halfway"][:3] = _unit(l_plus_v) if np.linalg.norm(l_plus_v) > 0 else 0.0
             rec["position"][3] = 1e30
         half_angle = light.cutoff if light.type == "spot" else light.cone
         outer = math.radians(half_angle)
