@@ -367,6 +367,16 @@ def test_engine_choice(device):
         shade_any(other_pow, gb, device=device, engine="fast")
 
 
+def _on_axis_scene(specular, light, **shading):
+    """Eye at the origin looking down -Z, no ambient, one white material (kd 1, ks 0.5, ns 8): for
+    closed forms on hand-placed surface points (finalize(points, normals))."""
+    return parse_scene({"camera": {"position": [0, 0, 0], "look_at": [0, 0, -1], "fov_y": 60.0},
+                        "gbuffer": {"procedural": "plane"},
+                        "shading": {"ambient": [0.0, 0.0, 0.0], "specular": specular, **shading},
+                        "materials": [{"ka": [0, 0, 0], "kd": [1, 1, 1], "ks": [0.5, 0.5, 0.5], "shininess": 8.0}],
+                        "lights": [light]})
+
+
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
 @pytest.mark.parametrize("kind", ["point", "spot"])
 @pytest.mark.parametrize("math", [None, "FAST_MATH_PORTABLE"], ids=["default", "portable"])
@@ -381,11 +391,7 @@ def test_light_exactly_behind_the_point_seen(device, specular, kind, math):
     light = {"type": kind, "position": [0.0, 0.0, -8.0], "attenuation": [1.0, 0.0, 0.15]}
     if kind == "spot":
         light |= {"direction": [0.0, 0.0, 1.0], "cutoff": 30.0}
-    scene = parse_scene({"camera": {"position": [0, 0, 0], "look_at": [0, 0, -1], "fov_y": 60.0},
-                         "gbuffer": {"procedural": "plane"},
-                         "shading": {"ambient": [0.0, 0.0, 0.0], "specular": specular},
-                         "materials": [{"ka": [0, 0, 0], "kd": [1, 1, 1], "ks": [0.5, 0.5, 0.5], "shininess": 8.0}],
-                         "lights": [light]})
+    scene = _on_axis_scene(specular, light)
     gb = finalize(pts[None], normals[None], space="world")
     got = run_fast(scene, gb, device, **({"defines": {"FAST_MATH": math}} if math else {}))[0, :, :3]
     d = 8.0 + pts[:, 2]
@@ -408,11 +414,7 @@ def test_directional_light_toward_an_infinite_viewer(device, specular, engine):
 
     pts = np.array([[0.0, 0.0, -4.0], [0.3, 0.0, -2.0], [0.0, 0.2, -5.0]])
     normals = np.array([[0.0, 0.6, -0.8], [0.0, 0.0, 1.0], [0.0, 0.6, 0.8]])
-    scene = parse_scene({"camera": {"position": [0, 0, 0], "look_at": [0, 0, -1], "fov_y": 60.0},
-                         "gbuffer": {"procedural": "plane"},
-                         "shading": {"ambient": [0.0, 0.0, 0.0], "specular": specular, "viewer": "infinite"},
-                         "materials": [{"ka": [0, 0, 0], "kd": [1, 1, 1], "ks": [0.5, 0.5, 0.5], "shininess": 8.0}],
-                         "lights": [{"type": "directional", "direction": [0.0, 0.0, 1.0]}]})
+    scene = _on_axis_scene(specular, {"type": "directional", "direction": [0.0, 0.0, 1.0]}, viewer="infinite")
     gb = finalize(pts[None], normals[None], space="world")
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
