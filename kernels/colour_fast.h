@@ -98,15 +98,12 @@ FAST_INLINE float16 floor16(float16 t)
     return r > t ? r - 1.0f : r;
 }
 
-/* 1/x for FLT_MIN <= x < 2^125: fast_math.h's estimate and Newton steps, as recip_fast without its
- * clamp (relative error <= 1.2e-7, see there) instead of a division, which costs more than the rest
- * of rgb_to_hsv16 together. */
+/* 1/x for FLT_MIN <= x < 2^125: fast_math.h's recip_fast_pos (relative error <= 1.2e-7, see there;
+ * its estimates hold down to FLT_MIN, below the 1e-30 it states) instead of a division, which costs
+ * more than the rest of rgb_to_hsv16 together. */
 FAST_INLINE float16 recip16(float16 x)
 {
-    float16 r = recip_estimate(x);
-    for (int k = 0; k < FAST_NEWTON_STEPS; ++k)
-        r = r + r * (1.0f - x * r);
-    return r;
+    return recip_fast_pos(x);
 }
 
 /* ---- HSV (colour.h's rgb_to_hsv, 16 pixels) ---- */

@@ -172,7 +172,7 @@ FAST_INLINE float16 rsqrt_fast(float16 x)
 FAST_INLINE float16 rsqrt_accurate(float16 x)
 {
     x = x > 1e-30f ? x : 1e-30f;
-    const float16 y = rsqrt_fast(x);
+    const float16 y = rsqrt_fast_pos(x);
     return y + y * (0.5f - (0.5f * x * y) * y);
 }
 
