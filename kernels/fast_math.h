@@ -3,7 +3,7 @@
  * Provides: PACKED_KERNEL (kernel qualifier: work-items already vectorised), any16/all16 (lane
  * masks -> int), rsqrt_fast, rsqrt_accurate, recip_fast (and rsqrt_fast_pos, recip_fast_pos: the same
  * without the clamp of x below 1e-30, for callers that bound x themselves), log2_fast, exp2_fast, pow_fast,
- * pow_int_fast (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
+ * pow_int_fast, pow_int_fast2 (two bases at once) (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
  * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
  * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
  * lacks one of those features (e.g. 'rocketlake' has no clwb): LLVM only inlines a callee whose
@@ -297,6 +297,25 @@ FAST_INLINE float16 pow_int_fast(float16 x, int n)
             r = r * x;
     }
     return r;
+}
+
+/* pow_int_fast of two bases at once (two lights of one pack): the same uniform loops, two
+ * independent multiply chains side by side. */
+FAST_INLINE void pow_int_fast2(float16 *a, float16 *b, int n)
+{
+    float16 x = *a, y = *b;
+    while (!(n & 1)) {
+        x = x * x; y = y * y;
+        n >>= 1;
+    }
+    float16 r = x, s = y;
+    for (n >>= 1; n != 0; n >>= 1) {
+        x = x * x; y = y * y;
+        if (n & 1) {
+            r = r * x; s = s * y;
+        }
+    }
+    *a = r; *b = s;
 }
 
 #endif

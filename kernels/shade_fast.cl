@@ -111,8 +111,12 @@ FAST_INLINE float hmax16(float16 v)
  * same kernel shading every light at every pixel). */
 #ifdef FAST_NO_SKIP
 #define SKIP_IF_NONE(mask) ((void)0)
+#define SKIP_PACK_IF_NONE(mask) ((void)0)
+#define SPECULAR_MAY_SHOW(mask) 1
 #else
 #define SKIP_IF_NONE(mask) if (!any16(mask)) continue
+#define SKIP_PACK_IF_NONE(mask) if (!any16(mask)) break     /* inside POINT_LIGHTS' do-while */
+#define SPECULAR_MAY_SHOW(mask) any16(mask)
 #endif
 
 /* Specular term times `scale` (the light's attenuation) of the lanes in `lit`, 0 elsewhere and where
@@ -214,6 +218,87 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
     do {                                               \
         dr += (fd) * (I).x; dg += (fd) * (I).y; db += (fd) * (I).z; \
         sr += (fs) * (I).x; sg += (fs) * (I).y; sb += (fs) * (I).z; \
+    } while (0)
+
+/* Point lights, written once as steps of light k (every name carries the suffix k; lt##k is its
+ * FastLight) and expanded by POINT_LIGHTS for two lights side by side (TWO_LIGHTS: each step for
+ * light 0, then for light 1) or for one. Why two: the chain of one light's dependent operations
+ * (d^2, rsqrt, h, |h|^2, the shared reciprocal, the squarings: ~100 cycles) is far longer than the
+ * ~22 cycles its instructions need on the two vector ports, and the out-of-order core cannot look
+ * far enough ahead to overlap the next light's chain (llvm-mca: 45.7 cycles per light); written
+ * interleaved, two independent chains are in flight. 1080p, 16 point lights, 21 alternating rounds
+ * against one light at a time: Blinn 1.06x, Phong 1.04x (planar passes; 1.06x / 0.99x interleaved);
+ * four at a time spilled registers (1.05x / 0.97x). Left to LLVM, two lights written one after the
+ * other were not interleaved. The skips are per pair: a light no lane sees is computed and masked
+ * when the other one is seen. */
+#define TWO_LIGHTS(STEP) STEP(0) STEP(1)
+#define ONE_LIGHT(STEP) STEP(0)
+#define LIT_IN_TWO(v) (v##0 | v##1)
+#define LIT_IN_ONE(v) (v##0)
+
+#define PT_GEOMETRY(k) \
+    const float16 lx##k = lt##k->position.x - px, ly##k = lt##k->position.y - py, lz##k = lt##k->position.z - pz; \
+    const float16 d2##k = dist2(lx##k, ly##k, lz##k); \
+    const float16 ndl##k = nx * lx##k + ny * ly##k + nz * lz##k;        /* N.L times d */ \
+    const int16 lit##k = surface & (ndl##k > 0.0f) & (d2##k <= lt##k->position.w);
+#if defined(ATT_NO_LINEAR) && defined(SPECULAR_PHONG)
+/* a1 = 0: att_den = a0 + a2 d^2 needs no d, so one rsqrt gives r = 1/(d att_den) and with it
+ * 1/d = att_den r and att = 1/att_den = d2 (1/d) r (no reciprocal). d2 att_den^2 is capped below
+ * overflow (1e36: beyond it d att_den > 1e18, so att < d 1e-18, nothing visible for a light nearer
+ * than ~1e6 scene units) and kept >= 1e-30 by its last FMA (so rsqrt_fast_pos). Every light gets
+ * base##k (V.R), scale##k (what the specular power is multiplied by: the attenuation) and fd##k. */
+#define PT_STEP1(k) const float16 att_den##k = lt##k->attenuation.x + d2##k * lt##k->attenuation.z;
+#define PT_STEP2(k) float16 dd##k = (d2##k * att_den##k) * att_den##k + 1e-30f; dd##k = dd##k < 1e36f ? dd##k : 1e36f;
+#define PT_STEP3(k) const float16 r##k = rsqrt_fast_pos(dd##k);
+#define PT_STEP4(k) const float16 inv_d##k = att_den##k * r##k;
+#define PT_STEP5(k) const float16 base##k = (ndl##k * two_ndotv - (vx * lx##k + vy * ly##k + vz * lz##k)) * inv_d##k;
+#define PT_STEP6(k) const float16 scale##k = d2##k * inv_d##k * r##k;
+#define PT_STEP7(k) const float16 fd##k = lit##k ? ndl##k * r##k : 0.0f;
+#else
+#ifdef ATT_NO_LINEAR
+#define PT_ATT_DEN(k) (lt##k->attenuation.x + d2##k * lt##k->attenuation.z)
+#else
+#define PT_ATT_DEN(k) (lt##k->attenuation.x + d##k * (lt##k->attenuation.y + d##k * lt##k->attenuation.z))
+#endif
+#define PT_STEP1(k) const float16 inv_d##k = rsqrt_fast_pos(d2##k);
+#define PT_STEP2(k) const float16 d##k = d2##k * inv_d##k;
+#define PT_STEP3(k) const float16 ndotl##k = ndl##k * inv_d##k;
+#define PT_STEP4(k) float16 ndoth##k; \
+    const float16 lv##k = spec_lv(lx##k, ly##k, lz##k, inv_d##k, vx, vy, vz, nx, ny, nz, &ndoth##k);
+#define PT_STEP5(k) const float16 att_den##k = PT_ATT_DEN(k);
+#define PT_STEP6(k) float16 scale##k; \
+    const float16 base##k = spec_base_att(ndotl##k, ndotv, lv##k, ndoth##k, att_den##k, &scale##k);
+#define PT_STEP7(k) const float16 fd##k = lit##k ? ndotl##k * scale##k : 0.0f;
+#endif
+/* The specular term as specular_term does it, the power of both lights at once. */
+#define PT_ON(k) const int16 on##k = lit##k & (base##k > skip); float16 fs##k = 0.0f, power##k = base##k;
+#define PT_POW_FAST(k) power##k = pow_fast(base##k, exponent);
+#define PT_SPECULAR(k) fs##k = on##k ? power##k * scale##k : 0.0f;
+#define PT_ACCUMULATE(k) ACCUMULATE(lt##k->color, fd##k, fs##k);
+
+/* The body for lights lt0 (and lt1): EACH is TWO_LIGHTS or ONE_LIGHT, LIT_IN the matching "any of
+ * them" mask, POW_INT the integer power of power0 (and power1) to int_exponent. */
+#ifdef FAST_POW_EXP2_ONLY
+#define PT_USE_POW_INT 0
+#else
+#define PT_USE_POW_INT int_exponent
+#endif
+#define POINT_LIGHTS(EACH, LIT_IN, POW_INT)                                          \
+    do {                                                                             \
+        EACH(PT_GEOMETRY)                                                            \
+        SKIP_PACK_IF_NONE(LIT_IN(lit));                                              \
+        EACH(PT_STEP1) EACH(PT_STEP2) EACH(PT_STEP3) EACH(PT_STEP4) EACH(PT_STEP5)   \
+        EACH(PT_STEP6) EACH(PT_STEP7)                                                \
+        EACH(PT_ON)                                                                  \
+        if (SPECULAR_MAY_SHOW(LIT_IN(on))) {                                         \
+            if (PT_USE_POW_INT) {                                                    \
+                POW_INT;                                                             \
+            } else {                                                                 \
+                EACH(PT_POW_FAST)                                                    \
+            }                                                                        \
+            EACH(PT_SPECULAR)                                                        \
+        }                                                                            \
+        EACH(PT_ACCUMULATE)                                                          \
     } while (0)
 
 PACKED_KERNEL void shade_fast(__constant FastParams *prm,
@@ -353,44 +438,16 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         const int point_end = prm->n_point, spot_end = prm->n_point + prm->n_spot, warn_end = spot_end + prm->n_warn;
 #endif
 
-        /* Point lights: 1/(a0 + a1 d + a2 d^2), nothing beyond the range. */
-        for (int e = 0; e < point_end; ++e) {
-            __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
-            const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
-            const float16 d2 = dist2(lx, ly, lz);
-            const float16 ndl = nx * lx + ny * ly + nz * lz;          /* N.L times d */
-            const int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
-            SKIP_IF_NONE(lit);
-#if defined(ATT_NO_LINEAR) && defined(SPECULAR_PHONG)
-            /* a1 = 0: att_den = a0 + a2 d^2 needs no d, so one rsqrt gives r = 1/(d att_den) and with it
-             * 1/d = att_den r and att = 1/att_den = d2 (1/d) r (no reciprocal). d2 att_den^2 is capped
-             * below overflow (1e36: beyond it d att_den > 1e18, so att < d 1e-18, nothing visible for a
-             * light nearer than ~1e6 scene units) and kept >= 1e-30 by its last FMA (so rsqrt_fast_pos). */
-            const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
-            float16 dd = (d2 * att_den) * att_den + 1e-30f;
-            dd = dd < 1e36f ? dd : 1e36f;
-            const float16 r = rsqrt_fast_pos(dd);
-            const float16 inv_d = att_den * r;
-            const float16 base = (ndl * two_ndotv - (vx * lx + vy * ly + vz * lz)) * inv_d;   /* V.R */
-            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, d2 * inv_d * r);
-            const float16 fd = lit ? ndl * r : 0.0f;
-#else
-            const float16 inv_d = rsqrt_fast_pos(d2);
-            const float16 d = d2 * inv_d;
-            const float16 ndotl = ndl * inv_d;
-            float16 ndoth;
-            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth);
-            float16 att;
-#ifdef ATT_NO_LINEAR
-            const float16 att_den = lt->attenuation.x + d2 * lt->attenuation.z;
-#else
-            const float16 att_den = lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z);
-#endif
-            const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth, att_den, &att);
-            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
-            const float16 fd = lit ? ndotl * att : 0.0f;
-#endif
-            ACCUMULATE(lt->color, fd, fs);
+        /* Point lights: 1/(a0 + a1 d + a2 d^2), nothing beyond the range. Two at a time (see
+         * POINT_LIGHTS), then the one left over when there is an odd number. */
+        int e = 0;
+        for (; e + 1 < point_end; e += 2) {
+            __constant FastLight *lt0 = &lights[LIGHT_INDEX(e)], *lt1 = &lights[LIGHT_INDEX(e + 1)];
+            POINT_LIGHTS(TWO_LIGHTS, LIT_IN_TWO, pow_int_fast2(&power0, &power1, int_exponent));
+        }
+        if (e < point_end) {
+            __constant FastLight *lt0 = &lights[LIGHT_INDEX(e)];
+            POINT_LIGHTS(ONE_LIGHT, LIT_IN_ONE, power0 = pow_int_fast(power0, int_exponent));
         }
 
         /* Spot lights: as point lights, times the smooth-edged cone and cos^a of the angle to the axis.

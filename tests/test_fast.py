@@ -130,26 +130,30 @@ def test_math_error_bounds(device, math):
 POW_INT_PROBE = """
 __kernel void probe_int(__global const float *x, const int n, __global float *out)
 {
-    const int i = get_global_id(0);
-    const float16 r = pow_int_fast(LOAD(x, i), n);
-    STORE(out, 0, i, r);
+    const int i = get_global_id(0), packs = get_global_size(0);
+    STORE(out, 0, i, pow_int_fast(LOAD(x, i), n));
+    float16 a = LOAD(x, i), b = LOAD(x, (i + 1) % packs);      /* two bases at once (point-light pairs) */
+    pow_int_fast2(&a, &b, n);
+    STORE(out, packs, i, a);
+    STORE(out, 2 * packs, (i + 1) % packs, b);
 }
 """
 
 
 def test_pow_int_error_bound(device):
-    """pow_int_fast(x, n), x in (0, 1], every integer n = 1 .. FAST_POW_INT_MAX: relative error within
-    the (n - 1) 2^-24 that fast_math.h states (plus one rounding of the float64 comparison)."""
+    """pow_int_fast(x, n) and both results of pow_int_fast2, x in (0, 1], every integer n = 1 ..
+    FAST_POW_INT_MAX: relative error within the (n - 1) 2^-24 that fast_math.h states (plus one
+    rounding of the float64 comparison)."""
     rng = np.random.default_rng(5)
     x = np.concatenate([rng.uniform(0.9, 1.0, 1 << 12), np.geomspace(1e-3, 1.0, 1 << 12)]).astype(np.float32)
     loads = ("#define LOAD(p, i) ((float16)(" + ", ".join(f"(p)[16 * (i) + {k}]" for k in range(16)) + "))\n"
              "#define STORE(p, f, i, v) do { float16 t_ = (v); " +
-             " ".join(f"(p)[16 * (i) + {k}] = t_.s{k:x};" for k in range(16)) + " } while (0)\n")
+             " ".join(f"(p)[16 * ((f) + (i)) + {k}] = t_.s{k:x};" for k in range(16)) + " } while (0)\n")
     prog = cl.Program(device.context, load_source("fast_math.h") + loads + POW_INT_PROBE).build(
         options=["-cl-denorms-are-zero"])
     mf = cl.mem_flags
     x_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=x)
-    out = np.empty_like(x)
+    out = np.empty((3, x.size), np.float32)
     o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
     assert fast.POW_INT_MAX == 256
     kernel = cl.Kernel(prog, "probe_int")
@@ -158,8 +162,9 @@ def test_pow_int_error_bound(device):
         cl.enqueue_copy(device.queue, out, o_buf)
         exact = x.astype(np.float64) ** n
         tiny = exact < 1e-30                             # below the normal range: flushed, not compared
-        rel = np.abs(out[~tiny] / exact[~tiny] - 1)
-        assert rel.max() <= n * 2.0 ** -24, n
+        for got in out:
+            rel = np.abs(got[~tiny] / exact[~tiny] - 1)
+            assert rel.max() <= n * 2.0 ** -24, n
 
 
 # --- shading against the reference --------------------------------------------------------------
@@ -182,6 +187,38 @@ def test_quadratic_attenuation_and_exponent_paths(device, specular, shininess):
     scene = ts.scene(lights, specular=specular, materials=[{"shininess": shininess, "ks": [0.8, 0.8, 0.8]}])
     assert not fast.pack(scene, ts.synthetic_gbuffer(4, 4))[1]["attenuation"][2:4, 1].any()
     check(scene, ts.synthetic_gbuffer(37, 23, seed=11), device)
+
+
+# Point lights of the pair tests: lit from in front of the plane z = -5 (facing +Z), one behind it
+# (N.L < 0 at every pixel, bright enough to show if it leaked in) and one whose range reaches no pixel.
+_IN_FRONT = {"type": "point", "position": [1.0, 0.5, -2.0], "color": [1.0, 0.6, 0.3], "intensity": 3.0,
+             "attenuation": [1.0, 0.0, 0.2]}
+_BEHIND = {"type": "point", "position": [0.0, 0.0, -9.0], "intensity": 1000.0}
+_OUT_OF_RANGE = {"type": "point", "position": [0.0, 6.0, -2.0], "intensity": 1000.0, "range": 0.5}
+_RAKING = {"type": "point", "position": [-3.0, -0.5, -4.5], "color": [0.3, 0.5, 1.0], "intensity": 2.0,
+           "attenuation": [0.5, 0.3, 0.1]}
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+@pytest.mark.parametrize("cull", [False, True])
+@pytest.mark.parametrize("order", ["seen-first", "unseen-first"])
+def test_point_lights_in_pairs_and_the_odd_one(device, specular, cull, order):
+    """The fast kernel takes point lights two at a time (one pair's lanes masked per light) and the
+    odd one alone: 1 to 6 lights where one of each pair lights no pixel (behind the surface or out
+    of range) and the other does, in both orders, with and without culling."""
+    seen, unseen = [_IN_FRONT, _RAKING, _IN_FRONT], [_BEHIND, _OUT_OF_RANGE, _BEHIND]
+    pairs = [pair if order == "seen-first" else pair[::-1] for pair in zip(seen, unseen)]
+    lights = [light for pair in pairs for light in pair]
+    xs, ys = np.meshgrid(np.linspace(-2, 2, 37), np.linspace(-1.5, 1.5, 19))
+    points = np.stack([xs, ys, np.full_like(xs, -5.0)], -1)
+    normals = np.broadcast_to([0.0, 0.0, 1.0], points.shape)
+    gb = finalize(points, normals, space="world")
+    for count in range(1, len(lights) + 1):
+        scene = ts.scene(lights[:count], specular=specular, materials=[{"shininess": 16.0, "ks": [0.6, 0.6, 0.6]}])
+        got = check(scene, gb, device, cull=cull)
+        seen_only = ts.scene([light for light in lights[:count] if light in seen], specular=specular,
+                             materials=[{"shininess": 16.0, "ks": [0.6, 0.6, 0.6]}])
+        assert_close(got, reference.shade(seen_only, gb), atol=ATOL, rtol_above_one=RTOL)   # no leak
 
 
 @pytest.mark.parametrize("fog", sorted(ts.FOGS))
