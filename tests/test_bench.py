@@ -207,3 +207,21 @@ def test_lobe_fractions_blinn_base_is_positive_on_the_lit_side():
     assert f["lit"] > 0
     assert f["blinn_positive"] > 0.99
     assert f["phong_positive"] < f["blinn_positive"]
+
+
+def test_targets_table_quiet_rounds_are_those_near_the_best_peak():
+    """report.targets_md's quiet-round share: the median of the per-round roof shares over the rounds
+    whose FMA peak is within 5% of the best (here rounds 0, 2 and 3: 400, 390 and 381 of 400), not
+    over every round and not against the best peak."""
+    case = Case(specular="blinn", width=16, height=16, lights=4)
+    peaks = [400e9, 200e9, 390e9, 381e9, 379e9]
+    shares = [0.50, 0.90, 0.56, 0.52, 0.95]
+    rates = [s * p / 56.0 for s, p in zip(shares, peaks)]
+    rec = {"kind": "targets", "case": case.as_dict(), "flops_per_pixel_light": 56.0,
+           "rounds_data": {"peak_flops": peaks, "kernel_s": [case.pixel_lights / r for r in rates]},
+           "per_round": {"rate": rates, "roof_share": shares}}
+    table = report.targets_md(report.Run(machine={}, records=[rec], commit={}, datetime=""))
+    row = table.splitlines()[2].split(" | ")
+    assert row[5] == "52% (3 of 5 rounds)"                   # median of 0.50, 0.56, 0.52
+    assert row[3].startswith("56% ")                          # every round's median share
+    assert row[4] == f"{100 * sorted(rates)[2] * 56.0 / 400e9:.0f}%"   # median rate over the best peak

@@ -347,11 +347,16 @@ def peers_md(run: Run) -> str:
                    "max error / image max", "first call ms"], rows) if rows else "(not measured)"
 
 
+QUIET_PEAK = 0.95   # a round is quiet when its FMA peak is within 5% of the run's best (targets_md)
+
+
 def targets_md(run: Run) -> str:
     """The speed targets' figures for the headline case, from the interleaved test (kernel, FMA
     peak, Dr.Jit and Numba in the same rounds): medians of per-round figures, quartiles in brackets.
     A round whose FMA peak caught a busy moment overstates its share of the roof, so the median rate
-    is also given against the best round's peak (the machine's quiet capability).
+    is also given against the best round's peak (the machine's quiet capability; biased low, since
+    the median kernel round is compared with the best peak round), and the share in the quiet rounds
+    alone: those whose peak is within QUIET_PEAK of the best, where neither figure caught a busy spell.
     '10x Dr.Jit's kernel' is the share of the roof that 10 times that peer's kernel rate would need."""
     rows = []
     for rec in sorted(run.of("targets"), key=lambda r: r["case"]["specular"]):
@@ -364,14 +369,18 @@ def targets_md(run: Run) -> str:
             q = np.percentile(pr[key], [25, 75])
             return f"{fmt(statistics.median(pr[key]))} [{fmt(q[0])}-{fmt(q[1])}]"
         x = lambda v: f"{v:.1f}x"  # noqa: E731
-        best_roof = max(rec["rounds_data"]["peak_flops"]) / rec["flops_per_pixel_light"]
+        peaks = rec["rounds_data"]["peak_flops"]
+        best_roof = max(peaks) / rec["flops_per_pixel_light"]
         of_best = f"{100 * statistics.median(pr['rate']) / best_roof:.0f}%"
+        quiet = [share for share, peak in zip(pr["roof_share"], peaks) if peak >= QUIET_PEAK * max(peaks)]
+        in_quiet = f"{100 * statistics.median(quiet):.0f}% ({len(quiet)} of {len(peaks)} rounds)"
         need = ("-" if "vs_drjit_kernel" not in pr else
                 f"{100 * statistics.median(10 * r / v for r, v in zip(pr['roof_share'], pr['vs_drjit_kernel'])):.0f}%")
         rows.append((case.specular, f"{case.lights} {case.kind} @ {case.width}x{case.height}",
                      cell("rate", lambda v: f"{v / 1e9:.2f}"), cell("roof_share", lambda v: f"{100 * v:.0f}%"), of_best,
-                     cell("vs_drjit_call", x), cell("vs_drjit_kernel", x), cell("vs_numba_call", x), need))
+                     in_quiet, cell("vs_drjit_call", x), cell("vs_drjit_kernel", x), cell("vs_numba_call", x), need))
     return _table(["model", "case", "fast kernel G pixel-lights/s", "% of the round's compute roof", "% of the best round's roof (quietest peak)",
+                   f"% of the round's roof in quiet rounds (peak >= {100 * QUIET_PEAK:.0f}% of the best)",
                    "vs Dr.Jit's call", "vs Dr.Jit's own kernel", "vs Numba", "10x Dr.Jit's kernel needs, % of roof"],
                   rows) if rows else "(not measured)"
 

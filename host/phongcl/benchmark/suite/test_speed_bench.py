@@ -1,7 +1,8 @@
 """The speed targets' figures, in the same run as the rest of the suite:
 
 - speed targets: the headline case (16 point lights, 1080p in the results preset) with the fast
-  kernel, the FMA peak and the Dr.Jit and Numba peers interleaved round by round;
+  kernel, the FMA peak and the Dr.Jit and Numba peers interleaved round by round, three times as
+  many rounds as the other cases;
 - culling: ranged point lights (matrix.many_lights_case) shaded by the fast kernel with its tile
   lists, without them (every light tested per 16-pixel pack, the per-pack early exits kept) and with
   no early exit at all (-DFAST_NO_SKIP: every light at every pixel); alternating rounds, so ratios
@@ -38,6 +39,9 @@ def _assert_matches_reference(image, scene, gbuffer, step, what):
     want = reference.shade(scene, subsample(gbuffer, step))
     err = float(np.abs(image[::step] - want).max() / max(1.0, float(np.abs(want).max())))
     assert err < 1e-4, f"{what}: differs from the reference by {err:g}"
+
+
+TARGET_ROUNDS_FACTOR = 3
 
 
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
@@ -92,7 +96,9 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
             if kernel is not None:
                 rec[f"{name}_kernel_s"].append(kernel)
 
-    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    # three times the suite's rounds: the targets' verdict rests on these figures, and on a shared
+    # machine only some rounds are quiet (report.targets_md)
+    benchmark.pedantic(one_round, rounds=TARGET_ROUNDS_FACTOR * rounds, iterations=1, warmup_rounds=0)
     kernel = rec["kernel_s"]
     per_round = {"rate": [case.pixel_lights / k for k in kernel],
                  "roof_share": [case.pixel_lights / k * fpl / p for k, p in zip(kernel, rec["peak_flops"])]}
