@@ -123,6 +123,12 @@ def colour_image_bytes(preset: str) -> int:
     return w * h * 3 * 4
 
 
+# The cases that decide a target (speed targets, colour against copy and against OpenCV) run this
+# many times the suite's rounds: on a shared machine only some rounds are quiet, and these cases
+# are cheap (report.targets_md's quiet-round share needs enough of them).
+TARGET_ROUNDS_FACTOR = 3
+
+
 def limit_scale(preset: str) -> float:
     """Work of the limit kernels relative to the default (tiny runs them small)."""
     return 1.0 / 64 if preset == "tiny" else 1.0

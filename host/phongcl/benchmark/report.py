@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import flops as flops_mod
+from .matrix import TARGET_ROUNDS_FACTOR
 from .workload import LIGHT_KINDS, Case
 
 SAME = 0.05   # R/H within 5% of 1: "no measurable difference" (run-to-run noise on a shared CPU)
@@ -181,7 +182,8 @@ def environment_md(run: Run) -> str:
     v = info.get("versions", {})
     lines = [
         f"- date: {info.get('date', run.datetime)} to {info.get('finished', '?')}; preset `{info.get('preset')}`, "
-        f"{info.get('rounds')} timed rounds per case after one warm-up (medians)",
+        f"{info.get('rounds')} timed rounds per case after one warm-up (medians); the speed targets, colour "
+        f"and OpenCV cases {TARGET_ROUNDS_FACTOR}x as many",
         f"- CPU: {info.get('cpu')}, {info.get('cores')} cores; load average at start {_loads(info.get('load_average'))}, "
         f"at the end {_loads(info.get('load_average_end'))} (the run itself keeps the cores busy)",
         f"- OpenCL device: {info.get('device')} ({info.get('device_version')}); platform {info.get('platform_version')}",

@@ -1,13 +1,14 @@
 """Colour conversion: phongcl.colour's kernels (GB/s, and as a share of a copy of the same bytes
 measured in the same rounds), OpenCV's cvtColor (float32, preallocated output) and NumPy
-(phongcl.colour_reference), on the same 1080p float32 RGB image (seeded).
+(phongcl.colour_reference), on the same 1080p float32 RGB image (seeded). The kernel and OpenCV
+cases, which decide the colour target, run matrix.TARGET_ROUNDS_FACTOR times the suite's rounds.
 Every implementation is checked against the NumPy reference before it is timed."""
 import time
 
 import numpy as np
 import pytest
 
-from phongcl.benchmark.matrix import colour_image_bytes, colour_size
+from phongcl.benchmark.matrix import TARGET_ROUNDS_FACTOR, colour_image_bytes, colour_size
 
 PAIRS = (("rgb", "hsv"), ("hsv", "rgb"), ("rgb", "srgb"), ("rgb", "yiq"), ("rgb", "log"))
 KERNELS = ("fast", "simple")          # phongcl.colour.KERNELS: colour_fast.cl and the readable colour.cl
@@ -109,7 +110,7 @@ def test_colour_kernel(benchmark, pair, kernel, memory, rounds, device, preset):
         rec["call_s"].append(time.perf_counter() - t)     # enqueue to done: what OpenCV's wall time compares to
         rec["kernel_s"].append(event_seconds(event))
 
-    benchmark.pedantic(one, rounds=rounds, iterations=1, warmup_rounds=0)
+    benchmark.pedantic(one, rounds=TARGET_ROUNDS_FACTOR * rounds, iterations=1, warmup_rounds=0)
     nbytes = nin + nout
     med = float(np.median(rec["kernel_s"]))
     share = [nbytes / t / r for t, r in zip(rec["kernel_s"], rec["copy_rate"])]
@@ -197,7 +198,7 @@ def test_colour_against_opencv(benchmark, pair, rounds, device, preset):
             if k != "opencv":
                 ratios[k].append(cv / float(np.median(v)))      # > 1: phongcl is faster
 
-    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    benchmark.pedantic(one_round, rounds=TARGET_ROUNDS_FACTOR * rounds, iterations=1, warmup_rounds=0)
     benchmark.extra_info.update(kind="colour_vs_opencv", pair=f"{src}->{dst}", pixels=n, calls_per_round=calls,
                                 warm_calls_per_round=warm,
                                 threads=cv2.getNumThreads(), impl_time_s=times,

@@ -1,8 +1,8 @@
 """The speed targets' figures, in the same run as the rest of the suite:
 
 - speed targets: the headline case (16 point lights, 1080p in the results preset) with the fast
-  kernel, the FMA peak and the Dr.Jit and Numba peers interleaved round by round, three times as
-  many rounds as the other cases;
+  kernel, the FMA peak and the Dr.Jit and Numba peers interleaved round by round, over
+  matrix.TARGET_ROUNDS_FACTOR times the suite's rounds;
 - culling: ranged point lights (matrix.many_lights_case) shaded by the fast kernel with its tile
   lists, without them (every light tested per 16-pixel pack, the per-pack early exits kept) and with
   no early exit at all (-DFAST_NO_SKIP: every light at every pixel); alternating rounds, so ratios
@@ -29,7 +29,8 @@ import time
 import numpy as np
 import pytest
 
-from phongcl.benchmark.matrix import PRESETS, e2e_engines, many_lights_case, memory_sizes
+from phongcl.benchmark.matrix import (PRESETS, TARGET_ROUNDS_FACTOR, e2e_engines, many_lights_case,
+                                     memory_sizes)
 from phongcl.benchmark.workload import GBUFFER_SEED, make_gbuffer, make_scene, rows_step, scene_toml, subsample
 
 
@@ -39,9 +40,6 @@ def _assert_matches_reference(image, scene, gbuffer, step, what):
     want = reference.shade(scene, subsample(gbuffer, step))
     err = float(np.abs(image[::step] - want).max() / max(1.0, float(np.abs(want).max())))
     assert err < 1e-4, f"{what}: differs from the reference by {err:g}"
-
-
-TARGET_ROUNDS_FACTOR = 3
 
 
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
@@ -96,8 +94,6 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
             if kernel is not None:
                 rec[f"{name}_kernel_s"].append(kernel)
 
-    # three times the suite's rounds: the targets' verdict rests on these figures, and on a shared
-    # machine only some rounds are quiet (report.targets_md)
     benchmark.pedantic(one_round, rounds=TARGET_ROUNDS_FACTOR * rounds, iterations=1, warmup_rounds=0)
     kernel = rec["kernel_s"]
     per_round = {"rate": [case.pixel_lights / k for k in kernel],
