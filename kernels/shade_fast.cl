@@ -301,6 +301,39 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
         EACH(PT_ACCUMULATE)                                                          \
     } while (0)
 
+/* The two parts that spot and Warn lights share, on the names of their loops (lt, lx, ly, lz, d2,
+ * ndl, inv_d, cos_axis, s, lit). CONE_EDGE: s = the cone's smooth edge (1 for a hard one) and lit
+ * narrowed to the lanes inside the cone. CONE_LIGHT_TAIL: s times cos^a of the angle to the axis
+ * (Warn: cos^c), the full attenuation 1/(a0 + a1 d + a2 d^2), both terms, accumulated. */
+#define CONE_EDGE()                                                                  \
+    do {                                                                             \
+        if (lt->cone.y == 0.0f) {                                 /* hard edge */    \
+            s = 1.0f;                                                                \
+            lit &= cos_axis >= lt->cone.x;                                           \
+        } else {                                                                     \
+            float16 t = (cos_axis - lt->cone.x) * lt->cone.y;                        \
+            t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);                             \
+            s = t * t * (3.0f - 2.0f * t);                                           \
+            lit &= s > 0.0f;                                                         \
+        }                                                                            \
+    } while (0)
+#define CONE_LIGHT_TAIL()                                                            \
+    do {                                                                             \
+        if (lt->cone.z != 0.0f)                                                      \
+            s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z); \
+        const float16 d = d2 * inv_d;                                                \
+        const float16 ndotl = ndl * inv_d;                                           \
+        float16 ndoth;                                                               \
+        const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth); \
+        float16 att;                                                                 \
+        const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth,                  \
+            lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att); \
+        att *= s;                                                                    \
+        const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att); \
+        const float16 fd = lit ? ndotl * att : 0.0f;                                 \
+        ACCUMULATE(lt->color, fd, fs);                                               \
+    } while (0)
+
 PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                          __constant FastLight *lights,
                          __constant FastMaterial *materials,
@@ -450,9 +483,8 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             POINT_LIGHTS(ONE_LIGHT, LIT_IN_ONE, power0 = pow_int_fast(power0, int_exponent));
         }
 
-        /* Spot lights: as point lights, times the smooth-edged cone and cos^a of the angle to the axis.
-         * The cone edge and the tail below are repeated in the Warn loop on purpose: moving either into
-         * an inline function or a macro made PoCL 3.0's compiler (LLVM 14) crash at build time. */
+        /* Spot lights: as point lights, times the smooth-edged cone and cos^a of the angle to the axis
+         * (CONE_EDGE, CONE_LIGHT_TAIL; one light at a time: in pairs they ran 0.87x, bench/RESULTS.md). */
         for (int e = point_end; e < spot_end; ++e) {
             __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
             const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
@@ -463,29 +495,9 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             const float16 inv_d = rsqrt_fast_pos(d2);
             const float16 cos_axis = -(lx * lt->direction.x + ly * lt->direction.y + lz * lt->direction.z) * inv_d;
             float16 s;
-            if (lt->cone.y == 0.0f) {                                 /* hard edge */
-                s = 1.0f;
-                lit &= cos_axis >= lt->cone.x;
-            } else {
-                float16 t = (cos_axis - lt->cone.x) * lt->cone.y;
-                t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
-                s = t * t * (3.0f - 2.0f * t);
-                lit &= s > 0.0f;
-            }
+            CONE_EDGE();
             SKIP_IF_NONE(lit);
-            if (lt->cone.z != 0.0f)
-                s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
-            const float16 d = d2 * inv_d;
-            const float16 ndotl = ndl * inv_d;
-            float16 ndoth;
-            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth);
-            float16 att;
-            const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth,
-                                               lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
-            att *= s;
-            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
-            const float16 fd = lit ? ndotl * att : 0.0f;
-            ACCUMULATE(lt->color, fd, fs);
+            CONE_LIGHT_TAIL();
         }
 
         /* Warn lights: as spot lights (cone edge, concentration cos^c), times the flaps: the box
@@ -502,15 +514,7 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             const float16 qz = -(lx * fz.x + ly * fz.y + lz * fz.z);   /* q = -(L d) in the light frame */
             const float16 cos_axis = qz * inv_d;
             float16 s;
-            if (lt->cone.y == 0.0f) {                                 /* hard edge */
-                s = 1.0f;
-                lit &= cos_axis >= lt->cone.x;
-            } else {
-                float16 t = (cos_axis - lt->cone.x) * lt->cone.y;
-                t = t < 0.0f ? 0.0f : (t > 1.0f ? 1.0f : t);
-                s = t * t * (3.0f - 2.0f * t);
-                lit &= s > 0.0f;
-            }
+            CONE_EDGE();
             SKIP_IF_NONE(lit);
             const float fxx = fy.y * fz.z - fy.z * fz.y, fxy = fy.z * fz.x - fy.x * fz.z,
                         fxz = fy.x * fz.y - fy.y * fz.x;              /* frame x = y cross z (per light, scalar) */
@@ -525,19 +529,7 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                 lit &= s > 0.0f;
             }
             SKIP_IF_NONE(lit);
-            if (lt->cone.z != 0.0f)
-                s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z);
-            const float16 d = d2 * inv_d;
-            const float16 ndotl = ndl * inv_d;
-            float16 ndoth;
-            const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth);
-            float16 att;
-            const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth,
-                                               lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att);
-            att *= s;
-            const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att);
-            const float16 fd = lit ? ndotl * att : 0.0f;
-            ACCUMULATE(lt->color, fd, fs);
+            CONE_LIGHT_TAIL();
         }
 #undef LIGHT_INDEX
 
