@@ -228,9 +228,10 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
  * far enough ahead to overlap the next light's chain (llvm-mca: 45.7 cycles per light); written
  * interleaved, two independent chains are in flight. 1080p, 16 point lights, 21 alternating rounds
  * against one light at a time: Blinn 1.06x, Phong 1.04x (planar passes; 1.06x / 0.99x interleaved);
- * four at a time spilled registers (1.05x / 0.97x). Left to LLVM, two lights written one after the
- * other were not interleaved. The skips are per pair: a light no lane sees is computed and masked
- * when the other one is seen. */
+ * three at a time measured 1.00x / 0.94x against two, four at a time spilled registers (1.05x /
+ * 0.97x against one). Left to LLVM, two lights written one after the other were not interleaved.
+ * The skips are per pair: a light no lane sees is computed and masked when the other one is seen
+ * (spot lights in pairs ran 0.87x for that reason: a cone lights few packs). */
 #define TWO_LIGHTS(STEP) STEP(0) STEP(1)
 #define ONE_LIGHT(STEP) STEP(0)
 #define LIT_IN_TWO(v) (v##0 | v##1)
