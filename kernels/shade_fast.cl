@@ -111,11 +111,11 @@ FAST_INLINE float hmax16(float16 v)
  * same kernel shading every light at every pixel). */
 #ifdef FAST_NO_SKIP
 #define SKIP_IF_NONE(mask) ((void)0)
-#define SKIP_PACK_IF_NONE(mask) ((void)0)
+#define SKIP_LIGHTS_IF_NONE(mask) ((void)0)
 #define SPECULAR_MAY_SHOW(mask) 1
 #else
 #define SKIP_IF_NONE(mask) if (!any16(mask)) continue
-#define SKIP_PACK_IF_NONE(mask) if (!any16(mask)) break     /* inside POINT_LIGHTS' do-while */
+#define SKIP_LIGHTS_IF_NONE(mask) if (!any16(mask)) break   /* POINT_LIGHTS' do-while: these lights */
 #define SPECULAR_MAY_SHOW(mask) any16(mask)
 #endif
 
@@ -287,7 +287,7 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
 #define POINT_LIGHTS(EACH, LIT_IN, POW_INT)                                          \
     do {                                                                             \
         EACH(PT_GEOMETRY)                                                            \
-        SKIP_PACK_IF_NONE(LIT_IN(lit));                                              \
+        SKIP_LIGHTS_IF_NONE(LIT_IN(lit));                                              \
         EACH(PT_STEP1) EACH(PT_STEP2) EACH(PT_STEP3) EACH(PT_STEP4) EACH(PT_STEP5)   \
         EACH(PT_STEP6) EACH(PT_STEP7)                                                \
         EACH(PT_ON)                                                                  \
@@ -474,14 +474,16 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 
         /* Point lights: 1/(a0 + a1 d + a2 d^2), nothing beyond the range. Two at a time (see
          * POINT_LIGHTS), then the one left over when there is an odd number. */
-        int e = 0;
-        for (; e + 1 < point_end; e += 2) {
-            __constant FastLight *lt0 = &lights[LIGHT_INDEX(e)], *lt1 = &lights[LIGHT_INDEX(e + 1)];
-            POINT_LIGHTS(TWO_LIGHTS, LIT_IN_TWO, pow_int_fast2(&power0, &power1, int_exponent));
-        }
-        if (e < point_end) {
-            __constant FastLight *lt0 = &lights[LIGHT_INDEX(e)];
-            POINT_LIGHTS(ONE_LIGHT, LIT_IN_ONE, power0 = pow_int_fast(power0, int_exponent));
+        {
+            int e = 0;                               /* this block's: the spot and Warn loops have their own */
+            for (; e + 1 < point_end; e += 2) {
+                __constant FastLight *lt0 = &lights[LIGHT_INDEX(e)], *lt1 = &lights[LIGHT_INDEX(e + 1)];
+                POINT_LIGHTS(TWO_LIGHTS, LIT_IN_TWO, pow_int_fast2(&power0, &power1, int_exponent));
+            }
+            if (e < point_end) {
+                __constant FastLight *lt0 = &lights[LIGHT_INDEX(e)];
+                POINT_LIGHTS(ONE_LIGHT, LIT_IN_ONE, power0 = pow_int_fast(power0, int_exponent));
+            }
         }
 
         /* Spot lights: as point lights, times the smooth-edged cone and cos^a of the angle to the axis
