@@ -82,7 +82,8 @@ def test_beauty_and_layers_match_the_numpy_reference(tmp_path, device):
         np.testing.assert_allclose(r.lights[f"light{k}_{light.type}"], expected, atol=2e-4, rtol=1e-4)
 
 
-def test_antialiased_edge_rules():
+@pytest.mark.parametrize("inplace", [False, True], ids=["copied", "in-place"])
+def test_antialiased_edge_rules(inplace):
     """A Blender-style silhouette pixel at 4 spp: alpha 0.25, N and kd averaged with misses as 0,
     P and depth single-sample (missed: P = 0, depth 1e10). Rules: N renormalised, kd divided by
     alpha, P taken from the neighbour; shaded colour composited with alpha."""
@@ -94,7 +95,8 @@ def test_antialiased_edge_rules():
     alpha = np.ones((h, w)); depth = np.full((h, w), 5.0)
     alpha[:, 3] = 0; N[:, 3] = 0; kd[:, 3] = 0; P[:, 3] = 0; depth[:, 3] = 1e10      # background column
     alpha[:, 2] = 0.25; N[:, 2] *= 0.25; kd[:, 2] *= 0.25; P[:, 2] = 0; depth[:, 2] = 1e10   # edge column
-    gb = finalize(P, N, space="view", alpha=alpha, depth=depth, albedo=kd)
+    P, N, kd, alpha = (np.asarray(a, np.float32) for a in (P, N, kd, alpha))
+    gb = finalize(P, N, space="view", alpha=alpha, depth=depth, albedo=kd, inplace=inplace)
     assert gb.meta["edge_filled"] == h and gb.meta["fractional_pixels"] == h
     np.testing.assert_allclose(gb.alpha[:, 2], 0.25)
     np.testing.assert_allclose(gb.normal[:, 2], np.broadcast_to(n, (h, 3)), atol=1e-7)
@@ -109,6 +111,44 @@ def test_antialiased_edge_rules():
     np.testing.assert_allclose(r.beauty[:, 1, :3], np.broadcast_to(expected, (h, 3)), rtol=1e-6)
     np.testing.assert_allclose(r.beauty[:, 2, :3], np.broadcast_to(0.25 * expected, (h, 3)), rtol=1e-6)
     np.testing.assert_allclose(r.beauty[:, 3], 0.0)
+
+
+def _messy_passes(h=9, w=11, seed=5):
+    """Every rule at once: NaN and inf in several passes, fractional coverage, an edge column whose
+    P missed, a depth pass with the 1e10 sentinel, non-whole float material ids."""
+    rng = np.random.default_rng(seed)
+    P = np.stack([rng.uniform(-1, 1, (h, w)), rng.uniform(-1, 1, (h, w)), rng.uniform(-6, -3, (h, w))], -1)
+    N = rng.normal(size=(h, w, 3)); N[..., 2] = np.abs(N[..., 2]) + 0.5
+    kd = rng.uniform(0.1, 0.9, (h, w, 3)); ks = rng.uniform(0, 0.5, (h, w, 3))
+    alpha = np.ones((h, w)); depth = -P[..., 2]
+    matid = rng.uniform(0, 3, (h, w))
+    alpha[:, 0] = 0; N[:, 0] = 0; depth[:, 0] = 1e10                       # background column
+    alpha[:, 4] = 0.5; N[:, 4] *= 0.5; kd[:, 4] *= 0.5; P[:, 4] = 0; depth[:, 4] = 1e10   # edge, P missed
+    alpha[2, 6] = 0.25
+    N[1, 2, 0] = np.nan; P[3, 3, 1] = np.inf; kd[5, 7, 2] = np.nan; alpha[6, 8] = np.nan; matid[7, 9] = np.nan
+    f32 = lambda a: np.asarray(a, np.float32)
+    return dict(position=f32(P), normal=f32(N), albedo=f32(kd), specular=f32(ks), alpha=f32(alpha),
+                depth=f32(depth), matid=f32(matid))
+
+
+def test_finalize_in_place_gives_the_copied_result_and_copying_leaves_the_inputs():
+    """inplace=True (the file reader's path) cleans the caller's arrays themselves; the default
+    copies them first. Same G-buffer either way, on passes that exercise every rule."""
+    passes = _messy_passes()
+    before = {k: v.copy() for k, v in passes.items()}
+    copied = finalize(space="view", **passes)
+    for k, v in passes.items():                                # the default leaves the inputs alone
+        np.testing.assert_array_equal(v, before[k])
+    assert copied.nan_pixels == 5 and copied.meta["edge_filled"] == 9 and copied.meta["fractional_pixels"] == 10
+    work = {k: v.copy() for k, v in passes.items()}
+    in_place = finalize(space="view", inplace=True, **work)
+    for name in ("position", "normal", "albedo", "specular", "alpha"):
+        out = getattr(in_place, "alpha" if name == "alpha" else name)
+        assert np.shares_memory(out, work[name]), name        # the point of it: no new arrays
+        np.testing.assert_array_equal(out, getattr(copied, name), err_msg=name)
+    np.testing.assert_array_equal(in_place.matid, copied.matid)
+    assert in_place.matid.dtype == np.int32 and set(np.unique(in_place.matid)) <= {0, 1, 2, 3}
+    assert in_place.meta == copied.meta and in_place.nan_pixels == copied.nan_pixels
 
 
 def test_normals_facing_away_are_bent_or_flipped(tmp_path):

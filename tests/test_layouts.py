@@ -230,3 +230,57 @@ def test_depth_rebuild_honours_pixel_aspect(tmp_path):
     np.testing.assert_allclose(gb.position[0, :, 0], t * (2 * i / w - 1) * tan_x, rtol=1e-6)
     np.testing.assert_allclose(gb.position[:, 0, 1], t * (1 - 2 * j / h) * tan_y, rtol=1e-6)
     np.testing.assert_allclose(gb.position[..., 2], -t)
+
+
+# --- reading band by band -------------------------------------------------------------------
+
+def _whole_read(path):
+    """OpenImageIO's own whole-image read, channel name -> float32 (H, W): the reference."""
+    import OpenImageIO as oiio
+    buf = oiio.ImageBuf(str(path))
+    pixels = buf.get_pixels(oiio.FLOAT)
+    return {name: pixels[..., k] for k, name in enumerate(buf.spec().channelnames)}
+
+
+@pytest.mark.parametrize("storage", ["zip", "none", "piz", "tiled", "tiled-offset"])
+@pytest.mark.parametrize("band_bytes", [1, 1 << 22], ids=["one-chunk-bands", "default-bands"])
+def test_passes_read_band_by_band_match_a_whole_image_read(tmp_path, monkeypatch, storage, band_bytes):
+    """45 x 37 pixels (not a multiple of any chunk or tile), unused channels between the used ones,
+    half and float channels, a data window off the origin: every pass equals OpenImageIO's
+    whole-image read of its channels, in bands of one chunk (1 byte asked) or of the default size."""
+    import OpenImageIO as oiio
+    import phongcl.layouts as layouts
+    monkeypatch.setattr(layouts, "BAND_BYTES", band_bytes)
+    h, w = 45, 37
+    rng = np.random.default_rng(3)
+    channels = {**vector("N", rng.normal(size=(h, w, 3))), **vector("P", rng.uniform(-5, 5, (h, w, 3))),
+                "A": rng.uniform(0, 1, (h, w)), "matid": rng.integers(0, 9, (h, w)).astype(np.float32),
+                "O.R": rng.normal(size=(h, w)), "M.G": rng.normal(size=(h, w))}    # never read
+    names = sorted(channels)
+    types = {n: "half" if n.startswith(("N.", "O.")) else "float" for n in names}
+    spec = oiio.ImageSpec(w, h, len(names), "float")
+    spec.channelnames = tuple(names)
+    spec.channelformats = tuple(oiio.TypeDesc(types[n]) for n in names)
+    spec.attribute("compression", "zip" if storage.startswith("tiled") else storage)
+    if storage.startswith("tiled"):
+        spec.tile_width, spec.tile_height = 16, 8
+    if storage == "tiled-offset":
+        spec.x, spec.y, spec.full_width, spec.full_height = 5, 7, 64, 64
+    path = tmp_path / "g.exr"
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec), oiio.geterror()
+    assert out.write_image(np.stack([np.asarray(channels[n], np.float32) for n in names], axis=-1))
+    out.close()
+
+    passes, info = read_passes(path, VIEW)
+    whole = _whole_read(path)
+    assert info["owned"] and info["image"].data_window == (spec.x, spec.y, w, h)
+    for what, expected_names in (("normal", ("N.X", "N.Y", "N.Z")), ("position", ("P.X", "P.Y", "P.Z")),
+                                 ("alpha", ("A",)), ("matid", ("matid",))):
+        assert info["layout"].passes[what] == expected_names
+        expected = np.stack([whole[n] for n in expected_names], axis=-1) if len(expected_names) > 1 \
+            else whole[expected_names[0]]
+        assert passes[what].dtype == np.float32 and passes[what].flags.c_contiguous
+        np.testing.assert_array_equal(passes[what], expected)
+    arrays = list(passes.values())
+    assert not any(np.shares_memory(a, b) for i, a in enumerate(arrays) for b in arrays[i + 1:])

@@ -55,14 +55,19 @@ class GBuffer:
         return self.alpha > 0
 
 
-def _whole(ids: np.ndarray) -> np.ndarray:
-    """Material ids rounded to whole numbers, in the array's own precision (a float32 pass holds
-    whole numbers exactly up to 2^24; integer passes pass through)."""
-    return ids if ids.dtype.kind in "iub" else np.rint(ids)
+def _all_finite(a: np.ndarray) -> bool:
+    """No NaN or inf in a float array. A NaN or inf anywhere makes the sum NaN or inf, so a finite
+    sum settles it in one read-only pass; a non-finite sum (also a finite array whose sum
+    overflows) is checked element by element."""
+    if a.dtype.kind in "iub":
+        return True
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = np.add.reduce(a, axis=None)
+    return bool(np.isfinite(total)) or bool(np.isfinite(a).all())
 
 
 def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, specular=None, matid=None,
-             materials=None, source="<memory>", meta=None) -> GBuffer:
+             materials=None, source="<memory>", meta=None, inplace=False) -> GBuffer:
     """Apply the background and coverage rules and return a GBuffer of float32/int32 arrays.
 
     Coverage (renderers average Normal and colour passes over a pixel's samples, misses counting 0,
@@ -73,16 +78,35 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
       pass) takes P from its 8-neighbour surface pixel with the largest alpha (none: background).
     Non-finite values are counted per pass in meta["nan_by_pass"] (depth: NaN only; an infinite
     depth is a background sentinel) and those pixels become background.
+
+    inplace=True says the passes are the caller's to overwrite (a reader's new arrays, one per
+    pass): the G-buffer's arrays are then those arrays, cleaned in place. Otherwise each pass is
+    copied first and the caller's arrays are left as they were. Why: in a fresh process every new
+    array's pages are faulted in on first touch, which on the 1080p EXR of the end-to-end case
+    cost more than the arithmetic (bench/RESULTS.md, end to end).
     """
-    position = np.asarray(position, dtype=np.float32)
-    normal = np.asarray(normal, dtype=np.float32)
-    h, w = normal.shape[:2]
+    h, w = np.shape(normal)[:2]
     for name, arr, tail in (("position", position, (3,)), ("normal", normal, (3,)), ("albedo", albedo, (3,)),
                             ("specular", specular, (3,)), ("matid", matid, ()), ("alpha", alpha, ()),
                             ("depth", depth, ())):
         if arr is not None and np.shape(arr) != (h, w) + tail:
             raise GBufferError(f"{source}: pass {name} has shape {np.shape(arr)}, expected {(h, w) + tail}: "
                                "all passes must have the same size")
+
+    def own(a, dtype=np.float32):
+        """The pass as a C-contiguous array of dtype (None: its own; ids keep their precision, a
+        float32 pass holds whole numbers exactly up to 2^24) that this function may overwrite."""
+        if a is None:
+            return None
+        a = np.asarray(a)
+        dtype = a.dtype if dtype is None else dtype
+        if inplace and a.dtype == dtype and a.flags.c_contiguous and a.flags.writeable:
+            return a
+        return np.array(a, dtype=dtype, order="C")
+
+    position, normal = own(position), own(normal)
+    alpha, albedo, specular = own(alpha), own(albedo), own(specular)
+    matid = own(matid, dtype=None)
     bad = np.zeros((h, w), bool)
     nan_by_pass = {}
     for name, arr in (("position", position), ("normal", normal), ("albedo", albedo), ("specular", specular),
@@ -90,7 +114,7 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         if arr is None:
             continue
         arr = np.asarray(arr)                        # as stored: a float64 copy of each pass cost ~0.1 s at 1080p
-        if np.isfinite(arr).all():                   # the usual case, one fast pass (per-pixel .any(-1) is slow)
+        if _all_finite(arr):                         # the usual case, one fast pass (per-pixel .any(-1) is slow)
             continue
         nonfinite = np.isnan(arr) if name == "depth" else ~np.isfinite(arr)
         nonfinite = nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
@@ -98,13 +122,18 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
             nan_by_pass[name] = int(nonfinite.sum())
         bad |= nonfinite
     nan_pixels = int(bad.sum())
-    finite = (lambda a: np.nan_to_num(a) if nan_pixels else a)   # nan_to_num copies (and scans for inf) every pass
-    cover = np.ones((h, w), np.float32) if alpha is None else np.clip(finite(np.asarray(alpha, np.float32)), 0, 1)
-    # Contiguous copies first: the passes of a multi-channel file are strided views, on which every
-    # later NumPy pass was 2-3x slower (and the kernels need contiguous arrays anyway).
-    clean_n = np.ascontiguousarray(finite(normal))
-    position = np.ascontiguousarray(position)
-    n_len = np.sqrt(clean_n[..., 0] ** 2 + clean_n[..., 1] ** 2 + clean_n[..., 2] ** 2)   # 3x einsum's speed
+    if nan_pixels:                                   # NaN -> 0, inf -> the largest float (those pixels are background)
+        for arr in (normal, alpha, albedo, specular, matid):
+            if arr is not None and arr.dtype.kind == "f":
+                np.nan_to_num(arr, copy=False)
+    cover = np.ones((h, w), np.float32) if alpha is None else np.clip(alpha, 0, 1, out=alpha)
+    # |N| per pixel: (x^2 + y^2) + z^2 in two (H, W) buffers (3x einsum's speed); `scratch` becomes 1/|N|
+    n_len = np.square(normal[..., 0])
+    scratch = np.square(normal[..., 1])
+    n_len += scratch
+    np.square(normal[..., 2], out=scratch)
+    n_len += scratch
+    np.sqrt(n_len, out=n_len)
     surface = ~bad & (cover > 0) & (n_len > 0)
     if depth is not None:
         depth = np.asarray(depth, np.float64)
@@ -116,7 +145,7 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     else:
         missed = np.zeros((h, w), bool)
     if nan_pixels:
-        position = np.where(bad[..., None], np.float32(0), position)
+        position[bad] = 0
     edge = surface & missed & (cover < 1)
     edge_filled = 0
     if edge.any():                                   # take P from the best 8-neighbour
@@ -131,55 +160,73 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
                 c = pad_cover[1 + dy:1 + dy + h, 1 + dx:1 + dx + w]
                 take = edge & (c > best)
                 best = np.where(take, c, best)
-                position = np.where(take[..., None], pad_pos[1 + dy:1 + dy + h, 1 + dx:1 + dx + w], position)
+                position[take] = pad_pos[1 + dy:1 + dy + h, 1 + dx:1 + dx + w][take]
         edge_filled = int((edge & (best > 0)).sum())
         missed = missed & ~(edge & (best > 0))
     surface &= ~missed
     bad = ~surface
-    # float32 throughout (each input is float32 by now), one new array per pass; a surface pixel has
-    # n_len > 0, so one scale (1/|N| there, 0 elsewhere) normalises N and zeroes the background
-    cover = np.where(bad, np.float32(0), cover)
-    inv_len = np.zeros((h, w), np.float32)
+    # float32 throughout, in place; a surface pixel has n_len > 0, so one scale (1/|N| there, 0
+    # elsewhere) normalises N and zeroes the background
+    cover[bad] = 0
+    inv_len = scratch
+    inv_len.fill(0)
     np.divide(np.float32(1), n_len, out=inv_len, where=surface)
-    normal = np.empty_like(clean_n)
+    mask = n_len                                     # |N| is spent: its buffer becomes surface as 0/1,
+    np.copyto(mask, surface)                         # a float32 factor (a bool one took 2x as long)
     for k in range(3):                               # per channel: faster than one broadcast product
-        np.multiply(clean_n[..., k], inv_len, out=normal[..., k])
-    position = position * surface.astype(np.float32)[..., None]   # finite by now, so background -> (+-)0
+        np.multiply(normal[..., k], inv_len, out=normal[..., k])
+        np.multiply(position[..., k], mask, out=position[..., k])   # finite by now: background -> (+-)0
     fractional = surface & (cover < 1)
 
-    def clean(a, dtype=np.float32, unpremultiply=False):
+    def clean(a, unpremultiply=False):
         if a is None:
             return None
-        a = np.asarray(a, np.float32) if dtype == np.float32 else np.asarray(a)   # ids: as _whole gave them
-        a = finite(a)
         if unpremultiply:                            # averaged colour / coverage = the surface's colour
-            a = np.where(fractional[..., None], a / np.where(fractional, cover, 1.0)[..., None], a)
-        return np.where(bad[..., None] if np.ndim(a) == 3 else bad, 0, a).astype(dtype)
+            np.divide(a, cover[..., None], out=a, where=fractional[..., None])
+        a[bad] = 0
+        return a
 
+    if matid is not None:                            # whole numbers, rounded in the pass's own precision
+        if matid.dtype.kind not in "iub":
+            np.rint(matid, out=matid)
+        matid = matid.astype(np.int32)
+        matid[bad] = 0
     meta = dict(meta or {})
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
     return GBuffer(position=position, normal=normal, alpha=cover, space=space,
                    albedo=clean(albedo, unpremultiply=True), specular=clean(specular, unpremultiply=True),
-                   matid=None if matid is None else clean(_whole(finite(np.asarray(matid))), np.int32),
-                   materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
+                   matid=matid, materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
 
 
 def face_viewer(gb: GBuffer, eye) -> int:
     """Interpolated shading normals can face slightly away from the eye (N.V < 0) at smooth
     silhouettes. Rule: where -0.25 <= N.V < 0, N is bent to the silhouette, N <- normalize(N - (N.V) V),
-    so N.V = 0; where N.V < -0.25 (a back face seen from behind) N is flipped. Returns the count."""
-    v = np.asarray(eye, np.float32) - gb.position
-    away = gb.hit & (np.einsum("...i,...i->...", gb.normal, v) < 0)    # the sign needs no unit V
-    if away.any():
+    so N.V = 0; where N.V < -0.25 (a back face seen from behind) N is flipped. gb.normal is changed
+    in place. Returns the count."""
+    eye = np.asarray(eye, np.float32)
+    # the sign of N.(eye - P) needs no unit V: summed channel by channel in two (H, W) buffers, not
+    # through an (H, W, 3) eye - P (fresh memory costs more than the arithmetic here)
+    n_dot_v = np.zeros(gb.shape, np.float32)
+    term = np.empty(gb.shape, np.float32)
+    for k in range(3):
+        np.subtract(eye[k], gb.position[..., k], out=term)
+        term *= gb.normal[..., k]
+        n_dot_v += term
+    away = gb.hit & (n_dot_v < 0)
+    count = 0
+    if away.any():                                   # a few silhouette pixels: worked on alone
+        n = gb.normal[away].astype(np.float64)
+        v = eye - gb.position[away].astype(np.float64)
         v /= np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-30)
-        ndv = np.einsum("...i,...i->...", gb.normal, v)
-        away = gb.hit & (ndv < 0)
-        bent = gb.normal - ndv[..., None] * v
+        ndv = np.einsum("ki,ki->k", n, v)
+        bent = n - ndv[:, None] * v
         bent /= np.maximum(np.linalg.norm(bent, axis=-1, keepdims=True), 1e-30)
-        fixed = np.where((ndv < -0.25)[..., None], -gb.normal, bent)
-        gb.normal = np.where(away[..., None], fixed, gb.normal).astype(np.float32)
-    gb.meta["faced_viewer"] = int(away.sum())
-    return int(away.sum())
+        fixed = np.where((ndv < -0.25)[:, None], -n, bent)
+        still = ndv < 0
+        gb.normal[away] = np.where(still[:, None], fixed, n).astype(np.float32)
+        count = int(still.sum())
+    gb.meta["faced_viewer"] = count
+    return count
 
 
 def nan_report(gb: GBuffer) -> str | None:
@@ -227,9 +274,10 @@ CANONICAL = {
 
 
 def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, window=None,
-                meta=None, pixel_aspect: float = 1.0) -> GBuffer:
+                meta=None, pixel_aspect: float = 1.0, inplace: bool = False) -> GBuffer:
     """Build a GBuffer from named passes (position or depth, normal, optional ones).
-    camera None means the scene has no [camera]: allowed only for a view-space position pass."""
+    camera None means the scene has no [camera]: allowed only for a view-space position pass.
+    inplace: the passes are the caller's to overwrite (see finalize)."""
     normal = passes.get("normal")
     if normal is None:
         raise GBufferError(f"{source}: no normal pass in the G-buffer: expected N.X/Y/Z (or <ViewLayer>.Normal.X/Y/Z, "
@@ -251,7 +299,7 @@ def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, 
                            "[camera] table to the scene (position/look_at/up, or matrix)")
     gb = finalize(position, normal, space=spec.space, alpha=passes.get("alpha"), depth=depth,
                   albedo=passes.get("albedo"), specular=passes.get("specular"), matid=passes.get("matid"),
-                  source=source, meta=meta)
+                  source=source, meta=meta, inplace=inplace)
     eye = np.zeros(3) if spec.space == "view" or camera is None else camera.world_from_camera()[:3, 3]
     face_viewer(gb, eye)
     return gb
@@ -270,7 +318,7 @@ def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera | None) -> 
     image = info["image"]
     window = None if image is None else (image.data_window[:2] + image.display_window)
     gb = load_passes(passes, spec, camera, path, window=window, meta=info,
-                     pixel_aspect=1.0 if image is None else image.pixel_aspect)
+                     pixel_aspect=1.0 if image is None else image.pixel_aspect, inplace=info["owned"])
     stored = image.spec.getattribute(MATERIALS_ATTRIBUTE) if image is not None and image.spec is not None else None
     if stored:  # a table written by write_gbuffer_exr (procedural G-buffers carry one)
         try:

@@ -18,8 +18,9 @@ nothing is detected, e.g. Mitsuba 3's aov integrator): a value is an exact chann
 ("dd.y.T"), a prefix whose component suffixes are found ("nn" -> nn.X nn.Y nn.Z), or a list of
 exact names. With `layer` set on a non-Blender file, channels under `<layer>.` are detected.
 
-Multi-part EXRs: every part (subimage) is read; a channel name that repeats an earlier part's is
-qualified as `<part name>.<channel>`. All parts must have the same data window.
+Multi-part EXRs: every part's (subimage's) channels are listed; a channel name that repeats an
+earlier part's is qualified as `<part name>.<channel>`. All parts must have the same data window.
+Only the channels a pass uses are read, band by band, straight into the pass arrays.
 """
 from __future__ import annotations
 
@@ -83,9 +84,10 @@ class Layout:
 
 @dataclass
 class ImageFile:
-    """Every channel of an image file (all parts), as float32 (H, W) arrays, and its header."""
+    """An image file's header: every channel of every part (subimage) and where it is stored. The
+    pixels are read later, pass by pass (read_pass_arrays), so channels no pass uses are never held."""
     path: Path
-    channels: dict[str, np.ndarray]
+    channels: dict[str, tuple[int, int]]   # channel (qualified name) -> (part index, channel index in it)
     types: dict[str, str]              # channel -> "half" | "float" | "uint" ... as stored
     parts: list[str]                   # part names (multi-part EXR), "" where unnamed
     data_window: tuple[int, int, int, int]      # x, y, width, height
@@ -93,12 +95,14 @@ class ImageFile:
     pixel_aspect: float = 1.0
     spec: object = None                # OpenImageIO ImageSpec of part 0 (metadata to carry to outputs)
     format_name: str = ""
+    part_specs: list = field(default_factory=list)   # ImageSpec of each part (chunking, tiles)
 
 
 # --- reading --------------------------------------------------------------------------------
 
 def read_image_file(path: str | Path) -> ImageFile:
-    """Read all channels of all parts (subimages) of an image file as float32."""
+    """Read the header of an image file: the channels of all parts (subimages), their stored types,
+    the windows. Pixels are read by read_pass_arrays."""
     import OpenImageIO as oiio
 
     path = Path(path)
@@ -107,47 +111,101 @@ def read_image_file(path: str | Path) -> ImageFile:
         detail = oiio.geterror().strip().splitlines()
         raise GBufferError(f"{path}: cannot read as an image (not an EXR, or truncated/corrupt): "
                      f"{detail[-1] if detail else 'unknown format'}")
-    channels, types, parts = {}, {}, []
+    channels, types, parts, specs = {}, {}, [], []
     windows = []
     try:
         format_name = inp.format_name()
-        spec0 = None
         sub = 0
         while inp.seek_subimage(sub, 0):
-            spec = inp.spec()
-            if spec0 is None:
-                spec0 = oiio.ImageSpec(spec)
+            spec = oiio.ImageSpec(inp.spec())
+            specs.append(spec)
             part = spec.getattribute("name") or ""
             parts.append(part)
             windows.append((part or f"part {sub}", (spec.x, spec.y, spec.width, spec.height)))
-            pixels = inp.read_image(sub, 0, 0, spec.nchannels, "float")
-            if pixels is None:
-                raise GBufferError(f"{path}: cannot read the pixels of {windows[-1][0]} (truncated or corrupt file): "
-                             f"{(inp.geterror() or oiio.geterror()).strip().splitlines()[-1:] or ''}")
-            pixels = np.asarray(pixels, np.float32).reshape(spec.height, spec.width, spec.nchannels)
             formats = [str(f) for f in spec.channelformats] or [str(spec.format)] * spec.nchannels
             for k, name in enumerate(spec.channelnames):
                 qualified = name if name not in channels else f"{part or f'part{sub}'}.{name}"
-                channels[qualified] = pixels[..., k]
+                channels[qualified] = (sub, k)
                 types[qualified] = formats[k]
             sub += 1
-        leftover = (inp.geterror() or "").strip()
     finally:
         inp.close()
     if not channels:
         raise GBufferError(f"{path}: the file has no channels")
-    if leftover and "truncated" in leftover.lower():  # pragma: no cover - depends on the reader's wording
-        raise GBufferError(f"{path}: truncated or corrupt file: {leftover.splitlines()[-1]}")
     sizes = {w for _, w in windows}
     if len(sizes) > 1:
         listing = "; ".join(f"{name}: {w}x{h} at ({x}, {y})" for name, (x, y, w, h) in windows)
         raise GBufferError(f"{path}: channels of unequal size (parts have different data windows: {listing}); "
                      "all passes must cover the same pixels")
+    spec0 = specs[0]
     return ImageFile(path=path, channels=channels, types=types, parts=parts,
                      data_window=windows[0][1],
                      display_window=(spec0.full_x, spec0.full_y, spec0.full_width, spec0.full_height),
                      pixel_aspect=float(spec0.get_float_attribute("PixelAspectRatio", 1.0)), spec=spec0,
-                     format_name=format_name)
+                     format_name=format_name, part_specs=specs)
+
+
+BAND_BYTES = 4 << 20   # bytes of decoded pixels per band read: cache-sized, and below NumPy's 4 MiB
+                       # huge-page threshold, so each band's buffer is reused rather than faulted in anew
+
+
+def _band_rows(spec, nchannels: int) -> int:
+    """Rows per band: whole chunks of the file (a scanline file's compression block, a tiled file's
+    tile rows), about BAND_BYTES of float32 pixels."""
+    chunk = spec.tile_height if spec.tile_width else max(1, spec.get_int_attribute("oiio:RowsPerChunk", 1))
+    per_row = max(1, spec.width * nchannels * 4)
+    return max(chunk, BAND_BYTES // per_row // chunk * chunk)
+
+
+def read_pass_arrays(image: ImageFile, wanted: dict[str, tuple[str, ...]]) -> dict[str, np.ndarray]:
+    """Read the named channels straight into one new float32 array per pass ((H, W) for one channel,
+    (H, W, k) for k), band by band (see BAND_BYTES), so the file's interleaved pixels are never held
+    whole and the passes come out contiguous. Half and integer channels are converted as
+    OpenImageIO's read_image converts them to float."""
+    import OpenImageIO as oiio
+
+    _, _, w, h = image.data_window
+    out, by_part = {}, {}
+    for what, names in wanted.items():
+        out[what] = np.empty((h, w) if len(names) == 1 else (h, w, len(names)), np.float32)
+        for j, name in enumerate(names):
+            sub, k = image.channels[name]
+            by_part.setdefault(sub, []).append((what, j, k))
+    inp = oiio.ImageInput.open(str(image.path))
+    if inp is None:
+        raise GBufferError(f"{image.path}: cannot read as an image: {oiio.geterror().strip()}")
+    try:
+        for sub, targets in by_part.items():
+            spec = image.part_specs[sub]
+            first = min(k for _, _, k in targets)
+            count = max(k for _, _, k in targets) + 1 - first
+            rows = _band_rows(spec, count)
+            for y in range(0, h, rows):
+                y_end = min(h, y + rows)
+                if spec.tile_width:
+                    band = inp.read_tiles(sub, 0, spec.x, spec.x + w, spec.y + y, spec.y + y_end, spec.z,
+                                          spec.z + max(1, spec.depth), first, first + count, "float")
+                else:
+                    band = inp.read_scanlines(sub, 0, spec.y + y, spec.y + y_end, spec.z, first, first + count,
+                                              "float")
+                if band is None:
+                    where = image.parts[sub] or f"part {sub}"
+                    detail = (inp.geterror() or oiio.geterror()).strip().splitlines()
+                    raise GBufferError(f"{image.path}: cannot read the pixels of {where}, rows {y}..{y_end - 1} "
+                                       f"(truncated or corrupt file): {detail[-1] if detail else 'read failed'}")
+                band = np.asarray(band, np.float32).reshape(y_end - y, w, count)
+                for what, j, k in targets:
+                    dest = out[what]
+                    if dest.ndim == 2:
+                        dest[y:y_end] = band[:, :, k - first]
+                    else:
+                        dest[y:y_end, :, j] = band[:, :, k - first]
+        leftover = (inp.geterror() or "").strip()
+    finally:
+        inp.close()
+    if leftover and "truncated" in leftover.lower():  # pragma: no cover - depends on the reader's wording
+        raise GBufferError(f"{image.path}: truncated or corrupt file: {leftover.splitlines()[-1]}")
+    return out
 
 
 # --- detection ------------------------------------------------------------------------------
@@ -273,12 +331,9 @@ def resolve_channel(value, what: str, names: set, source) -> tuple[str, ...]:
 
 
 def stack_passes(image: ImageFile, layout: Layout) -> tuple[dict, dict]:
-    """pass -> float32 array ((H, W) or (H, W, 3)) and pass -> stored channel types."""
-    passes, types = {}, {}
-    for what, names in layout.passes.items():
-        arrs = [image.channels[n] for n in names]
-        passes[what] = arrs[0] if len(arrs) == 1 else np.stack(arrs, axis=-1)
-        types[what] = tuple(image.types.get(n, "float") for n in names)
+    """pass -> float32 array ((H, W) or (H, W, 3)), read from the file, and pass -> stored channel types."""
+    passes = read_pass_arrays(image, layout.passes)
+    types = {what: tuple(image.types.get(n, "float") for n in names) for what, names in layout.passes.items()}
     return passes, types
 
 
@@ -312,15 +367,16 @@ def read_npz(path: Path, channels=None) -> tuple[dict, Layout]:
 
 def read_passes(path: str | Path, spec=None) -> tuple[dict, dict]:
     """Read a G-buffer file's passes by its detected layout. Returns (passes, info) where info has
-    "layout" (Layout), "types" (pass -> stored channel types) and "image" (ImageFile, EXR etc.)."""
+    "layout" (Layout), "types" (pass -> stored channel types), "image" (ImageFile, EXR etc.) and
+    "owned" (True where every pass is a new array of its own, which the caller may overwrite)."""
     path = Path(path)
     layer = getattr(spec, "layer", None)
     channels = getattr(spec, "channels", None)
     if path.suffix.lower() == ".npz":
         passes, layout = read_npz(path, channels)
         types = {w: (str(np.asarray(a).dtype),) for w, a in passes.items()}
-        return passes, {"layout": layout, "types": types, "image": None}
+        return passes, {"layout": layout, "types": types, "image": None, "owned": False}
     image = read_image_file(path)
     layout = detect(image.channels, layer=layer, channels=channels, source=path)
     passes, types = stack_passes(image, layout)
-    return passes, {"layout": layout, "types": types, "image": image}
+    return passes, {"layout": layout, "types": types, "image": image, "owned": True}
