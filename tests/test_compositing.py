@@ -113,6 +113,27 @@ def test_antialiased_edge_rules(inplace):
     np.testing.assert_allclose(r.beauty[:, 3], 0.0)
 
 
+def test_take_beauty_composites_in_the_kernels_frame(tmp_path, device):
+    """take_beauty gives the reference's composite (background colour included) in the shading
+    kernel's own (H, W, 4) buffer, and spends the Render; without a frame it is beauty."""
+    scene = studio_scene(tmp_path)
+    gb = with_edge(load_gbuffer(scene, device=device))
+    r = render(scene, gb, device=device)
+    frame = r.frame
+    assert frame is not None and np.shares_memory(frame, r.colour)
+    out = r.take_beauty()
+    assert out is frame and r.colour is None and r.frame is None
+    ref = reference.shade(scene, gb).astype(np.float64)
+    a = gb.alpha[..., None].astype(np.float64)
+    bg = np.array(scene.shading.background)
+    assert any(bg)
+    np.testing.assert_allclose(out[..., :3], a * ref[..., :3] + (1 - a) * bg, atol=2e-4, rtol=1e-4)
+    np.testing.assert_allclose(out[..., 3], gb.alpha)
+    plain = Render(colour=np.full((1, 2, 3), 0.5, np.float32), alpha=np.array([[1.0, 0.5]], np.float32))
+    np.testing.assert_allclose(plain.take_beauty(), [[[0.5, 0.5, 0.5, 1.0], [0.25, 0.25, 0.25, 0.5]]])
+    assert plain.colour is not None
+
+
 def _messy_passes(h=9, w=11, seed=5):
     """Every rule at once: NaN and inf in several passes, fractional coverage, an edge column whose
     P missed, a depth pass with the 1e10 sentinel, non-whole float material ids."""

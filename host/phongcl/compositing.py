@@ -54,14 +54,28 @@ class Render:
     background: tuple = (0.0, 0.0, 0.0)
     passes: dict = field(default_factory=dict)   # name -> (H, W, 3), premultiplied; sum = beauty rgb
     lights: dict = field(default_factory=dict)   # name -> (H, W, 3), premultiplied; sum = diffuse + specular
+    frame: np.ndarray | None = None          # (H, W, 4) float32 whose first three channels are `colour`
+                                             # (the shading kernel's output), for take_beauty
 
     @property
     def beauty(self) -> np.ndarray:
         """(H, W, 4) float32: alpha * C + (1 - alpha) * background, alpha."""
+        return self._composite(np.empty(self.colour.shape[:2] + (4,), np.float32))
+
+    def take_beauty(self) -> np.ndarray:
+        """beauty, composited in `frame` itself where there is one (no second frame: 531 MB at 8K).
+        This spends the Render: colour and frame are None afterwards. Without a frame: beauty."""
+        if self.frame is None:
+            return self.beauty
+        out = self._composite(self.frame)
+        self.colour = self.frame = None
+        return out
+
+    def _composite(self, out: np.ndarray) -> np.ndarray:
         # float32 in place (float64 temporaries took ~0.3 s at 1080p); with the usual black background
-        # alpha * C is the same correctly rounded product either way
+        # alpha * C is the same correctly rounded product either way. out[..., :3] may be colour itself:
+        # every step is element by element.
         a = np.asarray(self.alpha, np.float32)[..., None]
-        out = np.empty(self.colour.shape[:2] + (4,), np.float32)
         np.multiply(self.colour, a, out=out[..., :3])
         if any(self.background):
             out[..., :3] += (1.0 - a) * np.asarray(self.background, np.float32)
@@ -102,8 +116,10 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
     want_passes = aovs or per_light
     result = shade(scene, gbuffer, device=device, stats=stats, aovs=want_passes)
     rgba, kernel_passes = result if want_passes else (result, None)
-    alpha = np.where(rgba[..., 3] > 0, gbuffer.alpha, 0.0).astype(np.float32)
-    out = Render(colour=rgba[..., :3], alpha=alpha, background=tuple(scene.shading.background))
+    alpha = np.where(rgba[..., 3] > 0, np.asarray(gbuffer.alpha, np.float32), np.float32(0))
+    own_frame = rgba.dtype == np.float32 and rgba.shape[-1] == 4 and rgba.flags.c_contiguous and rgba.flags.writeable
+    out = Render(colour=rgba[..., :3], alpha=alpha, background=tuple(scene.shading.background),
+                 frame=rgba if own_frame else None)
     if not want_passes:
         return out
 
@@ -178,9 +194,10 @@ def scene_attributes(scene: Scene | None, gbuffer=None, **settings) -> dict:
     return attrs
 
 
-def exr_layers(result: Render) -> tuple[np.ndarray, list[str]]:
-    """(H, W, C) float32 and channel names: R G B A, then <layer>.R/G/B for each pass and light."""
-    planes, names = [result.beauty], ["R", "G", "B", "A"]
+def exr_layers(result: Render, consume: bool = False) -> tuple[np.ndarray, list[str]]:
+    """(H, W, C) float32 and channel names: R G B A, then <layer>.R/G/B for each pass and light.
+    consume: the beauty may be composited in the Render's own frame (Render.take_beauty)."""
+    planes, names = [result.take_beauty() if consume else result.beauty], ["R", "G", "B", "A"]
     for name, layer in list(result.passes.items()) + list(result.lights.items()):
         planes.append(layer)
         names += [f"{name}.R", f"{name}.G", f"{name}.B"]
@@ -190,15 +207,15 @@ def exr_layers(result: Render) -> tuple[np.ndarray, list[str]]:
 
 
 def write_exr(path, result: Render, *, image=None, attributes: dict | None = None, half: bool = False,
-              compression: str = "zip") -> None:
+              compression: str = "zip", consume: bool = False) -> None:
     """Scene-linear EXR: beauty RGBA plus layers. `image` (phongcl.layouts.ImageFile of the input)
-    supplies the data/display windows, pixel aspect and metadata to keep."""
+    supplies the data/display windows, pixel aspect and metadata to keep. consume: see exr_layers."""
     import OpenImageIO as oiio
 
     path = Path(path)
     if compression not in EXR_COMPRESSIONS:
         raise OutputError(f"{path}: --compression: expected one of {', '.join(EXR_COMPRESSIONS)}, got {compression!r}")
-    pixels, names = exr_layers(result)
+    pixels, names = exr_layers(result, consume)
     h, w, c = pixels.shape
 
     spec = oiio.ImageSpec(w, h, c, "half" if half else "float")
@@ -270,8 +287,11 @@ def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str =
 
 
 def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=None, exposure: float = 0.0,
-                 tonemap: str = "none", bits: int = 8, half: bool = False, compression: str = "zip") -> None:
-    """Write `result` to `path` by its suffix: .exr (linear, layers) or a display format."""
+                 tonemap: str = "none", bits: int = 8, half: bool = False, compression: str = "zip",
+                 consume: bool = False) -> None:
+    """Write `result` to `path` by its suffix: .exr (linear, layers) or a display format.
+    consume=True lets an EXR's beauty be composited in the Render's own frame (Render.take_beauty),
+    which spends `result`: for a caller that writes it once and drops it (the CLI)."""
     path = Path(path)
     check_output(path, bits=bits, layers=bool(result.passes or result.lights))
     settings = {"exposure": exposure, "tonemap": tonemap, "bits": bits, "half": half, "compression": compression,
@@ -283,7 +303,8 @@ def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=No
             (f"; diffuse + specular = {' + '.join(result.lights)}" if result.lights else "")
     if path.suffix.lower() == ".exr":
         image = gbuffer.meta.get("image") if gbuffer is not None else None
-        write_exr(path, result, image=image, attributes=attrs, half=half, compression=compression)
+        write_exr(path, result, image=image, attributes=attrs, half=half, compression=compression,
+                  consume=consume)
     else:
         attrs = {k: v for k, v in attrs.items() if k != "phongcl:sceneText"}
         write_display(path, result, exposure=exposure, tonemap=tonemap, bits=bits, attributes=attrs)
