@@ -284,3 +284,32 @@ def test_passes_read_band_by_band_match_a_whole_image_read(tmp_path, monkeypatch
         np.testing.assert_array_equal(passes[what], expected)
     arrays = list(passes.values())
     assert not any(np.shares_memory(a, b) for i, a in enumerate(arrays) for b in arrays[i + 1:])
+
+
+def test_integer_material_ids_keep_their_values(tmp_path):
+    """A 32-bit integer id channel (EXR UINT, as Arnold's ID AOVs are written) in its own part:
+    the ids are the integers stored, not OpenImageIO's normalised float (3 -> 3 / (2^32 - 1))."""
+    import OpenImageIO as oiio
+    d = synthetic()
+    h, w = d["alpha"].shape
+    ids = np.arange(h * w, dtype=np.uint32).reshape(h, w) % 5
+    ids[0, 1] = 70000                                         # well above a half's or a byte's range
+    float_part = {**vector("P", d["P"]), **vector("N", d["N"]), "A": d["alpha"]}
+    specs = [oiio.ImageSpec(w, h, len(float_part), "float"), oiio.ImageSpec(w, h, 1, "uint")]
+    specs[0].channelnames, specs[1].channelnames = tuple(float_part), ("matid",)
+    specs[0].attribute("name", "rgba")
+    specs[1].attribute("name", "ids")
+    path = str(tmp_path / "ids.exr")
+    out = oiio.ImageOutput.create(path)
+    assert out.open(path, tuple(specs)), out.geterror()
+    assert out.write_image(np.stack([np.asarray(v, np.float32) for v in float_part.values()], axis=-1))
+    assert out.open(path, specs[1], "AppendSubimage")
+    assert out.write_image(ids[..., None])
+    out.close()
+    passes, info = read_passes(path, VIEW)
+    assert info["types"]["matid"] == ("uint",)
+    np.testing.assert_array_equal(passes["matid"], ids.astype(np.float32))
+    np.testing.assert_array_equal(passes["position"], d["P"])
+    gb = read_gbuffer(path, VIEW, CAM)
+    hit = gb.hit
+    np.testing.assert_array_equal(gb.matid[hit], ids[hit].astype(np.int32))

@@ -157,25 +157,31 @@ def _band_rows(spec, nchannels: int) -> int:
     return max(chunk, BAND_BYTES // per_row // chunk * chunk)
 
 
+# 32-bit integer channels (EXR's UINT: Arnold's ID AOVs, custom material ids) are read as the
+# integers they hold: converted to float by OpenImageIO they would be normalised (3 -> 7e-10)
+INTEGER_CHANNEL_TYPES = ("uint", "int", "uint32", "int32")
+
+
 def read_pass_arrays(image: ImageFile, wanted: dict[str, tuple[str, ...]]) -> dict[str, np.ndarray]:
     """Read the named channels straight into one new float32 array per pass ((H, W) for one channel,
     (H, W, k) for k), band by band (see BAND_BYTES), so the file's interleaved pixels are never held
-    whole and the passes come out contiguous. Half and integer channels are converted as
-    OpenImageIO's read_image converts them to float."""
+    whole and the passes come out contiguous. Half and float channels are converted to float32 as
+    OpenImageIO converts them; 32-bit integer channels keep their values (exact up to 2^24)."""
     import OpenImageIO as oiio
 
     _, _, w, h = image.data_window
-    out, by_part = {}, {}
+    out, groups = {}, {}
     for what, names in wanted.items():
         out[what] = np.empty((h, w) if len(names) == 1 else (h, w, len(names)), np.float32)
         for j, name in enumerate(names):
             sub, k = image.channels[name]
-            by_part.setdefault(sub, []).append((what, j, k))
+            stored = image.types.get(name, "float")
+            groups.setdefault((sub, stored if stored in INTEGER_CHANNEL_TYPES else "float"), []).append((what, j, k))
     inp = oiio.ImageInput.open(str(image.path))
     if inp is None:
         raise GBufferError(f"{image.path}: cannot read as an image: {oiio.geterror().strip()}")
     try:
-        for sub, targets in by_part.items():
+        for (sub, fmt), targets in groups.items():
             spec = image.part_specs[sub]
             first = min(k for _, _, k in targets)
             count = max(k for _, _, k in targets) + 1 - first
@@ -184,17 +190,16 @@ def read_pass_arrays(image: ImageFile, wanted: dict[str, tuple[str, ...]]) -> di
                 y_end = min(h, y + rows)
                 if spec.tile_width:
                     band = inp.read_tiles(sub, 0, spec.x, spec.x + w, spec.y + y, spec.y + y_end, spec.z,
-                                          spec.z + max(1, spec.depth), first, first + count, "float")
+                                          spec.z + max(1, spec.depth), first, first + count, fmt)
                 else:
-                    band = inp.read_scanlines(sub, 0, spec.y + y, spec.y + y_end, spec.z, first, first + count,
-                                              "float")
+                    band = inp.read_scanlines(sub, 0, spec.y + y, spec.y + y_end, spec.z, first, first + count, fmt)
                 if band is None:
                     where = image.parts[sub] or f"part {sub}"
                     detail = (inp.geterror() or oiio.geterror()).strip().splitlines()
                     raise GBufferError(f"{image.path}: cannot read the pixels of {where}, rows {y}..{y_end - 1} "
                                        f"(truncated or corrupt file): {detail[-1] if detail else 'read failed'}")
-                band = np.asarray(band, np.float32).reshape(y_end - y, w, count)
-                for what, j, k in targets:
+                band = np.asarray(band).reshape(y_end - y, w, count)
+                for what, j, k in targets:            # assignment converts (float32 as is, integers exactly)
                     dest = out[what]
                     if dest.ndim == 2:
                         dest[y:y_end] = band[:, :, k - first]
