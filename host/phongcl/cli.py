@@ -97,7 +97,8 @@ def cmd_shade(args) -> int:
         result = render(scene, gbuffer, aovs=args.aovs, per_light=args.per_light, device=rt, stats=stats)
         t_write = time.perf_counter()
         write_output(args.output, result, scene=scene, gbuffer=gbuffer, exposure=args.exposure, tonemap=args.tonemap,
-                     bits=args.bits, half=args.half, compression=args.compression, consume=True)
+                     bits=args.bits, half=args.half, compression=args.compression, consume=True,
+                     device=rt)
     stats.extra["write"] = time.perf_counter() - t_write
     if args.verbose:
         h, w = gbuffer.shape

@@ -22,7 +22,7 @@ file (shaded on its own); they add up to diffuse + specular.
 Display outputs (PNG, JPEG, TIFF): straight (un-premultiplied) colour C, times 2^exposure (stops),
 optionally tone mapped with Reinhard's global operator on luminance (Reinhard et al. 2002, eq. 3
 without a white point): L = 0.2126 R + 0.7152 G + 0.0722 B (Rec. 709), rgb *= (L / (1 + L)) / L,
-then clamped to [0, 1], sRGB-encoded and quantised to 8 or 16 bits. Alpha is written as is (straight
+then clamped to [0, 1], sRGB-encoded (on the device, phongcl.colour) and quantised to 8 or 16 bits. Alpha is written as is (straight
 alpha) where the format has it; JPEG has none, so the image is composited over the background first.
 EXR outputs stay scene-linear: exposure and tone mapping do not apply to them.
 """
@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import DISPLAY_FORMATS, OutputError, srgb_encode, write_image_spec
+from .images import DISPLAY_FORMATS, OutputError, write_image_spec
 from .scene import Fog, Scene
 
 EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
@@ -239,40 +239,48 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
 
 
 def tonemap_reinhard(rgb: np.ndarray) -> np.ndarray:
-    """Reinhard's global operator on Rec. 709 luminance: rgb * (1 / (1 + L)); hue is kept."""
-    lum = rgb @ np.array([0.2126, 0.7152, 0.0722])
+    """Reinhard's global operator on Rec. 709 luminance: rgb * (1 / (1 + L)); hue is kept. In the
+    precision of rgb (float32 or float64)."""
+    lum = rgb @ np.array([0.2126, 0.7152, 0.0722], rgb.dtype)
     return rgb / (1.0 + np.maximum(lum, 0.0))[..., None]
 
 
-def display_pixels(result: Render, *, exposure: float = 0.0, tonemap: str = "none", with_alpha: bool = True):
-    """Encoded display values in [0, 1]: (H, W, 4) straight RGBA, or (H, W, 3) over the background."""
+def display_pixels(result: Render, *, exposure: float = 0.0, tonemap: str = "none", with_alpha: bool = True,
+                   device=None) -> np.ndarray:
+    """Encoded display values in [0, 1], float32: (H, W, 4) straight RGBA, or (H, W, 3) over the
+    background. Exposure, tone mapping and the clip to [0, 1] are float32 NumPy; the sRGB encoding runs
+    on the device (phongcl.colour's fast kernel, relative error <= 5.2e-7, against a 16-bit code's
+    step of 1.5e-5; NumPy's float64 power took ~0.5 s of a 1080p PNG's ~0.6 s here)."""
+    from .colour import convert
+
     if tonemap not in TONEMAPS:
         raise OutputError(f"--tonemap: expected one of {', '.join(TONEMAPS)}, got {tonemap!r}")
-    scale = 2.0 ** float(exposure)
-    if with_alpha:
-        rgb = result.colour.astype(np.float64)
-    else:
-        rgb = result.beauty[..., :3].astype(np.float64)
-    rgb = rgb * scale
+    h, w = np.shape(result.alpha)
+    linear = np.empty((h, w, 4 if with_alpha else 3), np.float32)
+    rgb = linear[..., :3]
+    np.copyto(rgb, result.colour if with_alpha else result.beauty[..., :3])
+    if exposure:
+        rgb *= np.float32(2.0 ** float(exposure))
     if tonemap == "reinhard":
-        rgb = tonemap_reinhard(rgb)
-    encoded = srgb_encode(rgb)
+        rgb[...] = tonemap_reinhard(rgb)
+    np.clip(rgb, 0.0, 1.0, out=rgb)
     if with_alpha:
-        encoded = np.concatenate([encoded, np.clip(result.alpha, 0.0, 1.0)[..., None]], axis=-1)
-    return encoded
+        np.clip(result.alpha, 0.0, 1.0, out=linear[..., 3])
+    return convert(linear, "rgb", "srgb", device=device)
 
 
 def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str = "none", bits: int = 8,
-                  attributes: dict | None = None) -> None:
+                  attributes: dict | None = None, device=None) -> None:
     """PNG/JPEG/TIFF, sRGB, 8 or 16 bits (see the module doc)."""
     import OpenImageIO as oiio
 
     path = Path(path)
     jpeg = path.suffix.lower() in (".jpg", ".jpeg")
     check_output(path, bits=bits)
-    encoded = display_pixels(result, exposure=exposure, tonemap=tonemap, with_alpha=not jpeg)
+    encoded = display_pixels(result, exposure=exposure, tonemap=tonemap, with_alpha=not jpeg, device=device)
     scale, dtype, type_name = (255.0, np.uint8, "uint8") if bits == 8 else (65535.0, np.uint16, "uint16")
-    data = np.rint(encoded * scale).astype(dtype)
+    encoded *= np.float32(scale)
+    data = np.rint(encoded, out=encoded).astype(dtype)
     h, w, c = data.shape
 
     spec = oiio.ImageSpec(w, h, c, type_name)
@@ -288,8 +296,9 @@ def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str =
 
 def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=None, exposure: float = 0.0,
                  tonemap: str = "none", bits: int = 8, half: bool = False, compression: str = "zip",
-                 consume: bool = False) -> None:
-    """Write `result` to `path` by its suffix: .exr (linear, layers) or a display format.
+                 consume: bool = False, device=None) -> None:
+    """Write `result` to `path` by its suffix: .exr (linear, layers) or a display format (its sRGB
+    encoding on `device`, default: phongcl's default device).
     consume=True lets an EXR's beauty be composited in the Render's own frame (Render.take_beauty),
     which spends `result`: for a caller that writes it once and drops it (the CLI)."""
     path = Path(path)
@@ -307,4 +316,4 @@ def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=No
                   consume=consume)
     else:
         attrs = {k: v for k, v in attrs.items() if k != "phongcl:sceneText"}
-        write_display(path, result, exposure=exposure, tonemap=tonemap, bits=bits, attributes=attrs)
+        write_display(path, result, exposure=exposure, tonemap=tonemap, bits=bits, attributes=attrs, device=device)
