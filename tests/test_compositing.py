@@ -82,8 +82,9 @@ def test_beauty_and_layers_match_the_numpy_reference(tmp_path, device):
         np.testing.assert_allclose(r.lights[f"light{k}_{light.type}"], expected, atol=2e-4, rtol=1e-4)
 
 
+@pytest.mark.parametrize("band_bytes", [1, 1 << 20], ids=["one-row-bands", "one-band"])
 @pytest.mark.parametrize("inplace", [False, True], ids=["copied", "in-place"])
-def test_antialiased_edge_rules(inplace):
+def test_antialiased_edge_rules(monkeypatch, inplace, band_bytes):
     """A Blender-style silhouette pixel at 4 spp: alpha 0.25, N and kd averaged with misses as 0,
     P and depth single-sample (missed: P = 0, depth 1e10). Rules: N renormalised, kd divided by
     alpha, P taken from the neighbour; shaded colour composited with alpha."""
@@ -96,6 +97,8 @@ def test_antialiased_edge_rules(inplace):
     alpha[:, 3] = 0; N[:, 3] = 0; kd[:, 3] = 0; P[:, 3] = 0; depth[:, 3] = 1e10      # background column
     alpha[:, 2] = 0.25; N[:, 2] *= 0.25; kd[:, 2] *= 0.25; P[:, 2] = 0; depth[:, 2] = 1e10   # edge column
     P, N, kd, alpha = (np.asarray(a, np.float32) for a in (P, N, kd, alpha))
+    import phongcl.gbuffer as gbuffer_module
+    monkeypatch.setattr(gbuffer_module, "BAND_VECTOR_BYTES", band_bytes)   # one row per band, or one band
     gb = finalize(P, N, space="view", alpha=alpha, depth=depth, albedo=kd, inplace=inplace)
     assert gb.meta["edge_filled"] == h and gb.meta["fractional_pixels"] == h
     np.testing.assert_allclose(gb.alpha[:, 2], 0.25)
@@ -152,9 +155,13 @@ def _messy_passes(h=9, w=11, seed=5):
                 depth=f32(depth), matid=f32(matid))
 
 
-def test_finalize_in_place_gives_the_copied_result_and_copying_leaves_the_inputs():
+@pytest.mark.parametrize("band_bytes", [1, 1 << 20], ids=["one-row-bands", "one-band"])
+def test_finalize_in_place_gives_the_copied_result_and_copying_leaves_the_inputs(monkeypatch, band_bytes):
     """inplace=True (the file reader's path) cleans the caller's arrays themselves; the default
-    copies them first. Same G-buffer either way, on passes that exercise every rule."""
+    copies them first. Same G-buffer either way, on passes that exercise every rule, whether the
+    rows are cleaned one band at a time or all in one (gbuffer.BAND_VECTOR_BYTES)."""
+    import phongcl.gbuffer as gbuffer_module
+    monkeypatch.setattr(gbuffer_module, "BAND_VECTOR_BYTES", band_bytes)
     passes = _messy_passes()
     before = {k: v.copy() for k, v in passes.items()}
     copied = finalize(space="view", **passes)

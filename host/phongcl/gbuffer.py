@@ -127,23 +127,26 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
             if arr is not None and arr.dtype.kind == "f":
                 np.nan_to_num(arr, copy=False)
     cover = np.ones((h, w), np.float32) if alpha is None else np.clip(alpha, 0, 1, out=alpha)
-    # |N| per pixel: (x^2 + y^2) + z^2 in two (H, W) buffers (3x einsum's speed); `scratch` becomes 1/|N|
-    n_len = np.square(normal[..., 0])
-    scratch = np.square(normal[..., 1])
-    n_len += scratch
-    np.square(normal[..., 2], out=scratch)
-    n_len += scratch
-    np.sqrt(n_len, out=n_len)
-    surface = ~bad & (cover > 0) & (n_len > 0)
     if depth is not None:
-        depth = np.asarray(depth, np.float64)
-        missed = ~np.isfinite(depth) | (depth >= DEPTH_SENTINEL)
-    elif alpha is not None:                          # P = 0 only matters where coverage is fractional
-        missed = np.zeros((h, w), bool)
-        partial = (cover > 0) & (cover < 1)          # (elsewhere `missed` is never read)
-        missed[partial] = ~position[partial].any(axis=-1)
-    else:
-        missed = np.zeros((h, w), bool)
+        depth = np.asarray(depth)
+
+    # Two passes over bands of rows (see _row_bands: a band's vectors stay in the L2 cache, and the
+    # band-sized scratch is reused): the surface and missed masks first, since the edge rule between
+    # the passes reads 8-neighbours; then the clean-up, |N| computed again (cheaper than keeping it).
+    surface = np.empty((h, w), bool)
+    missed = np.zeros((h, w), bool)
+    scratch = _BandScratch(w)
+    for rows in _row_bands(h, w):
+        n_len = scratch.n_len(normal[rows])
+        c = cover[rows]
+        surface[rows] = ~bad[rows] & (c > 0) & (n_len > 0)
+        if depth is not None:
+            dep = np.asarray(depth[rows], np.float64)   # a half depth cannot hold 1e9, its float64 can
+            missed[rows] = ~np.isfinite(dep) | (dep >= DEPTH_SENTINEL)
+        elif alpha is not None:                      # P = 0 only matters where coverage is fractional
+            partial = (c > 0) & (c < 1)              # (elsewhere `missed` is never read)
+            if partial.any():
+                missed[rows][partial] = ~position[rows][partial].any(axis=-1)
     if nan_pixels:
         position[bad] = 0
     edge = surface & missed & (cover < 1)
@@ -165,37 +168,79 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         missed = missed & ~(edge & (best > 0))
     surface &= ~missed
     bad = ~surface
-    # float32 throughout, in place; a surface pixel has n_len > 0, so one scale (1/|N| there, 0
-    # elsewhere) normalises N and zeroes the background
-    cover[bad] = 0
-    inv_len = scratch
-    inv_len.fill(0)
-    np.divide(np.float32(1), n_len, out=inv_len, where=surface)
-    mask = n_len                                     # |N| is spent: its buffer becomes surface as 0/1,
-    np.copyto(mask, surface)                         # a float32 factor (a bool one took 2x as long)
-    for k in range(3):                               # per channel: faster than one broadcast product
-        np.multiply(normal[..., k], inv_len, out=normal[..., k])
-        np.multiply(position[..., k], mask, out=position[..., k])   # finite by now: background -> (+-)0
     fractional = surface & (cover < 1)
-
-    def clean(a, unpremultiply=False):
-        if a is None:
-            return None
-        if unpremultiply:                            # averaged colour / coverage = the surface's colour
-            np.divide(a, cover[..., None], out=a, where=fractional[..., None])
-        a[bad] = 0
-        return a
-
-    if matid is not None:                            # whole numbers, rounded in the pass's own precision
-        if matid.dtype.kind not in "iub":
-            np.rint(matid, out=matid)
-        matid = matid.astype(np.int32)
-        matid[bad] = 0
+    ids = None
+    if matid is not None:                            # whole numbers, rounded in the pass's own precision;
+        if matid.dtype.kind == "f" and matid.dtype.itemsize == 4:   # a float32 pass becomes int32 in its own
+            ids = matid.view(np.int32)               # memory (NumPy's copyto handles the overlap)
+        else:
+            ids = matid if matid.dtype == np.int32 else np.empty((h, w), np.int32)
+    for rows in _row_bands(h, w):
+        # float32 throughout, in place; a surface pixel has |N| > 0, so one scale (1/|N| there, 0
+        # elsewhere) normalises N and zeroes the background
+        band_bad, band_surface = bad[rows], surface[rows]
+        n = normal[rows]
+        inv_len = scratch.n_len(n)
+        np.divide(np.float32(1), inv_len, out=inv_len, where=band_surface)
+        inv_len[band_bad] = 0
+        mask = scratch.mask(band_surface)            # surface as 0/1: a float32 factor (a bool one took 2x as long)
+        pos = position[rows]
+        for k in range(3):                           # per channel: faster than one broadcast product
+            np.multiply(n[..., k], inv_len, out=n[..., k])
+            np.multiply(pos[..., k], mask, out=pos[..., k])   # finite by now: background -> (+-)0
+        cover[rows][band_bad] = 0
+        for colour in (albedo, specular):            # averaged colour / coverage = the surface's colour
+            if colour is not None:
+                a = colour[rows]
+                frac = fractional[rows]
+                if frac.any():
+                    np.divide(a, cover[rows][..., None], out=a, where=frac[..., None])
+                a[band_bad] = 0
+        if ids is not None:
+            m = matid[rows]
+            if m.dtype.kind not in "iub":
+                np.rint(m, out=m)
+            np.copyto(ids[rows], m, casting="unsafe")
+            ids[rows][band_bad] = 0
     meta = dict(meta or {})
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
-    return GBuffer(position=position, normal=normal, alpha=cover, space=space,
-                   albedo=clean(albedo, unpremultiply=True), specular=clean(specular, unpremultiply=True),
-                   matid=matid, materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
+    return GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=albedo, specular=specular,
+                   matid=ids, materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
+
+
+BAND_VECTOR_BYTES = 1 << 20     # one (rows, W, 3) float32 band of a vector pass: well inside a 2 MiB L2
+
+
+def _row_bands(h: int, w: int):
+    """Row slices covering h rows, each about BAND_VECTOR_BYTES of an (H, W, 3) float32 pass."""
+    rows = max(1, BAND_VECTOR_BYTES // max(1, 12 * w))
+    return [slice(y, min(h, y + rows)) for y in range(0, h, rows)]
+
+
+class _BandScratch:
+    """Band-sized float32 buffers, allocated once per finalize (fresh memory is what costs here)."""
+
+    def __init__(self, w: int):
+        self.rows = max(1, BAND_VECTOR_BYTES // max(1, 12 * w))
+        self._a = np.empty((self.rows, w), np.float32)
+        self._b = np.empty((self.rows, w), np.float32)
+        self._c = np.empty((self.rows, w), np.float32)
+
+    def n_len(self, n: np.ndarray) -> np.ndarray:
+        """|N| of a band: (x^2 + y^2) + z^2, then the square root, in buffer a (b is scratch)."""
+        rows = n.shape[0]
+        out, tmp = self._a[:rows], self._b[:rows]
+        np.square(n[..., 0], out=out)
+        np.square(n[..., 1], out=tmp)
+        out += tmp
+        np.square(n[..., 2], out=tmp)
+        out += tmp
+        return np.sqrt(out, out=out)
+
+    def mask(self, surface: np.ndarray) -> np.ndarray:
+        out = self._c[:surface.shape[0]]
+        np.copyto(out, surface)
+        return out
 
 
 def face_viewer(gb: GBuffer, eye) -> int:
@@ -204,15 +249,24 @@ def face_viewer(gb: GBuffer, eye) -> int:
     so N.V = 0; where N.V < -0.25 (a back face seen from behind) N is flipped. gb.normal is changed
     in place. Returns the count."""
     eye = np.asarray(eye, np.float32)
-    # the sign of N.(eye - P) needs no unit V: summed channel by channel in two (H, W) buffers, not
-    # through an (H, W, 3) eye - P (fresh memory costs more than the arithmetic here)
-    n_dot_v = np.zeros(gb.shape, np.float32)
-    term = np.empty(gb.shape, np.float32)
-    for k in range(3):
-        np.subtract(eye[k], gb.position[..., k], out=term)
-        term *= gb.normal[..., k]
-        n_dot_v += term
-    away = gb.hit & (n_dot_v < 0)
+    h, w = gb.shape
+    # the sign of N.(eye - P) needs no unit V: summed channel by channel in band-sized buffers (see
+    # _row_bands), not through an (H, W, 3) eye - P (fresh memory costs more than the arithmetic here)
+    away = np.empty((h, w), bool)
+    bands = _row_bands(h, w)
+    n_dot_v = np.empty((bands[0].stop - bands[0].start, w), np.float32) if bands else None
+    term = np.empty_like(n_dot_v) if bands else None
+    for rows in bands:
+        dot, t = n_dot_v[:rows.stop - rows.start], term[:rows.stop - rows.start]
+        p, n = gb.position[rows], gb.normal[rows]
+        np.subtract(eye[0], p[..., 0], out=dot)
+        dot *= n[..., 0]
+        for k in (1, 2):
+            np.subtract(eye[k], p[..., k], out=t)
+            t *= n[..., k]
+            dot += t
+        np.less(dot, 0, out=away[rows])
+    away &= gb.hit
     count = 0
     if away.any():                                   # a few silhouette pixels: worked on alone
         n = gb.normal[away].astype(np.float64)
