@@ -190,3 +190,20 @@ def test_output_into_a_closed_pipe_is_not_an_error():
         os.close(write_end)
     assert done.returncode == 0, done.stderr.decode()
     assert b"Traceback" not in done.stderr
+
+
+def test_png_rows_use_the_sub_filter_unless_one_is_named(tmp_path):
+    """images.write_image_spec gives PNGs libpng's Sub filter (faster and smaller on renders than
+    the adaptive default, see PNG_FILTER_SUB); an explicit png:filter, and other formats, are left
+    alone. The pixels survive either way."""
+    import OpenImageIO as oiio
+    from phongcl.images import PNG_FILTER_SUB, write_image_spec
+    pixels = np.arange(4 * 5 * 3, dtype=np.uint8).reshape(4, 5, 3)
+    for name, named in (("a.png", None), ("b.png", 8), ("c.tif", None)):
+        spec = oiio.ImageSpec(5, 4, 3, "uint8")
+        if named is not None:
+            spec.attribute("png:filter", named)
+        write_image_spec(tmp_path / name, spec, pixels)
+        expected = (PNG_FILTER_SUB if name.endswith(".png") else None) if named is None else named
+        assert spec.getattribute("png:filter") == expected, name
+        np.testing.assert_array_equal(oiio.ImageBuf(str(tmp_path / name)).get_pixels(oiio.UINT8), pixels)
