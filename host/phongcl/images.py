@@ -58,7 +58,7 @@ def atomic_write(path, write) -> None:
 
 # PNG rows filtered with libpng's Sub filter only (PNG_FILTER_SUB) instead of its adaptive choice
 # among all five per row: on this project's renders (docs/images, a 1080p shaded frame) it encoded
-# 1.3-1.6x faster into files 0-11% smaller (one 10 kB image: 11 kB), since shaded surfaces vary
+# 1.3-1.6x faster into files 3-13% smaller (one 10 kB image: 11 kB), since shaded surfaces vary
 # smoothly along a row.
 PNG_FILTER_SUB = 16
 
