@@ -123,27 +123,36 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
     if not want_passes:
         return out
 
-    a = alpha[..., None].astype(np.float64)
-    f = fog_factor(scene, gbuffer)[..., None]
+    # float32, in place on this function's own arrays (the kernel's passes included): float64 products
+    # and casts took ~0.8 s of a 1080p frame with AOVs. Each layer is then a few float32 roundings
+    # from its float64 value, far inside what the sum rule is tested to (1e-5).
+    a = alpha[..., None]
+    f = fog_factor(scene, gbuffer).astype(np.float32)[..., None]
     af = a * f
-    materials = scene_materials(scene, gbuffer)
-    index = gbuffer.matid if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int32)
-    ka = np.array([m.ka for m in materials], np.float32)[index]
-    emission = np.array([m.emission for m in materials], np.float32)[index]
-    ambient = ka * np.asarray(scene.shading.ambient, np.float32)
     if aovs:
-        out.passes = {"ambient": af * ambient, "emission": af * emission,
-                      "diffuse": af * kernel_passes["diffuse"], "specular": af * kernel_passes["specular"]}
+        materials = scene_materials(scene, gbuffer)
+        index = gbuffer.matid if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int32)
+        ambient = np.array([m.ka for m in materials], np.float32)[index]
+        ambient *= np.asarray(scene.shading.ambient, np.float32)
+        ambient *= af
+        emission = np.array([m.emission for m in materials], np.float32)[index]
+        emission *= af
+        diffuse, specular = kernel_passes["diffuse"], kernel_passes["specular"]
+        diffuse *= af
+        specular *= af
+        out.passes = {"ambient": ambient, "emission": emission, "diffuse": diffuse, "specular": specular}
         if scene.fog.mode != "none":
-            out.passes["fog"] = a * (1.0 - f) * np.asarray(scene.fog.color, np.float64)
+            out.passes["fog"] = (a * (1.0 - f)) * np.asarray(scene.fog.color, np.float32)
         if any(scene.shading.background):
-            out.passes["background"] = (1.0 - a) * np.asarray(scene.shading.background, np.float64)
-        out.passes = {k: v.astype(np.float32) for k, v in out.passes.items()}
+            out.passes["background"] = (1.0 - a) * np.asarray(scene.shading.background, np.float32)
     if per_light:
         alone = replace(scene, fog=Fog())
         for k, light in enumerate(scene.lights):
             _, p = shade(replace(alone, lights=(light,)), gbuffer, device=device, stats=stats, aovs=True)
-            out.lights[light_name(k, light)] = (af * (p["diffuse"].astype(np.float64) + p["specular"])).astype(np.float32)
+            layer = p["diffuse"]
+            layer += p["specular"]
+            layer *= af
+            out.lights[light_name(k, light)] = layer
     return out
 
 
