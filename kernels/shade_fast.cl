@@ -22,14 +22,15 @@
  * turns it off for comparisons).
  *
  * Build-time options (-D), chosen by host/phongcl/fast.py: SPECULAR_PHONG, VIEWER_INFINITE,
- * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID (as shade.cl), CULLED (use the tile lists), ATT_NO_LINEAR (no
+ * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID, WRITE_AOVS (as shade.cl), CULLED (use the tile lists), ATT_NO_LINEAR (no
  * point light has a linear attenuation term a1: one reciprocal fewer per Phong point light), OUTPUT_SPACE
  * (convert to a colour space at the store, colour_output.h: out holds OUTPUT_CH floats per pixel).
  *
  * Layout: P, N, albedo and specular are the G-buffer's own (H, W, 3) float32 arrays, interleaved or
  * planar as they are in memory (FastParams.stride_*; no host-side re-layout; a full pack of interleaved
  * pixels is three vector loads and pack16.h's permutes); matid (H, W) int32; out (H, W, 4) RGBA float32
- * (a full pack: four permuted vector stores). A band is rows [row0, row0 + rows) of these buffers.
+ * (a full pack: four permuted vector stores); WRITE_AOVS: aovs, 9 float planes aov_plane floats apart
+ * (ambient + emission, kd D, ks S; pixel p at plane + p). A band is rows [row0, row0 + rows) of these buffers.
  * A background pixel has N = (0, 0, 0). Nothing relies on inf or NaN.
  */
 #pragma OPENCL FP_CONTRACT ON
@@ -345,7 +346,9 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                          __global const int *matid,        /* HAS_MATID, else unused */
                          __global const int *tile_counts,  /* CULLED: per tile (all, point, point + spot) entries */
                          __global const ushort *tile_lists,/* CULLED: per tile, ascending cullable-light indices */
-                         __global float *out)              /* band rows x width x 4 */
+                         __global float *out,              /* band rows x width x 4 */
+                         __global float *aovs,             /* WRITE_AOVS: 9 planes (see there), else unused */
+                         const int aov_plane)              /* WRITE_AOVS: floats from one plane to the next */
 {
     const int gx = get_global_id(0), y = get_global_id(1);
     const int width = prm->width;
@@ -364,6 +367,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
     const int16 surface = (nlen2 > 0.0f) & in_pack;
 
     float16 out_r, out_g, out_b, out_a;
+#ifdef WRITE_AOVS
+    /* shade.cl's AOV planes, linear and before fog: ambient + emission, kd D, ks S (0 on background) */
+    float16 aov_ar = 0.0f, aov_ag = 0.0f, aov_ab = 0.0f, aov_dr = 0.0f, aov_dg = 0.0f, aov_db = 0.0f,
+            aov_sr = 0.0f, aov_sg = 0.0f, aov_sb = 0.0f;
+#endif
     if (!any16(surface)) {                               /* background pack: early exit */
         out_r = prm->background.x; out_g = prm->background.y; out_b = prm->background.z; out_a = 0.0f;
     } else {
@@ -539,6 +547,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         float16 r = ber + kdr * dr + ksr * sr;
         float16 g = beg + kdg * dg + ksg * sg;
         float16 b = beb + kdb * db + ksb * sb;
+#ifdef WRITE_AOVS
+        aov_ar = surface ? ber : 0.0f; aov_ag = surface ? beg : 0.0f; aov_ab = surface ? beb : 0.0f;
+        aov_dr = surface ? kdr * dr : 0.0f; aov_dg = surface ? kdg * dg : 0.0f; aov_db = surface ? kdb * db : 0.0f;
+        aov_sr = surface ? ksr * sr : 0.0f; aov_sg = surface ? ksg * sg : 0.0f; aov_sb = surface ? ksb * sb : 0.0f;
+#endif
 
         if (prm->fog_mode != FOG_NONE) {
             const float16 dist = prm->fog_planar ? -(ex * prm->forward.x + ey * prm->forward.y + ez * prm->forward.z)
@@ -584,6 +597,24 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
     }
 #undef STORE_LANE
 #undef STORE_LANE_IF
+#ifdef WRITE_AOVS
+#define AOV_LANE(c, k) if (k < count) q[k] = aov_value.s##c;
+#define STORE_AOV(plane, v)                                                          \
+    do {                                                                             \
+        __global float *q = aovs + (size_t)(plane) * aov_plane + p0;                 \
+        const float16 aov_value = (v);                                               \
+        if (count == FAST_PACK) {                                                    \
+            STORE16U(aov_value, q);                                                  \
+        } else {                                                                     \
+            FOR_LANES(AOV_LANE)                                                      \
+        }                                                                            \
+    } while (0)
+    STORE_AOV(0, aov_ar); STORE_AOV(1, aov_ag); STORE_AOV(2, aov_ab);
+    STORE_AOV(3, aov_dr); STORE_AOV(4, aov_dg); STORE_AOV(5, aov_db);
+    STORE_AOV(6, aov_sr); STORE_AOV(7, aov_sg); STORE_AOV(8, aov_sb);
+#undef STORE_AOV
+#undef AOV_LANE
+#endif
 }
 
 /* Per 16x16 tile of the band: the box around its surface points, then every point/spot/Warn light

@@ -344,6 +344,31 @@ def test_bands_and_copies_do_not_change_the_image(device):
         np.testing.assert_array_equal(run_fast(scene, gb, device, band_pixels=band_pixels, zero_copy=zero_copy), whole)
 
 
+@pytest.mark.parametrize("band_pixels, zero_copy", [(None, None), (16 * 23, False), (16 * 23, None)],
+                         ids=["whole", "band copies", "bands in place"])
+def test_fast_aovs_match_the_reference_passes(device, band_pixels, zero_copy):
+    """WRITE_AOVS: ambient + emission, kd D and ks S (before fog, 0 on background) as the reference
+    computes them, per-pixel kd/ks and material ids, ranged lights culled, in bands and copies; and
+    the RGBA beside them is the image shade_fast writes without AOVs."""
+    scene = fast.threshold_ranges(ts.scene(LIGHTS, fog=ts.FOGS["exp"], light_threshold=0.05))
+    assert fast.should_cull(scene)
+    gb = ts.synthetic_gbuffer(23, 37, matid=True, albedo=True, seed=4)
+    gb = replace(gb, specular=np.where(gb.hit[..., None], np.random.default_rng(5).uniform(0, 0.6, gb.shape + (3,)),
+                                       0.0).astype(np.float32))
+    options = {} if band_pixels is None else {"band_pixels": band_pixels, "zero_copy": zero_copy}
+    rgba, passes = fast.shade(scene, gb, device, ShadeStats(), aovs=True, **options)
+    ref_rgba, ref = reference.shade(scene, gb, aovs=True)
+    assert set(passes) == set(ref) == {"ambient_emission", "diffuse", "specular"}
+    for name in ref:
+        assert passes[name].shape == gb.shape + (3,) and passes[name].dtype == np.float32
+        assert_close(np.concatenate([passes[name], np.ones(gb.shape + (1,), np.float32)], axis=-1),
+                     np.concatenate([ref[name], np.ones(gb.shape + (1,), np.float32)], axis=-1),
+                     atol=ATOL, rtol_above_one=RTOL)
+        assert not passes[name][~gb.hit].any()
+    np.testing.assert_array_equal(rgba, run_fast(scene, gb, device, **options))
+    assert_close(rgba, ref_rgba, atol=ATOL, rtol_above_one=RTOL)
+
+
 def test_planar_and_interleaved_layouts_agree(device):
     scene = ts.scene(LIGHTS)
     gb = procedural("spheres", 40, 24, scene.camera, device=device)
@@ -392,7 +417,7 @@ def test_engine_choice(device):
     gb = ts.synthetic_gbuffer(18, 7)
     supported = ts.scene(LIGHTS)
     assert fast.unsupported(supported, gb) is None
-    assert "AOV" in fast.unsupported(supported, gb, aovs=True)
+    assert fast.unsupported(supported, gb, aovs=True) is None          # AOVs: see test_fast_aovs_...
     other_pow = ts.scene(LIGHTS, pow="powr")
     assert "pow" in fast.unsupported(other_pow, gb)
     for engine in ("auto", "fast", "simple"):

@@ -1,7 +1,7 @@
 """The fast shading path: kernels/shade_fast.cl, with tiled light culling and banded (bounded-memory) work.
 
 `shading.shade` uses this path when `unsupported(...)` returns None (engine "auto" or "fast") and
-the readable kernels/shade.cl otherwise (engine "simple", AOV passes, goniometric lights,
+the readable kernels/shade.cl otherwise (engine "simple", goniometric lights,
 a pow implementation other than exp2). Both compute the model of phongcl.reference; the fast one
 uses the inline approximations of kernels/fast_math.h (error bounds stated there and tested in
 tests/test_fast.py).
@@ -90,8 +90,6 @@ def threshold_ranges(scene: Scene) -> Scene:
 
 def unsupported(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False, runtime: Runtime | None = None) -> str | None:
     """Why the fast path cannot shade this, or None when it can."""
-    if aovs:
-        return "AOV passes (ambient/diffuse/specular)"
     kinds = sorted({l.type for l in scene.lights} - set(SUPPORTED_KINDS))
     if kinds:
         return f"light kind(s) {', '.join(kinds)} (fast path: {', '.join(SUPPORTED_KINDS)})"
@@ -207,8 +205,11 @@ def _band(a: np.ndarray, stride: int, r0: int, r1: int) -> np.ndarray:
 
 def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | None = None,
           band_pixels: int | None = None, local_size: tuple[int, int] | None = LOCAL_SIZE,
-          defines: dict | None = None, zero_copy: bool | None = None, out_channels: int = 4) -> np.ndarray:
-    """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade.
+          defines: dict | None = None, zero_copy: bool | None = None, out_channels: int = 4,
+          aovs: bool = False):
+    """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade; with
+    aovs=True also its passes ("ambient_emission", "diffuse" = kd D, "specular" = ks S: (H, W, 3)
+    float32, linear, before fog, 0 on background), as shading.shade gives them.
 
     cull: None = `should_cull(scene)`; band_pixels: most pixels per band (rows are whole, a band is a
     multiple of 16 rows unless it is the last); local_size: work-group shape (None: the driver's);
@@ -228,6 +229,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
 
     if counts[1] and not lights["attenuation"][counts[0]:counts[0] + counts[1], 1].any():
         defines = {"ATT_NO_LINEAR": None, **(defines or {})}   # a cheaper point-light path (shade_fast.cl)
+    if aovs:
+        defines = {"WRITE_AOVS": None, **(defines or {})}
     builds_before = rt.build_seconds
     prog = program(rt, scene, gbuffer, culled, defines)
     stats.build += rt.build_seconds - builds_before
@@ -248,6 +251,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
                                (gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.specular))))
     matid, _ = _source(gbuffer.matid, np.int32)
     out = np.empty((h, w, out_channels), np.float32)
+    aov = np.empty((9, h, w), np.float32) if aovs else None     # planes, as shade.cl writes them
     zero_copy = rt.shares_host_memory if zero_copy is None else bool(zero_copy)
     dummy = rt.empty(16)
     lights_buf = rt.buffer(lights)
@@ -269,10 +273,12 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         # The device reads the host arrays in place and writes into `out`: bands only pick rows.
         whole = [dummy if a is None else rt.wrap(a) for a in [sources[k][0] for k in names] + [matid]]
         out_buf = rt.wrap(out, writable=True)
+        aov_buf = rt.wrap(aov, writable=True) if aovs else dummy
         for k in names:
             params[f"stride_{k}"] = sources[k][1]
     else:
         out_buf = rt.empty(band_rows * w * 4 * out_channels)
+        aov_buf = rt.empty(9 * band_rows * w * 4) if aovs else dummy
     stats.upload += time.perf_counter() - t0
 
     kernel_s = cull_s = 0.0
@@ -299,23 +305,32 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
             tiles_y = -(-rows // FAST_TILE)
             cull_kernel.set_args(params_buf, ins[0], ins[1], soa_buf, np.int32(padded), counts_buf, lists_buf)
             cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, cull_kernel, (tiles_x, tiles_y), None))
-        shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf)
+        aov_plane = (h if zero_copy else rows) * w         # the whole image's planes, or the band's
+        shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf, aov_buf,
+                              np.int32(aov_plane))
         global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
         kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, local_size))
 
         if not zero_copy:
             t0 = time.perf_counter()
             cl.enqueue_copy(rt.queue, out[r0:r1], out_buf)
+            for k in range(9 if aovs else 0):            # plane k of the band -> rows r0..r1 of plane k
+                cl.enqueue_copy(rt.queue, aov[k, r0:r1], aov_buf, src_offset=4 * k * aov_plane)
             rt.queue.finish()
             stats.download += time.perf_counter() - t0
     if zero_copy:
         t0 = time.perf_counter()
         rt.sync(out_buf, out)                          # the kernel wrote into `out`; the map makes it visible
+        if aovs:
+            rt.sync(aov_buf, aov)
         stats.download += time.perf_counter() - t0
     stats.kernel += kernel_s + cull_s
     if culled:
         stats.extra["cull (in kernel)"] = stats.extra.get("cull (in kernel)", 0.0) + cull_s
-    return out
+    if not aovs:
+        return out
+    return out, {name: np.moveaxis(aov[3 * k:3 * k + 3], 0, -1)
+                 for k, name in enumerate(("ambient_emission", "diffuse", "specular"))}
 
 
 def shade_to_space(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, space: str | None = None,

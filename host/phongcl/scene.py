@@ -143,7 +143,7 @@ class Shading:
                       choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"))
     engine: str = _field("auto", "choice", "'fast': kernels/shade_fast.cl (tiled light culling, own inline math, "
                          "see phongcl.fast); 'simple': the readable kernels/shade.cl; 'auto': fast where it supports "
-                         "the scene (not AOVs, goniometric lights, or a pow other than exp2), else simple",
+                         "the scene (not goniometric lights, or a pow other than exp2), else simple",
                          choices=("auto", "fast", "simple"))
     light_threshold: float = _field(0.0, "float", "a point/spot/Warn light ends where att * max(colour * intensity) "
                                     "falls below this (its range becomes the smaller of the two); 0: each light's "

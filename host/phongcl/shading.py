@@ -203,7 +203,8 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     if engine != "simple":
         why_not = fast.unsupported(scene, gbuffer, aovs=aovs, runtime=rt)
         if why_not is None:
-            return fast.shade_to_space(scene, gbuffer, rt, stats, space=space, colour_options=colour_options)
+            return fast.shade_to_space(scene, gbuffer, rt, stats, space=space, colour_options=colour_options,
+                                       aovs=aovs)
         if engine == "fast":
             raise SceneError(f"{scene.source or 'scene'}: [shading] engine = 'fast' cannot shade {why_not}; "
                              "use engine 'auto' or 'simple'")
