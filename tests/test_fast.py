@@ -417,7 +417,6 @@ def test_engine_choice(device):
     gb = ts.synthetic_gbuffer(18, 7)
     supported = ts.scene(LIGHTS)
     assert fast.unsupported(supported, gb) is None
-    assert fast.unsupported(supported, gb, aovs=True) is None          # AOVs: see test_fast_aovs_...
     other_pow = ts.scene(LIGHTS, pow="powr")
     assert "pow" in fast.unsupported(other_pow, gb)
     for engine in ("auto", "fast", "simple"):

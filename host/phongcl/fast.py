@@ -88,8 +88,8 @@ def threshold_ranges(scene: Scene) -> Scene:
     return replace(scene, lights=lights)
 
 
-def unsupported(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False, runtime: Runtime | None = None) -> str | None:
-    """Why the fast path cannot shade this, or None when it can."""
+def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = None) -> str | None:
+    """Why the fast path cannot shade this, or None when it can (AOVs included: WRITE_AOVS)."""
     kinds = sorted({l.type for l in scene.lights} - set(SUPPORTED_KINDS))
     if kinds:
         return f"light kind(s) {', '.join(kinds)} (fast path: {', '.join(SUPPORTED_KINDS)})"

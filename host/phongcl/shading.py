@@ -201,7 +201,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     scene = fast.threshold_ranges(scene)             # [shading] light_threshold -> finite ranges, every engine
     engine = engine or scene.shading.engine
     if engine != "simple":
-        why_not = fast.unsupported(scene, gbuffer, aovs=aovs, runtime=rt)
+        why_not = fast.unsupported(scene, gbuffer, runtime=rt)
         if why_not is None:
             return fast.shade_to_space(scene, gbuffer, rt, stats, space=space, colour_options=colour_options,
                                        aovs=aovs)
