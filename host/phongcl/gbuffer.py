@@ -211,9 +211,14 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
 BAND_VECTOR_BYTES = 1 << 20     # one (rows, W, 3) float32 band of a vector pass: well inside a 2 MiB L2
 
 
+def _band_height(w: int) -> int:
+    """Rows per band: about BAND_VECTOR_BYTES of an (H, W, 3) float32 pass."""
+    return max(1, BAND_VECTOR_BYTES // max(1, 12 * w))
+
+
 def _row_bands(h: int, w: int):
-    """Row slices covering h rows, each about BAND_VECTOR_BYTES of an (H, W, 3) float32 pass."""
-    rows = max(1, BAND_VECTOR_BYTES // max(1, 12 * w))
+    """Row slices of _band_height(w) rows covering h rows."""
+    rows = _band_height(w)
     return [slice(y, min(h, y + rows)) for y in range(0, h, rows)]
 
 
@@ -221,10 +226,10 @@ class _BandScratch:
     """Band-sized float32 buffers, allocated once per finalize (fresh memory is what costs here)."""
 
     def __init__(self, w: int):
-        self.rows = max(1, BAND_VECTOR_BYTES // max(1, 12 * w))
-        self._a = np.empty((self.rows, w), np.float32)
-        self._b = np.empty((self.rows, w), np.float32)
-        self._c = np.empty((self.rows, w), np.float32)
+        rows = _band_height(w)
+        self._a = np.empty((rows, w), np.float32)
+        self._b = np.empty((rows, w), np.float32)
+        self._c = np.empty((rows, w), np.float32)
 
     def n_len(self, n: np.ndarray) -> np.ndarray:
         """|N| of a band: (x^2 + y^2) + z^2, then the square root, in buffer a (b is scratch)."""
@@ -253,10 +258,9 @@ def face_viewer(gb: GBuffer, eye) -> int:
     # the sign of N.(eye - P) needs no unit V: summed channel by channel in band-sized buffers (see
     # _row_bands), not through an (H, W, 3) eye - P (fresh memory costs more than the arithmetic here)
     away = np.empty((h, w), bool)
-    bands = _row_bands(h, w)
-    n_dot_v = np.empty((bands[0].stop - bands[0].start, w), np.float32) if bands else None
-    term = np.empty_like(n_dot_v) if bands else None
-    for rows in bands:
+    n_dot_v = np.empty((_band_height(w), w), np.float32)
+    term = np.empty_like(n_dot_v)
+    for rows in _row_bands(h, w):
         dot, t = n_dot_v[:rows.stop - rows.start], term[:rows.stop - rows.start]
         p, n = gb.position[rows], gb.normal[rows]
         np.subtract(eye[0], p[..., 0], out=dot)
