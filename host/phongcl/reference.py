@@ -31,6 +31,12 @@ def _normalize(v):
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
+def _normalize_or_zero(v):
+    """v / |v|, and 0 where |v| = 0 (as OpenCL's normalize(0) gives)."""
+    length = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
+
+
 def smooth_edge(edge0: float, edge1: float, x):
     """3t^2 - 2t^3 of t = clamp((x - edge0)/(edge1 - edge0)); a hard step x >= edge0 where edge0 == edge1."""
     if edge1 == edge0:
@@ -120,9 +126,7 @@ def light_terms(scene: Scene, light, P, N, V):
     if scene.shading.specular == "blinn":
         # where L = -V exactly, H is undefined: taken as 0 (no highlight), as OpenCL's
         # normalize(0) = 0 gives the readable kernel
-        L_plus_V = L + V
-        length = np.linalg.norm(L_plus_V, axis=-1, keepdims=True)
-        H = np.divide(L_plus_V, length, out=np.zeros_like(L_plus_V), where=length > 0)
+        H = _normalize_or_zero(L + V)
         base = _dot(N, H)
     else:
         R = 2.0 * n_dot_l[..., None] * N - L
@@ -144,8 +148,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, aovs: bo
         P = P @ cam[:3, :3].T + cam[:3, 3]
         N = N @ cam[:3, :3].T
     hit = gbuffer.hit
-    length = np.linalg.norm(N, axis=-1, keepdims=True)
-    N = np.divide(N, length, out=np.zeros_like(N), where=length > 0)
+    N = _normalize_or_zero(N)                            # background: N = 0 stays 0
 
     eye = cam[:3, 3]
     camera_z = cam[:3, 2] / np.linalg.norm(cam[:3, 2])  # toward the viewer
