@@ -3,7 +3,8 @@
  * Provides: PACKED_KERNEL (kernel qualifier: work-items already vectorised), any16/all16 (lane
  * masks -> int), rsqrt_fast, rsqrt_accurate, recip_fast (and rsqrt_fast_pos, recip_fast_pos: the same
  * without the clamp of x below 1e-30, for callers that bound x themselves), log2_fast, exp2_fast, pow_fast,
- * pow_int_fast, pow_int_fast2 (two bases at once) (float16); with AVX-512 also log2_split (x = (1 + f) 2^e).
+ * pow_int_fast, pow_int_fast2 (two bases at once), atan2_fast (float16); with AVX-512 also log2_split
+ * (x = (1 + f) 2^e).
  * Why: on the pip build of PoCL the built-in library (compiled for target-cpu skylake-avx512, with
  * +clwb) is never inlined into kernels compiled for the host CPU when LLVM's feature set for that CPU
  * lacks one of those features (e.g. 'rocketlake' has no clwb): LLVM only inlines a callee whose
@@ -25,6 +26,8 @@
  *                                    gives 0 (or, AVX-512, a value below 2^-126 that flush-to-zero makes 0)
  *   pow_fast(x, n) = exp2(n log2 x): absolute error <= 3e-6 for x in (0, 1] and any n > 0, because
  *                                    d(x^n) = x^n * n|ln x| * rel(log2) and x^n * n|ln x| <= 1/e.
+ *   atan2_fast(y, x)  |x|, |y| >= 1e-30 or 0: absolute error <= 4e-7 rad (degree-15 odd minimax of atan on
+ *                                    [0, 1], 1.1e-7, plus the reciprocal and the roundings of pi/2 and pi)
  */
 #ifndef PHONG_FAST_MATH_H
 #define PHONG_FAST_MATH_H
@@ -316,6 +319,30 @@ FAST_INLINE void pow_int_fast2(float16 *a, float16 *b, int n)
         }
     }
     *a = r; *b = s;
+}
+
+/* atan2(y, x) in radians, in [-pi, pi], for finite x and y whose magnitudes are >= 1e-30 or 0
+ * (the reciprocal's clamp); atan2(0, 0) = 0, and the sign of a zero is ignored (atan2(+-0, -0) = 0,
+ * not +-pi). Octant reduction to a = min/max in [0, 1], then atan(a) = a + a s p(s), s = a^2, with p
+ * a degree-6 minimax polynomial (fitted here for the absolute error of atan: 1.1e-7 in float32). For
+ * the goniometric lights' angles (shade_fast.cl), where PoCL's atan2 stays a scalar call. */
+FAST_INLINE float16 atan2_fast(float16 y, float16 x)
+{
+    const float16 ax = as_float16(as_int16(x) & 0x7fffffff), ay = as_float16(as_int16(y) & 0x7fffffff);
+    const int16 steep = ay > ax;
+    const float16 a = (steep ? ax : ay) * recip_fast(steep ? ay : ax);     /* in [0, 1] */
+    const float16 s = a * a;
+    float16 p = -0.0043553165f;
+    p = p * s + 0.023039838f;
+    p = p * s - 0.0577732f;
+    p = p * s + 0.09794209f;
+    p = p * s - 0.13976574f;
+    p = p * s + 0.19962703f;
+    p = p * s - 0.3333166f;
+    float16 r = (a * s) * p + a;
+    r = steep ? 1.5707964f - r : r;
+    r = x < 0.0f ? 3.1415927f - r : r;
+    return y < 0.0f ? -r : r;
 }
 
 #endif

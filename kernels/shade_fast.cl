@@ -2,12 +2,14 @@
  *
  * Provides two kernels:
  *   shade_fast   one work-item shades FAST_PACK (16) consecutive pixels of a row as float16 lanes;
- *                with -DCULLED it reads each 16x16 tile's list of point, spot and Warn lights (from
- *                cull_tiles) instead of looping over every light.
+ *                with -DCULLED it reads each 16x16 tile's list of point, spot, Warn and goniometric
+ *                lights (from cull_tiles) instead of looping over every light.
  *   cull_tiles   one work-item per 16x16 tile: the bounding box of the tile's surface points P, and
- *                the point/spot/Warn lights whose range sphere meets that box (a conservative test: a
- *                light left out cannot reach any pixel of the tile).
+ *                the point/spot/Warn/goniometric lights whose range sphere meets that box (a
+ *                conservative test: a light left out cannot reach any pixel of the tile).
  *   I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L,0) + ks*S_l], then fog,
+ *   spot_l = 1 (point), cone * cos^a (spot), cone * flaps * cos^c (Warn), table candela(gamma, C)
+ *   (goniometric: bilinear in the light's measured table, as goniometric.h),
  *   S_l = (N.H)^ns (Blinn) or (V.R)^ns (Phong), 0 where N.L <= 0.
  *
  * Why it is written this way: explicit float16 vectors and plain x*a+b (FP_CONTRACT gives FMAs) are
@@ -22,14 +24,16 @@
  * turns it off for comparisons).
  *
  * Build-time options (-D), chosen by host/phongcl/fast.py: SPECULAR_PHONG, VIEWER_INFINITE,
- * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID, WRITE_AOVS (as shade.cl), CULLED (use the tile lists), ATT_NO_LINEAR (no
+ * HAS_ALBEDO, HAS_SPECULAR, HAS_MATID, WRITE_AOVS (as shade.cl), CULLED (use the tile lists), GONIOMETRIC
+ * (the scene has goniometric lights: their loop), ATT_NO_LINEAR (no
  * point light has a linear attenuation term a1: one reciprocal fewer per Phong point light), OUTPUT_SPACE
  * (convert to a colour space at the store, colour_output.h: out holds OUTPUT_CH floats per pixel).
  *
  * Layout: P, N, albedo and specular are the G-buffer's own (H, W, 3) float32 arrays, interleaved or
  * planar as they are in memory (FastParams.stride_*; no host-side re-layout; a full pack of interleaved
  * pixels is three vector loads and pack16.h's permutes); matid (H, W) int32; out (H, W, 4) RGBA float32
- * (a full pack: four permuted vector stores); WRITE_AOVS: aovs, 9 float planes aov_plane floats apart
+ * (a full pack: four permuted vector stores); goniometric tables: FastGoniometric (shade_fast.h);
+ * WRITE_AOVS: aovs, 9 float planes aov_plane floats apart
  * (ambient + emission, kd D, ks S; pixel p at plane + p). A band is rows [row0, row0 + rows) of these buffers.
  * A background pixel has N = (0, 0, 0). Nothing relies on inf or NaN.
  */
@@ -215,6 +219,68 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
     return a * a * (3.0f - 2.0f * a) * (b * b * (3.0f - 2.0f * b));
 }
 
+/* The cell coordinate x (>= 0, up to n_cells) split into a cell index in 0 .. n_cells - 1 and the
+ * fraction t in [0, 1] within it. The index is floor(x) or, where x is an integer, possibly x - 1
+ * with t = 1 (round to nearest of x - 1/2, through the bits): the same point either way. */
+FAST_INLINE int16 cell_of(float16 x, int n_cells, float16 *t)
+{
+    int16 k = as_int16(x - 0.5f + 12582912.0f) - 0x4B400000;
+    k = k < 0 ? 0 : (k > n_cells - 1 ? (int16)(n_cells - 1) : k);
+    *t = x - (as_float16(k + 0x4B400000) - 12582912.0f);
+    return k;
+}
+
+#if FAST_MATH == FAST_MATH_AVX512
+/* t[idx] of 16 lanes by one vgatherdps. Clang's builtin takes a generic pointer, reached through
+ * size_t: valid where __global and private memory share one address space, as on CPU devices
+ * (the only ones that define __AVX512F__). */
+FAST_INLINE float16 gather16(__global const float *t, int16 idx)
+{
+    fast_ibits16 index;
+    fast_bits16 zero, out;
+    index.v = idx; zero.v = 0.0f;
+    out.x = __builtin_ia32_gathersiv16sf(zero.x, (const void *)(size_t)t, index.x, (unsigned short)0xffff, 4);
+    return out.v;
+}
+#endif
+
+/* The candela of goniometric light g toward angles gamma (to the axis) and C (from C0 toward C90), both
+ * radians, C in [0, 2 pi]: bilinear between the four samples around (gamma, C), 0 outside the vertical
+ * range, as goniometric.h (kernels/shade.cl) and phongcl.reference.bilinear_candela. The host has put
+ * the table on an even grid of both angles that keeps every angle of the file (phongcl.fast.even_grid:
+ * bilinear values at the added angles, so the interpolant is the file's), so a cell is found by one
+ * multiply, and stores each cell's four corners together (FastGoniometric): one 16-byte load per lane
+ * (OpenCL C has no gather; these are the only per-lane loads of the light loops). */
+#define CORNERS_LANE(c, k) const float4 q##c = quads[cell.s##c];
+#define CORNER(m) ((float16)(q0.m, q1.m, q2.m, q3.m, q4.m, q5.m, q6.m, q7.m, \
+                             q8.m, q9.m, qa.m, qb.m, qc.m, qd.m, qe.m, qf.m))
+FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global const FastGoniometric *g,
+                                          float16 gamma, float16 c)
+{
+    const int nv = g->n_vertical_cells, nh = g->n_horizontal_cells;
+    float16 x = (gamma - g->vertical.x) * g->vertical.z, y = (c - g->horizontal.x) * g->horizontal.z;
+    x = x > 0.0f ? (x < (float)nv ? x : (float)nv) : 0.0f;
+    y = y > 0.0f ? (y < (float)nh ? y : (float)nh) : 0.0f;
+    float16 tv, th;
+    const int16 cell = cell_of(y, nh, &th) * nv + cell_of(x, nv, &tv) + g->table;
+#if FAST_MATH == FAST_MATH_AVX512
+    /* four gathers, one per corner: 1.16x the 16-byte loads and their transposes below (1080p, 16
+     * lights, 15 alternating rounds) */
+    __global const float *corners = (__global const float *)quads;
+    const int16 at = 4 * cell;
+    const float16 c00 = gather16(corners, at), c01 = gather16(corners, at + 1);
+    const float16 c10 = gather16(corners, at + 2), c11 = gather16(corners, at + 3);
+#else
+    FOR_LANES(CORNERS_LANE)
+    const float16 c00 = CORNER(x), c01 = CORNER(y), c10 = CORNER(z), c11 = CORNER(w);
+#endif
+    const float16 lo = (c01 - c00) * tv + c00, hi = (c11 - c10) * tv + c10;
+    const float16 value = (hi - lo) * th + lo;
+    return ((gamma >= g->vertical.x) & (gamma <= g->vertical.y)) ? value : 0.0f;
+}
+#undef CORNERS_LANE
+#undef CORNER
+
 #define ACCUMULATE(I, fd, fs)                          \
     do {                                               \
         dr += (fd) * (I).x; dg += (fd) * (I).y; db += (fd) * (I).z; \
@@ -303,10 +369,20 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
         EACH(PT_ACCUMULATE)                                                          \
     } while (0)
 
-/* The two parts that spot and Warn lights share, on the names of their loops (lt, lx, ly, lz, d2,
- * ndl, inv_d, cos_axis, s, lit). CONE_EDGE: s = the cone's smooth edge (1 for a hard one) and lit
- * narrowed to the lanes inside the cone. CONE_LIGHT_TAIL: s times cos^a of the angle to the axis
- * (Warn: cos^c), the full attenuation 1/(a0 + a1 d + a2 d^2), both terms, accumulated. */
+/* The parts that spot, Warn and goniometric lights share, on the names of their loops (lt, lx, ly, lz,
+ * d2, ndl, inv_d, cos_axis, s, lit). LOCAL_LIGHT_START (statements of the loop body, not one
+ * statement: it declares those names and may `continue`): the vector L d to the light, d^2, N.L d, the
+ * lanes it may light (in front of the surface, within the range), skipped when none, and 1/d.
+ * CONE_EDGE: s = the cone's smooth edge (1 for a hard one) and lit narrowed to the lanes inside the
+ * cone. LOCAL_LIGHT_TAIL: s times the full attenuation 1/(a0 + a1 d + a2 d^2), both terms,
+ * accumulated; CONE_LIGHT_TAIL does cos^a of the angle to the axis (Warn: cos^c) first. */
+#define LOCAL_LIGHT_START()                                                          \
+    const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz; \
+    const float16 d2 = dist2(lx, ly, lz);                                            \
+    const float16 ndl = nx * lx + ny * ly + nz * lz;                                 \
+    int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);                     \
+    SKIP_IF_NONE(lit);                                                               \
+    const float16 inv_d = rsqrt_fast_pos(d2);
 #define CONE_EDGE()                                                                  \
     do {                                                                             \
         if (lt->cone.y == 0.0f) {                                 /* hard edge */    \
@@ -323,6 +399,10 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
     do {                                                                             \
         if (lt->cone.z != 0.0f)                                                      \
             s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z); \
+        LOCAL_LIGHT_TAIL();                                                          \
+    } while (0)
+#define LOCAL_LIGHT_TAIL()                                                           \
+    do {                                                                             \
         const float16 d = d2 * inv_d;                                                \
         const float16 ndotl = ndl * inv_d;                                           \
         float16 ndoth;                                                               \
@@ -344,11 +424,14 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                          __global const float *albedo,     /* HAS_ALBEDO, else unused */
                          __global const float *spec_plane, /* HAS_SPECULAR, else unused */
                          __global const int *matid,        /* HAS_MATID, else unused */
-                         __global const int *tile_counts,  /* CULLED: per tile (all, point, point + spot) entries */
+                         __global const int *tile_counts,  /* CULLED: per tile (all, point, point + spot,
+                                                              point + spot + Warn) entries */
                          __global const ushort *tile_lists,/* CULLED: per tile, ascending cullable-light indices */
                          __global float *out,              /* band rows x width x 4 */
                          __global float *aovs,             /* WRITE_AOVS: 9 planes (see there), else unused */
-                         const int aov_plane)              /* WRITE_AOVS: floats from one plane to the next */
+                         const int aov_plane,              /* WRITE_AOVS: floats from one plane to the next */
+                         __global const FastGoniometric *gonio,   /* GONIOMETRIC: per such light, in light order */
+                         __global const float4 *gonio_quads)      /* GONIOMETRIC: their tables' cells */
 {
     const int gx = get_global_id(0), y = get_global_id(1);
     const int width = prm->width;
@@ -473,11 +556,12 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         const int tile = (y / FAST_TILE) * prm->tiles_x + gx;
         __global const ushort *list = tile_lists + (size_t)tile * prm->list_stride;
 #define LIGHT_INDEX(e) (prm->n_dir + (int)list[e])
-        const int warn_end = tile_counts[3 * tile], point_end = tile_counts[3 * tile + 1],
-                  spot_end = tile_counts[3 * tile + 2];
+        const int gonio_end = tile_counts[4 * tile], point_end = tile_counts[4 * tile + 1],
+                  spot_end = tile_counts[4 * tile + 2], warn_end = tile_counts[4 * tile + 3];
 #else
 #define LIGHT_INDEX(e) (prm->n_dir + (e))
-        const int point_end = prm->n_point, spot_end = prm->n_point + prm->n_spot, warn_end = spot_end + prm->n_warn;
+        const int point_end = prm->n_point, spot_end = prm->n_point + prm->n_spot, warn_end = spot_end + prm->n_warn,
+                  gonio_end = warn_end + prm->n_gonio;
 #endif
 
         /* Point lights: 1/(a0 + a1 d + a2 d^2), nothing beyond the range. Two at a time (see
@@ -498,12 +582,7 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
          * (CONE_EDGE, CONE_LIGHT_TAIL; one light at a time: in pairs they ran 0.87x, bench/RESULTS.md). */
         for (int e = point_end; e < spot_end; ++e) {
             __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
-            const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
-            const float16 d2 = dist2(lx, ly, lz);
-            const float16 ndl = nx * lx + ny * ly + nz * lz;
-            int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
-            SKIP_IF_NONE(lit);
-            const float16 inv_d = rsqrt_fast_pos(d2);
+            LOCAL_LIGHT_START()
             const float16 cos_axis = -(lx * lt->direction.x + ly * lt->direction.y + lz * lt->direction.z) * inv_d;
             float16 s;
             CONE_EDGE();
@@ -515,12 +594,7 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
          * [flap_min, flap_max] in the light frame (x = y cross z, y, z = axis) around q = P - position. */
         for (int e = spot_end; e < warn_end; ++e) {
             __constant FastLight *lt = &lights[LIGHT_INDEX(e)];
-            const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz;
-            const float16 d2 = dist2(lx, ly, lz);
-            const float16 ndl = nx * lx + ny * ly + nz * lz;
-            int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);
-            SKIP_IF_NONE(lit);
-            const float16 inv_d = rsqrt_fast_pos(d2);
+            LOCAL_LIGHT_START()
             const float4 fz = lt->direction, fy = lt->halfway;
             const float16 qz = -(lx * fz.x + ly * fz.y + lz * fz.z);   /* q = -(L d) in the light frame */
             const float16 cos_axis = qz * inv_d;
@@ -542,6 +616,37 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             SKIP_IF_NONE(lit);
             CONE_LIGHT_TAIL();
         }
+
+        /* Goniometric lights: as point lights, times the candela of the light's measured table toward P
+         * (goniometric_candela16), with the full attenuation. The angles come from q = P - position
+         * in the light frame (x = y cross z, y = C0, z = the axis), unnormalised (atan2 needs no |q|):
+         * gamma = atan2(|q_xy|, q_z), accurate near the axis where acos(q_z / |q|) is not, and
+         * C = atan2(q_x, q_y), turning from C0 toward C90, in [0, 2 pi). Compiled only for scenes that
+         * have such lights (-DGONIOMETRIC), so that other scenes get the same machine code as before
+         * the loop existed (compiled in, it put the 16-point-light kernel at 0.97-1.08x in two runs of
+         * 21 alternating rounds, and changed its register allocation throughout). */
+#ifdef GONIOMETRIC
+        for (int e = warn_end; e < gonio_end; ++e) {
+            const int l = LIGHT_INDEX(e);
+            __constant FastLight *lt = &lights[l];
+            LOCAL_LIGHT_START()
+            const float4 fz = lt->direction, fy = lt->halfway;
+            const float fxx = fy.y * fz.z - fy.z * fz.y, fxy = fy.z * fz.x - fy.x * fz.z,
+                        fxz = fy.x * fz.y - fy.y * fz.x;              /* frame x = y cross z (per light, scalar) */
+            const float16 qx = -(lx * fxx + ly * fxy + lz * fxz);
+            const float16 qy = -(lx * fy.x + ly * fy.y + lz * fy.z);
+            const float16 qz = -(lx * fz.x + ly * fz.y + lz * fz.z);
+            const float16 rho2 = qx * qx + qy * qy;
+            const float16 gamma = atan2_fast(rho2 * rsqrt_fast(rho2), qz);   /* |q_xy| is 0 on the axis */
+            float16 c = atan2_fast(qx, qy);
+            c = c < 0.0f ? c + 6.2831855f : c;
+            float16 s = goniometric_candela16(gonio_quads, &gonio[l - prm->n_dir - prm->n_point - prm->n_spot
+                                                                   - prm->n_warn], gamma, c);
+            lit &= s > 0.0f;
+            SKIP_IF_NONE(lit);
+            LOCAL_LIGHT_TAIL();
+        }
+#endif
 #undef LIGHT_INDEX
 
         float16 r = ber + kdr * dr + ksr * sr;
@@ -617,10 +722,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 #endif
 }
 
-/* Per 16x16 tile of the band: the box around its surface points, then every point/spot/Warn light
- * (cull arrays: centre x, y, z and range^2, n_cull_padded each, padding has range^2 = -1) whose
- * sphere meets the box. Writes the tile's entries in ascending order (point, then spot, then Warn
- * lights, as in the light array), their count, and how many are point lights and point + spot lights. */
+/* Per 16x16 tile of the band: the box around its surface points, then every point/spot/Warn/goniometric
+ * light (cull arrays: centre x, y, z and range^2, n_cull_padded each, padding has range^2 = -1) whose
+ * sphere meets the box. Writes the tile's entries in ascending order (point, spot, Warn, then
+ * goniometric lights, as in the light array), their count, and how many are point lights, point +
+ * spot lights and point + spot + Warn lights. */
 __kernel void cull_tiles(__constant FastParams *prm,
                          __global const float *P,
                          __global const float *N,
@@ -655,8 +761,8 @@ __kernel void cull_tiles(__constant FastParams *prm,
     }
     const int tile = ty * prm->tiles_x + tx;
     __global ushort *list = tile_lists + (size_t)tile * prm->list_stride;
-    int n = 0, n_point = 0, n_point_spot = 0;
-    const int spot_end = prm->n_point + prm->n_spot;
+    int n = 0, n_point = 0, n_point_spot = 0, n_point_spot_warn = 0;
+    const int spot_end = prm->n_point + prm->n_spot, warn_end = spot_end + prm->n_warn;
     if (any16(any_surface)) {
         const float bx0 = hmin16(lox), bx1 = hmax16(hix), by0 = hmin16(loy), by1 = hmax16(hiy),
                     bz0 = hmin16(loz), bz1 = hmax16(hiz);
@@ -672,12 +778,13 @@ __kernel void cull_tiles(__constant FastParams *prm,
             if (!any16(hit))
                 continue;
 #define TAKE_LANE(c, j) if (hit.s##c) { list[n++] = (ushort)(k + j); n_point += k + j < prm->n_point; \
-                                        n_point_spot += k + j < spot_end; }
+                                        n_point_spot += k + j < spot_end; n_point_spot_warn += k + j < warn_end; }
             FOR_LANES(TAKE_LANE)
 #undef TAKE_LANE
         }
     }
-    tile_counts[3 * tile] = n;
-    tile_counts[3 * tile + 1] = n_point;
-    tile_counts[3 * tile + 2] = n_point_spot;
+    tile_counts[4 * tile] = n;
+    tile_counts[4 * tile + 1] = n_point;
+    tile_counts[4 * tile + 2] = n_point_spot;
+    tile_counts[4 * tile + 3] = n_point_spot_warn;
 }

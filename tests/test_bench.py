@@ -39,7 +39,7 @@ def test_fixed_shininess_replaces_every_material(gbuffer):
     assert len(scene.materials) == len(gbuffer.materials)
 
 
-@pytest.mark.parametrize("kind", LIGHT_KINDS)
+@pytest.mark.parametrize("kind", LIGHT_KINDS + ("goniometric",))
 def test_workload_lights_light_the_spheres(gbuffer, kind):
     """Every kind's lights reach some pixels, so the benchmark times real shading work."""
     scene = make_scene(Case(kind=kind, lights=4, width=W, height=H), gbuffer)
@@ -147,7 +147,8 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     data = json.loads(json_path.read_text())
     kinds = {b["extra_info"].get("kind") for b in data["benchmarks"]}
-    assert {"shading", "rh_pair", "peer", "limit", "pow", "targets", "cull", "memory", "e2e", "colour", "devices"} <= kinds
+    assert {"shading", "rh_pair", "peer", "limit", "pow", "targets", "cull", "gonio", "memory", "e2e", "colour",
+            "devices"} <= kinds
     by_kind = {}
     for b in data["benchmarks"]:
         by_kind.setdefault(b["extra_info"].get("kind"), []).append(b["extra_info"])
@@ -158,13 +159,17 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     cull = by_kind["cull"][0]
     assert set(cull["variant_kernel_median_s"]) == {"culled", "brute force (per-pack early exits)",
                                                     "every light at every pixel"}
+    gonio = by_kind["gonio"][0]
+    assert set(gonio["variant_kernel_median_s"]) == {"fast kernel", "readable kernel",
+                                                     "fast kernel, the same lights as point lights"}
     devices = {(row["index"], row["engine"]) for rec in by_kind["devices"] for row in rec["rows"]}
     default = [row for rec in by_kind["devices"] for row in rec["rows"] if row["default"]]
     assert {engine for _, engine in devices} == {"fast", "simple"} and default
     assert all(row["vs_default_median"] == 1.0 for row in default)     # the default against itself
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "Is H (Blinn) cheaper than R (Phong)?" in summary
-    for section in ("## Speed targets", "## Devices", "## Many lights: tiled culling", "## Peak memory", "## End to end"):
+    for section in ("## Speed targets", "## Devices", "## Many lights: tiled culling", "## Goniometric (IES) lights",
+                    "## Peak memory", "## End to end"):
         assert section in summary and "(not measured)" not in summary.split(section, 1)[1].split("\n## ", 1)[0]
     for png in ("time_vs_lights.png", "rh_ratio.png", "roofline.png", "cos_ns.png", "highlight_phong_vs_blinn.png"):
         assert (tmp_path / "report" / png).stat().st_size > 1000

@@ -61,6 +61,29 @@ def test_size_and_verbose(procedural_scene, tmp_path, capsys):
         assert stage in err
 
 
+GONIOMETRIC = """
+[[lights]]
+type = "goniometric"
+position = [0, 3, -5]
+direction = [0, -1, -0.2]
+up = [0, 0, -1]
+intensity = 0.01
+distribution = {{ vertical = {vertical}, horizontal = [0], candela = [[300, 200, 60, 0]] }}
+"""
+
+
+@pytest.mark.parametrize("vertical, engine", [("[0, 30, 60, 90]", "engine: fast\n"),
+                                              ("[0, 33.33333, 66.66667, 90]", "engine: simple (the fast path cannot "
+                                                                              "shade goniometric light table")])
+def test_verbose_names_the_engine_and_why_auto_fell_back(procedural_scene, tmp_path, capsys, vertical, engine):
+    """A table on 30-degree steps takes the fast kernel; one on steps of a third of 100 degrees
+    has no even grid (phongcl.fast.even_grid), and --verbose says so."""
+    scene = tmp_path / "gonio.toml"
+    scene.write_text(procedural_scene.read_text() + GONIOMETRIC.format(vertical=vertical))
+    assert cli.main(["shade", str(scene), "-o", str(tmp_path / "g.exr"), "--size", "20x10", "-v"]) == 0
+    assert engine in capsys.readouterr().err
+
+
 def test_never_overwrites_an_input(tmp_path, capsys):
     gb_path = tmp_path / "g.exr"
     assert cli.main(["gbuffer", "plane", "-o", str(gb_path), "--size", "8x6"]) == 0

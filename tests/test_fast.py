@@ -28,7 +28,7 @@ from phongcl.shading import ShadeStats
 from phongcl.shading import shade as shade_any
 
 ATOL = RTOL = 1e-4
-LIGHTS = ts.LIGHTS["directional"] + ts.LIGHTS["point"] + ts.LIGHTS["spot"] + ts.LIGHTS["warn"]
+LIGHTS = [light for kind in ts.LIGHTS.values() for light in kind]     # every kind, goniometric included
 
 
 def run_fast(scene, gbuffer, device, **options):
@@ -165,6 +165,50 @@ def test_pow_int_error_bound(device):
         for got in out:
             rel = np.abs(got[~tiny] / exact[~tiny] - 1)
             assert rel.max() <= n * 2.0 ** -24, n
+
+
+ATAN2_PROBE = """
+__kernel void probe_atan2(__global const float *y, __global const float *x, __global float *out)
+{
+    const int i = get_global_id(0);
+    STORE(out, 0, i, atan2_fast(LOAD(y, i), LOAD(x, i)));
+}
+"""
+
+
+@pytest.mark.parametrize("math", [None, "FAST_MATH_AVX", "FAST_MATH_PORTABLE"], ids=["default", "avx", "portable"])
+def test_atan2_error_bound(device, math):
+    """atan2_fast against numpy's float64 atan2: absolute error <= 4e-7 rad (fast_math.h) at every
+    angle (all four quadrants, dense near the axes and the diagonals, where the octant reduction
+    switches) and magnitude 1e-20 .. 1e20; atan2(0, 0) = 0."""
+    rng = np.random.default_rng(9)
+    n = 1 << 16
+    angle = np.concatenate([rng.uniform(-np.pi, np.pi, n),
+                            np.repeat(np.arange(-4, 5) * np.pi / 4, 256) + rng.normal(0, 1e-6, 9 * 256)])
+    size = np.exp(rng.uniform(np.log(1e-20), np.log(1e20), angle.size))
+    y = np.concatenate([np.sin(angle) * size, [0.0, 0.0, 1.0, -1.0, 0.0, 0.0, 1e-30, 1.0]])
+    x = np.concatenate([np.cos(angle) * size, [0.0, 1.0, 0.0, 0.0, -1.0, 2.0, 1.0, 1e-30]])
+    pad = -y.size % 16
+    y = np.concatenate([y, np.ones(pad)]).astype(np.float32)
+    x = np.concatenate([x, np.ones(pad)]).astype(np.float32)
+    if math == "FAST_MATH_AVX" and not _defines_macro(device, "__AVX__"):
+        pytest.skip("the OpenCL compiler does not target an AVX CPU")
+    loads = ("#define LOAD(p, i) ((float16)(" + ", ".join(f"(p)[16 * (i) + {k}]" for k in range(16)) + "))\n"
+             "#define STORE(p, f, i, v) do { float16 t_ = (v); " +
+             " ".join(f"(p)[16 * (i) + {k}] = t_.s{k:x};" for k in range(16)) + " } while (0)\n")
+    defines = f"#define FAST_MATH {math}\n" if math else ""
+    prog = cl.Program(device.context, defines + load_source("fast_math.h") + loads + ATAN2_PROBE).build(
+        options=["-cl-denorms-are-zero"])
+    mf = cl.mem_flags
+    bufs = [cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=a) for a in (y, x)]
+    out = np.empty(y.size, np.float32)
+    o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
+    cl.Kernel(prog, "probe_atan2")(device.queue, (y.size // 16,), None, *bufs, o_buf)
+    cl.enqueue_copy(device.queue, out, o_buf)
+    exact = np.arctan2(y.astype(np.float64), x.astype(np.float64))
+    both_zero = (x == 0) & (y == 0)
+    assert both_zero.sum() == 1 and out[both_zero][0] == 0.0
+    assert np.abs(out[~both_zero] - exact[~both_zero]).max() <= 4e-7
 
 
 # --- shading against the reference --------------------------------------------------------------
@@ -381,6 +425,95 @@ def test_planar_and_interleaved_layouts_agree(device):
     a = run_fast(scene, interleaved, device)
     b = run_fast(scene, replace(planar_view, materials=gb.materials), device)
     np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)   # same values; the compiler may fuse differently
+
+
+# --- goniometric lights: the even grid, the fallback, culling ----------------------------------
+
+def test_even_steps_closed_forms():
+    assert fast.even_steps([0.0, 0.5, 1.0, 2.5, 90.0]) == 180          # common step 0.5 degree
+    assert fast.even_steps([0.0, 90.0]) == 1
+    assert fast.even_steps([90.0, 120.0, 180.0]) == 3
+    assert fast.even_steps([0.0, 22.5, 45.0, 90.0]) == 4
+    assert fast.even_steps([0.0, 0.25, 0.3, 90.0]) == 1800              # gcd(2500, 3000) units of 1e-4: 0.05
+    assert fast.even_steps([0.0, 100.0 / 3.0, 90.0]) is None            # 33.333...: on no 1e-4 degree grid
+
+
+@pytest.mark.parametrize("name", ["narrow_spot.ies", "oval_flood.ies", "asymmetric_wash.ies", "inline"])
+def test_even_grid_keeps_the_files_interpolant(name):
+    """The even grid holds every angle of the file, on its own even steps, and gives the file's own
+    bilinear values everywhere: Photometry.candela_at (the reference's lookup) of both tables agree at
+    random angles, and at the file's angles. narrow_spot has uneven steps (0.5 degree to 30, then 2.5);
+    the inline table (tests/testscenes.py) too (2.5 to 10, then 5, 10, 15, 30)."""
+    from phongcl import ies
+
+    if name == "inline":
+        ph = ts.scene(ts.LIGHTS["goniometric"][:1]).lights[0].photometry
+    else:
+        ph = ies.read_ies(ts.SCENES / "ies" / name).photometry()
+    v, h, cd = fast.even_grid(ph)
+    for even, angles in ((v, ph.vertical), (h, ph.horizontal)):
+        steps = np.diff(even)
+        assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
+        assert np.abs(even[:, None] - angles[None, :]).min(axis=0).max() < 1e-9     # every file angle kept
+    assert len(v) > len(ph.vertical) or name != "narrow_spot.ies"
+    on_grid = ies.Photometry(vertical=v, horizontal=h, candela=cd)
+    rng = np.random.default_rng(7)
+    gamma = np.concatenate([rng.uniform(ph.vertical[0], ph.vertical[-1], 20000), ph.vertical])
+    c = np.concatenate([rng.uniform(0.0, 360.0, 20000), np.resize(ph.horizontal, ph.vertical.size)])
+    np.testing.assert_allclose(on_grid.candela_at(gamma, c), ph.candela_at(gamma, c), rtol=1e-12,
+                               atol=1e-12 * ph.peak)
+
+
+def test_goniometric_table_off_any_even_grid_takes_the_readable_kernel(device):
+    """Angles with no common step of a multiple of 1e-4 degree: the fast path declines (with the
+    reason), "auto" shades with the readable kernel, "fast" says why it cannot."""
+    third = [0.0, 100.0 / 3.0, 200.0 / 3.0, 90.0]
+    light = {"type": "goniometric", "position": [0.5, 4.0, -4.0], "direction": [0.0, -1.0, -0.3],
+             "intensity": 0.02, "distribution": {"vertical": third, "horizontal": [0.0],
+                                                  "candela": [[300.0, 200.0, 60.0, 0.0]]}}
+    scene = ts.scene([light] + ts.LIGHTS["point"])
+    gb = ts.synthetic_gbuffer(17, 9)
+    assert "no even grid" in fast.unsupported(scene, gb)
+    assert_close(shade_any(scene, gb, device=device), reference.shade(scene, gb), atol=ATOL, rtol_above_one=RTOL)
+    with pytest.raises(SceneError, match="engine = 'fast'"):
+        shade_any(scene, gb, device=device, engine="fast")
+
+
+def goniometric_scene(count, width, height, specular="blinn"):
+    """`count` ranged goniometric lights (the test scenes' two tables in turn) at the positions and
+    aims of light_dicts' spot lights, beside 8 ranged point lights: culled with the others."""
+    tables = ts.LIGHTS["goniometric"]
+    lights = []
+    for k, spot in enumerate(light_dicts("spot", count, ranged=True)):
+        lights.append({"type": "goniometric", "position": spot["position"], "direction": spot["direction"],
+                       "up": [0.0, 0.0, -1.0], "color": spot["color"], "intensity": 0.2 / count,
+                       "attenuation": [1.0, 0.0, 0.15], "range": spot["range"],
+                       "distribution": tables[k % 2]["distribution"]})
+    return parse_scene({"camera": {"position": [0.0, 0.0, 0.0], "look_at": [0.0, -0.15, -1.0], "fov_y": 60.0},
+                        "gbuffer": {"procedural": "spheres", "width": width, "height": height},
+                        "shading": {"specular": specular, "ambient": [0.05, 0.05, 0.05]},
+                        "lights": lights + light_dicts("point", 8, ranged=True)})
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_ranged_goniometric_lights_culled_equal_brute_force(device, specular):
+    scene = goniometric_scene(48, 70, 40, specular)
+    gb = procedural("spheres", 70, 40, scene.camera, device=device)
+    assert fast.should_cull(scene) and fast.unsupported(scene, gb) is None
+    culled = check(scene, gb, device, cull=True)
+    np.testing.assert_array_equal(culled, run_fast(scene, gb, device, cull=False))
+    for band_pixels, zero_copy in ((16 * 70, None), (32 * 70, False)):
+        np.testing.assert_array_equal(run_fast(scene, gb, device, band_pixels=band_pixels, zero_copy=zero_copy),
+                                      culled)
+
+
+def test_goniometric_threshold_range_closed_form():
+    """A goniometric light's range for [shading] light_threshold uses its table's peak candela."""
+    light = ts.scene([dict(ts.LIGHTS["goniometric"][0], attenuation=[0.0, 0.0, 1.0])]).lights[0]
+    peak = light.photometry.peak
+    assert peak == pytest.approx(600.0)                    # 400 cos^2(0) (1 + 0.5 sin^2(90))
+    d = fast.threshold_range(light, 0.01)
+    assert max(light.color) * light.intensity * peak / d ** 2 == pytest.approx(0.01, rel=1e-9)
 
 
 # --- scene rules and the engine choice ----------------------------------------------------------

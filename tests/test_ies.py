@@ -21,6 +21,7 @@ from phongcl.shading import goniometric_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (48, 32)
+ENGINES = ("simple", "fast")     # the readable kernel (goniometric.h) and the fast one (shade_fast.cl)
 CAMERA = {"position": [0.0, 1.0, 0.0], "look_at": [0.0, -0.3, -6.0], "fov_y": 55.0}
 MATERIALS = [{"ka": [0, 0, 0], "kd": [0.5, 0.5, 0.5], "ks": [0.1, 0.1, 0.1], "shininess": 8.0},
              {"ka": [0, 0, 0], "kd": [0.7, 0.7, 0.7], "ks": [0.05, 0.05, 0.05], "shininess": 8.0},
@@ -313,7 +314,8 @@ def cos_power_bound(a: float, step_deg: float) -> float:
 
 
 @pytest.mark.parametrize("a", [1.0, 8.0, 30.0])
-def test_cos_power_file_shades_like_a_spot(device, studio, a):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_cos_power_file_shades_like_a_spot(device, studio, a, engine):
     """A file sampled from cos^a every 1 degree (0-90, one plane) against a spot light of exponent a,
     cutoff 90: per pixel |gonio - spot| <= B * (a point light's image of the same intensity), with B
     the interpolation bound above (max|f''| = a for a = 1 and a >= 2, so B = h^2 a / 8: a = 8, h = 1 degree:
@@ -328,7 +330,7 @@ def test_cos_power_file_shades_like_a_spot(device, studio, a):
     expected = phongcl.reference.shade(make_scene([spot]), studio)[..., :3].astype(np.float64)
     scale = phongcl.reference.shade(make_scene([point]), studio)[..., :3].astype(np.float64)
     bound = cos_power_bound(a, step) * scale
-    kernel = phongcl.shade(g_scene, studio, device=device)[..., :3]
+    kernel = phongcl.shade(g_scene, studio, device=device, engine=engine)[..., :3]
     reference = phongcl.reference.shade(g_scene, studio)[..., :3]
     assert np.all(np.abs(reference - expected) <= bound + 1e-6)
     assert np.all(np.abs(kernel - expected) <= bound + 1e-5 + 1e-5 * expected)
@@ -339,14 +341,15 @@ def test_cos_power_file_shades_like_a_spot(device, studio, a):
 
 
 @pytest.mark.parametrize("horizontal", [[0.0], [0.0, 90.0, 180.0, 270.0, 360.0]], ids=["one-plane", "full"])
-def test_isotropic_file_shades_like_a_point_light(device, studio, close, horizontal):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_isotropic_file_shades_like_a_point_light(device, studio, close, horizontal, engine):
     """A constant table over 0-180 is a point light of that intensity (exactly, whatever the step)."""
     iso = table(np.arange(0.0, 181.0, 30.0), horizontal, lambda g, c: 7.5 + 0 * g)
     lights = [gonio(iso, **POSE, color=[1.0, 0.8, 0.6], intensity=0.5, attenuation=[1.0, 0.1, 0.3])]
     point = {"type": "point", "position": POSE["position"], "color": [1.0, 0.8, 0.6], "intensity": 3.75,
              "attenuation": [1.0, 0.1, 0.3]}
     expected = phongcl.reference.shade(make_scene([point]), studio)
-    close(phongcl.shade(make_scene(lights), studio, device=device), expected)
+    close(phongcl.shade(make_scene(lights), studio, device=device, engine=engine), expected)
     np.testing.assert_allclose(phongcl.reference.shade(make_scene(lights), studio), expected, rtol=1e-6, atol=1e-7)
 
 
@@ -362,11 +365,12 @@ HALF = table(np.arange(0.0, 90.1, 5.0), np.arange(0.0, 180.1, 15.0),
     (HALF, [0.0, 0.0, -1.0], True),         # 0-180 file: symmetric about C0-C180 only
     (HALF, [1.0, 0.0, 0.0], False),         # the negative control
 ])
-def test_mirror_symmetry(device, studio, distribution, up, symmetric):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_mirror_symmetry(device, studio, distribution, up, symmetric, engine):
     """Studio and camera are mirror-symmetric in x; a light in the x = 0 plane with a distribution
     symmetric about that plane must give an image equal to its mirror (columns reversed)."""
     light = gonio(distribution, position=[0.0, 3.0, -4.0], direction=[0.0, -1.0, -0.5], up=up, intensity=0.01)
-    img = phongcl.shade(make_scene([light]), studio, device=device)[..., :3]
+    img = phongcl.shade(make_scene([light]), studio, device=device, engine=engine)[..., :3]
     ref = phongcl.reference.shade(make_scene([light]), studio)[..., :3]
     for image in (img, ref):
         err = np.abs(image - image[:, ::-1]).max()
@@ -376,7 +380,8 @@ def test_mirror_symmetry(device, studio, distribution, up, symmetric):
             assert err > 0.05 * image.max(), err
 
 
-def test_c90_is_counter_clockwise_seen_from_above(device, studio):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_c90_is_counter_clockwise_seen_from_above(device, studio, engine):
     """Light over the floor aiming straight down, up = -z (C0 toward the wall). Seen from above with
     -z ahead, counter-clockwise 90 degrees is -x: a table lit only around C90 lights the floor at x < 0."""
     wedge = table([0.0, 30.0, 60.0, 90.0], np.arange(0.0, 360.1, 45.0), lambda g, c: np.where(c == 90.0, 100.0, 0.0))
@@ -386,13 +391,14 @@ def test_c90_is_counter_clockwise_seen_from_above(device, studio):
     L_left = -np.array([[-1.0, -2.0, 0.0]]) / math.sqrt(5)     # toward the light from floor point (-1, -1, -3)
     L_right = -np.array([[1.0, -2.0, 0.0]]) / math.sqrt(5)
     assert goniometric_factor(sc.lights[0], L_left)[0] > 10 and goniometric_factor(sc.lights[0], L_right)[0] == 0
-    img = phongcl.shade(sc, studio, device=device)[..., :3].sum(-1)
+    img = phongcl.shade(sc, studio, device=device, engine=engine)[..., :3].sum(-1)
     w = img.shape[1]
     assert img[:, : w // 2].sum() > 0 and img[:, w // 2:].sum() == 0
 
 
 @pytest.mark.parametrize("specular,space", [("blinn", "world"), ("phong", "view")])
-def test_kernel_matches_reference(device, studio, close, specular, space):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_kernel_matches_reference(device, studio, close, specular, space, engine):
     """Several tables (shared, uneven steps, 90-180, 0-360) mixed with other kinds, in world and view space."""
     spot_file = str(ROOT / "scenes" / "ies" / "narrow_spot.ies")
     up_light = table(np.arange(90.0, 180.1, 10.0), [0.0, 90.0], lambda g, c: 50 + 30 * np.cos(np.radians(c)) + 0 * g)
@@ -420,15 +426,16 @@ def test_kernel_matches_reference(device, studio, close, specular, space):
                       studio.normal @ view_from_world[:3, :3].T, space="view", alpha=studio.alpha, matid=studio.matid)
     expected = phongcl.reference.shade(sc, studio)
     assert expected[..., :3].max() > 0.2
-    close(phongcl.shade(sc, gb, device=device), expected)
+    close(phongcl.shade(sc, gb, device=device, engine=engine), expected)
 
 
-def test_shipped_scene(device, close):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_shipped_scene(device, close, engine):
     sc = load_scene(ROOT / "scenes" / "goniometric.toml")
     kinds = {l.type for l in sc.lights}
     assert kinds == {"goniometric"} and len({id(l.photometry) for l in sc.lights}) == 2
     gb = phongcl.procedural("studio", *SIZE, sc.camera, device=device)
-    close(phongcl.shade(sc, gb, device=device), phongcl.reference.shade(sc, gb))
+    close(phongcl.shade(sc, gb, device=device, engine=engine), phongcl.reference.shade(sc, gb))
 
 
 def test_shipped_files_follow_their_formulas():

@@ -3,6 +3,7 @@ from pathlib import Path
 
 import numpy as np
 
+from phongcl import ies
 from phongcl.gbuffer import finalize
 from phongcl.scene import parse_scene
 
@@ -34,6 +35,26 @@ LIGHTS = {
         {"type": "warn", "position": [-2.0, 3.0, -5.0], "direction": [0.5, -1.0, 0.0], "up": [0.0, 1.0, 0.0],
          "color": [0.4, 0.6, 1.0], "intensity": 2.0, "exponent": 10.0, "cone": 40.0,
          "flaps": {"x": [-1.0, 1.0], "z": [0.0, 4.0]}, "flap_softness": 0.4},
+    ],
+    # inline IES-style tables (phongcl.ies): uneven vertical steps, finer near the beam as files have them,
+    # on a quadrant-symmetric file (0-90); and a full 0-180 x 0-360 table with a finite range
+    "goniometric": [
+        {"type": "goniometric", "position": [0.5, 4.0, -4.0], "direction": [-0.1, -1.0, -0.3],
+         "up": [0.0, 0.0, -1.0], "color": [1.0, 0.9, 0.7], "intensity": 0.02,
+         "distribution": {
+             "vertical": [0.0, 2.5, 5.0, 7.5, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0, 90.0],
+             "horizontal": [0.0, 30.0, 60.0, 90.0],
+             "candela": ies.sample(lambda g, c: 400.0 * np.cos(np.radians(np.minimum(g, 90.0))) ** 2
+                                   * (1.0 + 0.5 * np.sin(np.radians(c)) ** 2),
+                                   [0.0, 2.5, 5.0, 7.5, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0, 90.0],
+                                   [0.0, 30.0, 60.0, 90.0]).tolist()}},
+        {"type": "goniometric", "position": [-2.0, 2.5, -6.0], "direction": [0.6, -0.8, 0.4],
+         "up": [0.0, 1.0, 0.0], "color": [0.5, 0.7, 1.0], "intensity": 0.03, "attenuation": [0.5, 0.0, 0.5],
+         "range": 6.0,
+         "distribution": {
+             "vertical": list(range(0, 181, 15)), "horizontal": list(range(0, 361, 45)),
+             "candela": ies.sample(lambda g, c: 80.0 * (1.2 + np.sin(np.radians(g + c))),
+                                   list(range(0, 181, 15)), list(range(0, 361, 45))).tolist()}},
     ],
 }
 

@@ -105,6 +105,9 @@ def cmd_shade(args) -> int:
         print(f"device: {rt.info.label}", file=sys.stderr)
         print(f"{w}x{h}, {len(scene.lights)} lights, specular {scene.shading.specular}, viewer {scene.shading.viewer}",
               file=sys.stderr)
+        if stats.engine:
+            why = f" (the fast path cannot shade {stats.fallback})" if stats.fallback else ""
+            print(f"engine: {stats.engine}{why}", file=sys.stderr)
         times = stats.as_dict()
         order = ["scene", "device", "read", "build", "upload", "kernel", "cull (in kernel)", "download", "write"]
         for key in [k for k in order if k in times] + [k for k in times if k not in order]:

@@ -1,8 +1,9 @@
 """The fast shading path: kernels/shade_fast.cl, with tiled light culling and banded (bounded-memory) work.
 
 `shading.shade` uses this path when `unsupported(...)` returns None (engine "auto" or "fast") and
-the readable kernels/shade.cl otherwise (engine "simple", goniometric lights,
-a pow implementation other than exp2). Both compute the model of phongcl.reference; the fast one
+the readable kernels/shade.cl otherwise (engine "simple", a pow implementation other than exp2, more
+than MAX_LIGHTS lights, a goniometric table with no even grid). Both compute the model of
+phongcl.reference; the fast one
 uses the inline approximations of kernels/fast_math.h (error bounds stated there and tested in
 tests/test_fast.py).
 
@@ -10,12 +11,16 @@ What makes it fast, besides the kernel itself:
 - The G-buffer's own interleaved (H, W, 3) arrays go to the device as they are (no planar re-layout,
   no float conversion); on a device sharing host memory (PoCL CPU) the buffers wrap the numpy
   arrays (CL_MEM_USE_HOST_PTR) and the kernel writes straight into the output array.
-- Culling: where point/spot/Warn lights have finite ranges, `cull_tiles` lists for each 16x16 tile the
+- Culling: where point/spot/Warn/goniometric lights have finite ranges, `cull_tiles` lists for each 16x16 tile the
   lights whose range sphere meets the box around the tile's surface points, and the shading kernel
   loops over that list only. The result is the same as shading every light (a light left out
   contributes exactly 0 to the tile), so culling needs no error bound of its own.
 - Bands: the image is shaded in bands of whole rows of at most `band_pixels` pixels, so the device
   working set (band inputs, band output, tile lists) is bounded whatever the image size.
+- Goniometric tables go on an even grid of both angles that keeps every angle of the file
+  (`even_grid`: the added angles get the file's bilinear values, so the interpolated light is the
+  same), so the kernel finds a cell with a multiply instead of two binary searches, and each cell's
+  four corners sit together (`goniometric_pack`).
 """
 from __future__ import annotations
 
@@ -33,7 +38,7 @@ from .shading import model_defines
 
 FAST_PACK = 16            # pixels per work-item (kernels/shade_fast.h)
 FAST_TILE = 16            # culling tile edge, pixels
-SUPPORTED_KINDS = ("directional", "point", "spot", "warn")
+SUPPORTED_KINDS = ("directional", "point", "spot", "warn", "goniometric")
 MAX_LIGHTS = 512          # 128 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has
 DEFAULT_BAND_PIXELS = 1 << 21   # ~2 M pixels per band: 1080p in one band, 8K in 16
 BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
@@ -51,22 +56,31 @@ fast_params_dtype = np.dtype([("eye", _F4), ("view_dir", _F4), ("forward", _F4),
                               ("n_warn", np.int32), ("n_materials", np.int32), ("width", np.int32), ("rows", np.int32),
                               ("tiles_x", np.int32), ("list_stride", np.int32), ("fog_mode", np.int32),
                               ("fog_planar", np.int32), ("row0", np.int32), ("stride_P", np.int32),
-                              ("stride_N", np.int32), ("stride_albedo", np.int32), ("stride_specular", np.int32)],
+                              ("stride_N", np.int32), ("stride_albedo", np.int32), ("stride_specular", np.int32),
+                              ("n_gonio", np.int32), ("pad", np.int32, 3)],
                              align=True)
 FLAP_LIMIT = 1e18              # flap bounds are clamped to +-this and 1/flap softness to at most this (no overflow)
-FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
+fast_goniometric_dtype = np.dtype([("vertical", _F4), ("horizontal", _F4), ("table", np.int32),
+                                   ("n_vertical_cells", np.int32), ("n_horizontal_cells", np.int32),
+                                   ("pad", np.int32)], align=True)
+FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastGoniometric": fast_goniometric_dtype,
+                "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
+GONIO_GRID_UNIT = 1e-4         # degrees: the even grid's step (see even_grid) is a multiple of this
+GONIO_MAX_CELLS = 1 << 20      # most cells of one goniometric table's even grid (16 MiB of corners)
 
 
 # --- scene-level rules ------------------------------------------------------------------------
 
 def threshold_range(light, threshold: float) -> float:
-    """Distance where att * max(colour * intensity) falls to `threshold` (UNBOUNDED if it never does).
+    """Distance where att * max(colour * intensity) (goniometric: times the table's peak candela) falls
+    to `threshold` (UNBOUNDED if it never does).
 
     Solves a0 + a1 d + a2 d^2 = I_max / threshold for d >= 0."""
-    if threshold <= 0 or light.type not in ("point", "spot", "warn"):
-        return UNBOUNDED                              # directional: no distance; goniometric: candela table
+    if threshold <= 0 or light.type not in ("point", "spot", "warn", "goniometric"):
+        return UNBOUNDED                              # directional: no distance
     a0, a1, a2 = light.attenuation
-    k = max(light.color) * light.intensity / threshold
+    peak = light.photometry.peak if light.type == "goniometric" else 1.0     # candela toward its brightest angle
+    k = max(light.color) * light.intensity * peak / threshold
     if k <= a0:
         return 1e-6                                   # never as bright as the threshold
     if a2 > 0:
@@ -95,6 +109,10 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
         return f"light kind(s) {', '.join(kinds)} (fast path: {', '.join(SUPPORTED_KINDS)})"
     if scene.shading.pow != "exp2":
         return f"[shading] pow = {scene.shading.pow!r} (fast path: its own exp2(ns log2 x))"
+    for light in scene.lights:
+        if light.type == "goniometric" and even_grid(light.photometry) is None:
+            return (f"goniometric light table {light.photometry.source}: its angles are on no even grid of at "
+                    f"most {GONIO_MAX_CELLS} cells with a step a multiple of {GONIO_GRID_UNIT} degree")
     if len(scene.lights) > MAX_LIGHTS:
         return f"{len(scene.lights)} lights (fast path: at most {MAX_LIGHTS})"
     if runtime is not None and runtime.device.max_constant_buffer_size < MAX_LIGHTS * fast_light_dtype.itemsize:
@@ -104,9 +122,67 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
 
 # --- packing ----------------------------------------------------------------------------------
 
+def even_steps(angles) -> int | None:
+    """How many equal steps from the first to the last of `angles` (degrees, ascending) put every one
+    of them on a grid point (to 1e-6 degree): the span over the angles' greatest common step, in units
+    of GONIO_GRID_UNIT degrees. None when they have no such step (angles off the 1e-4 degree grid)."""
+    offsets = np.asarray(angles, np.float64) - float(angles[0])
+    units = np.round(offsets / GONIO_GRID_UNIT)
+    if np.abs(units * GONIO_GRID_UNIT - offsets).max() > 1e-6:
+        return None
+    units = units.astype(np.int64)
+    return int(units[-1] // np.gcd.reduce(units[1:]))
+
+
+def even_grid(photometry) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The table on an even grid of both angles that keeps every angle of the file: (vertical,
+    horizontal, candela) as Photometry holds them (degrees; candela (n_h, n_v)), or None when the
+    angles have no common step or the grid would exceed GONIO_MAX_CELLS cells.
+
+    The added angles get the file's own bilinear values (linear along each axis in turn), so the
+    bilinear interpolant of the even grid is the file's, exactly: within a cell of the file, bilinear
+    is linear along each axis, and cutting a cell along a line where it takes its own values changes
+    nothing. (IES files often use uneven steps, finer near the beam: 0.5 degree up to 30, 2.5 beyond.)"""
+    v, h = photometry.vertical, photometry.horizontal
+    m_v, m_h = even_steps(v), even_steps(h)
+    if m_v is None or m_h is None or m_v * m_h > GONIO_MAX_CELLS:
+        return None
+    v_even = np.linspace(v[0], v[-1], m_v + 1)
+    h_even = np.linspace(h[0], h[-1], m_h + 1)
+    along_v = np.stack([np.interp(v_even, v, row) for row in photometry.candela])           # (n_h, m_v + 1)
+    candela = np.stack([np.interp(h_even, h, column) for column in along_v.T], axis=1)      # (m_h + 1, m_v + 1)
+    return v_even, h_even, candela
+
+
+def goniometric_pack(lights) -> tuple[np.ndarray, np.ndarray]:
+    """(FastGoniometric records, float4 cell corners) of the goniometric lights among `lights` (kernel
+    order; each has an even grid, see `unsupported`): each distinct Photometry's cells once
+    (kernels/shade_fast.h)."""
+    gonio = [l for l in lights if l.type == "goniometric"]
+    records = np.zeros(max(len(gonio), 1), fast_goniometric_dtype)
+    parts, offsets, size = [], {}, 0
+    for k, light in enumerate(gonio):
+        v, h, cd = even_grid(light.photometry)
+        if id(light.photometry) not in offsets:
+            offsets[id(light.photometry)] = size
+            corners = np.stack([cd[:-1, :-1], cd[:-1, 1:], cd[1:, :-1], cd[1:, 1:]], axis=-1)
+            parts.append(corners.reshape(-1, 4).astype(np.float32))
+            size += parts[-1].shape[0]
+        rec = records[k]
+        first_v, last_v, first_h, last_h = (math.radians(a) for a in (v[0], v[-1], h[0], h[-1]))
+        rec["vertical"] = (first_v, last_v, (len(v) - 1) / (last_v - first_v), 0.0)
+        rec["horizontal"] = (first_h, last_h, (len(h) - 1) / (last_h - first_h), 0.0)
+        rec["table"] = offsets[id(light.photometry)]
+        rec["n_vertical_cells"], rec["n_horizontal_cells"] = len(v) - 1, len(h) - 1
+    if size >= 2 ** 31:
+        raise ValueError(f"goniometric tables of {size} cells: the fast kernel indexes them with 32-bit ints")
+    return records, (np.concatenate(parts) if parts else np.zeros((1, 4), np.float32))
+
+
 def pack(scene: Scene, gbuffer: GBuffer):
-    """(params, lights, materials, counts) for shade_fast.cl; counts = (n_dir, n_point, n_spot, n_warn)."""
-    from .shading import pack_lights, pack_params, scene_materials
+    """(params, lights, materials, counts, goniometric records, goniometric tables) for shade_fast.cl;
+    counts = (n_dir, n_point, n_spot, n_warn, n_gonio)."""
+    from .shading import lights_in_kernel_order, pack_lights, pack_params, scene_materials
 
     materials = scene_materials(scene, gbuffer)
     base_params, to_space = pack_params(scene, gbuffer, len(materials), [0] * len(structs.LIGHT_KINDS))
@@ -128,7 +204,10 @@ def pack(scene: Scene, gbuffer: GBuffer):
         cos_outer, cos_inner, exponent, flap_softness = (float(v) for v in rec["cone"])
         width = cos_inner - cos_outer
         out["cone"][:3] = (cos_outer, 1.0 / width if width > 0 else 0.0, exponent)
-        if k >= sum(counts[:3]):                          # Warn: frame y (x = y cross z in the kernel), flap box
+        if k >= sum(counts[:4]):                          # goniometric: frame y = C0; the table is elsewhere
+            out["halfway"][:3] = rec["frame_y"][:3]
+            out["cone"] = 0.0
+        elif k >= sum(counts[:3]):                        # Warn: frame y (x = y cross z in the kernel), flap box
             out["halfway"][:3] = rec["frame_y"][:3]
             out["flap_min"][:3] = np.clip(rec["flap_min"][:3], -FLAP_LIMIT, FLAP_LIMIT)
             out["flap_max"][:3] = np.clip(rec["flap_max"][:3], -FLAP_LIMIT, FLAP_LIMIT)
@@ -154,11 +233,12 @@ def pack(scene: Scene, gbuffer: GBuffer):
     p["fog_color"][0, :3] = fog.color
     span = fog.end - fog.start
     p["fog"][0] = (fog.density, fog.start, 1.0 / span if span > 0 else 0.0, fog.end)
-    p["n_dir"], p["n_point"], p["n_spot"], p["n_warn"] = counts
+    p["n_dir"], p["n_point"], p["n_spot"], p["n_warn"], p["n_gonio"] = counts
     p["n_materials"] = len(materials)
     p["fog_mode"] = structs.FOG_MODES.index(fog.mode)
     p["fog_planar"] = int(fog.distance == "planar")
-    return p, lights, mats, counts
+    gonio, gonio_quads = goniometric_pack(lights_in_kernel_order(scene))
+    return p, lights, mats, counts, gonio, gonio_quads
 
 
 def build_defines(scene: Scene, gbuffer: GBuffer, culled: bool) -> dict:
@@ -170,8 +250,8 @@ def build_defines(scene: Scene, gbuffer: GBuffer, culled: bool) -> dict:
 
 
 def should_cull(scene: Scene) -> bool:
-    """Cull when at least two point/spot/Warn lights exist and one of them has a finite range."""
-    local = [l for l in scene.lights if l.type in ("point", "spot", "warn")]
+    """Cull when at least two point/spot/Warn/goniometric lights exist and one of them has a finite range."""
+    local = [l for l in scene.lights if l.type != "directional"]
     return len(local) >= 2 and any(l.range < UNBOUNDED / 2 for l in local)
 
 
@@ -223,14 +303,16 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     import time
 
     culled = should_cull(scene) if cull is None else bool(cull)
-    params, lights, mats, counts = pack(scene, gbuffer)
-    n_cull = counts[1] + counts[2] + counts[3]
+    params, lights, mats, counts, gonio, gonio_quads = pack(scene, gbuffer)
+    n_cull = sum(counts[1:])
     culled = culled and n_cull > 0
 
     if counts[1] and not lights["attenuation"][counts[0]:counts[0] + counts[1], 1].any():
         defines = {"ATT_NO_LINEAR": None, **(defines or {})}   # a cheaper point-light path (shade_fast.cl)
     if aovs:
         defines = {"WRITE_AOVS": None, **(defines or {})}
+    if counts[4]:
+        defines = {"GONIOMETRIC": None, **(defines or {})}     # the goniometric loop (shade_fast.cl)
     builds_before = rt.build_seconds
     prog = program(rt, scene, gbuffer, culled, defines)
     stats.build += rt.build_seconds - builds_before
@@ -256,6 +338,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     dummy = rt.empty(16)
     lights_buf = rt.buffer(lights)
     mats_buf = rt.buffer(mats)
+    gonio_buf = rt.buffer(gonio)
+    gonio_quads_buf = rt.buffer(gonio_quads)
     if culled:
         padded = -(-n_cull // 16) * 16
         soa = np.zeros((4, padded), np.float32)
@@ -265,7 +349,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         soa[3, :n_cull] = cullable["position"][:, 3]
         soa_buf = rt.buffer(soa)
         max_tiles = -(-band_rows // FAST_TILE) * tiles_x
-        counts_buf = rt.empty(max_tiles * 3 * 4)      # per tile: (all, point, point + spot) entries
+        counts_buf = rt.empty(max_tiles * 4 * 4)      # per tile: (all, point, point + spot, point + spot + Warn)
         lists_buf = rt.empty(max_tiles * int(params["list_stride"][0]) * 2)
     else:
         counts_buf = lists_buf = dummy
@@ -307,7 +391,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
             cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, cull_kernel, (tiles_x, tiles_y), None))
         aov_plane = (h if zero_copy else rows) * w         # the whole image's planes, or the band's
         shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf, aov_buf,
-                              np.int32(aov_plane))
+                              np.int32(aov_plane), gonio_buf, gonio_quads_buf)
         global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
         kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, local_size))
 

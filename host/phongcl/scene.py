@@ -143,10 +143,11 @@ class Shading:
                       choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"))
     engine: str = _field("auto", "choice", "'fast': kernels/shade_fast.cl (tiled light culling, own inline math, "
                          "see phongcl.fast); 'simple': the readable kernels/shade.cl; 'auto': fast where it supports "
-                         "the scene (not goniometric lights, or a pow other than exp2), else simple",
+                         "the scene (not a pow other than exp2, more than 512 lights or a goniometric table on no even grid; "
+                         "see phongcl.fast.unsupported), else simple",
                          choices=("auto", "fast", "simple"))
-    light_threshold: float = _field(0.0, "float", "a point/spot/Warn light ends where att * max(colour * intensity) "
-                                    "falls below this (its range becomes the smaller of the two); 0: each light's "
+    light_threshold: float = _field(0.0, "float", "a point/spot/Warn/goniometric light ends where att * max(colour * "
+                                    "intensity) (goniometric: times the table's peak candela) falls below this (its range becomes the smaller of the two); 0: each light's "
                                     "own range only. Lets tiled culling skip far lights; changes each pixel by at "
                                     "most threshold * (kd + ks) per light", ge=0.0)
 

@@ -31,6 +31,8 @@ class ShadeStats:
     kernel: float = 0.0
     download: float = 0.0
     extra: dict = field(default_factory=dict)
+    engine: str = ""                 # the kernel that shaded: "fast" or "simple"
+    fallback: str | None = None      # engine "auto" took "simple": why the fast path could not shade
 
     def as_dict(self) -> dict:
         return {"build": self.build, "upload": self.upload, "kernel": self.kernel, "download": self.download,
@@ -89,10 +91,16 @@ def goniometric_tables(scene: Scene) -> tuple[np.ndarray, dict]:
     return (np.concatenate(parts) if parts else np.zeros(1, np.float32)), offsets
 
 
+def lights_in_kernel_order(scene: Scene) -> list:
+    """The scene's lights sorted by kind (structs.LIGHT_KINDS), each kind in scene order: the order of
+    the kernels' light arrays, one loop per kind."""
+    return sorted(scene.lights, key=lambda l: structs.LIGHT_KINDS.index(l.type))
+
+
 def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tuple[np.ndarray, list[int]]:
     """Lights in the shading space, sorted by kind; returns the array and the count of each kind."""
     rot = to_space[:3, :3]
-    ordered = sorted(scene.lights, key=lambda l: structs.LIGHT_KINDS.index(l.type))
+    ordered = lights_in_kernel_order(scene)
     _, table_offsets = goniometric_tables(scene)
     out = np.zeros(max(len(ordered), 1), structs.light_dtype)
     for k, light in enumerate(ordered):
@@ -203,11 +211,14 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     if engine != "simple":
         why_not = fast.unsupported(scene, gbuffer, runtime=rt)
         if why_not is None:
+            stats.engine = "fast"
             return fast.shade_to_space(scene, gbuffer, rt, stats, space=space, colour_options=colour_options,
                                        aovs=aovs)
+        stats.fallback = why_not
         if engine == "fast":
             raise SceneError(f"{scene.source or 'scene'}: [shading] engine = 'fast' cannot shade {why_not}; "
                              "use engine 'auto' or 'simple'")
+    stats.engine = "simple"
     materials = scene_materials(scene, gbuffer)
     params, to_space = pack_params(scene, gbuffer, len(materials), [0, 0, 0, 0])
     lights, counts = pack_lights(scene, to_space, params["view_dir"][0, :3].astype(np.float64))

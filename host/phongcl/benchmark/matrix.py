@@ -140,6 +140,13 @@ def many_lights_case(preset: str, specular: str = "blinn") -> Case:
     return Case(specular=specular, width=w, height=h, lights=32 if preset == "tiny" else 256, ranged=True)
 
 
+def goniometric_case(preset: str, specular: str = "blinn") -> Case:
+    """The goniometric lights' case: 16 of them (workload.goniometric_distribution), unbounded, at the
+    headline case's size."""
+    w, h = {"tiny": (48, 32), "quick": (512, 512)}.get(preset, (1920, 1080))
+    return Case(specular=specular, kind="goniometric", width=w, height=h, lights=16)
+
+
 def memory_sizes(preset: str) -> list[tuple[int, int]]:
     """Image sizes whose peak resident memory is measured (one process each)."""
     return {"tiny": [(48, 32)], "quick": [(1920, 1080)]}.get(preset, [(1920, 1080), (3840, 2160), (7680, 4320)])

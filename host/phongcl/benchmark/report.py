@@ -419,6 +419,18 @@ def cull_md(run: Run) -> str:
                    "culled is faster by (median of per-round ratios)"], rows) if rows else "(not measured)"
 
 
+def gonio_md(run: Run) -> str:
+    """Goniometric lights: both kernels and the same lights as point lights, same rounds."""
+    rows = []
+    for rec in sorted(run.of("gonio"), key=lambda r: r["case"]["specular"]):
+        case = _case(rec)
+        for name, med in rec["variant_kernel_median_s"].items():
+            rows.append((case.specular, f"{case.lights} @ {case.width}x{case.height}", name, _fmt_ms(med),
+                         f"{case.pixel_lights / med / 1e9:.3f}", f"{rec['time_over_fast_median'][name]:.2f}"))
+    return _table(["model", "goniometric lights", "variant", "kernel ms (median)", "G pixel-lights/s",
+                   "time / the fast kernel's (median of per-round ratios)"], rows) if rows else "(not measured)"
+
+
 def memory_md(run: Run) -> str:
     rows = []
     mib = lambda b: f"{b / 2 ** 20:.0f}"  # noqa: E731
@@ -534,6 +546,7 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
               peers_md(run), "", "## Speed targets (headline case; kernel, FMA peak and peers in the same rounds)", "", targets_md(run), "",
               "## Devices (headline case on every OpenCL device of the run, alternating rounds)", "", devices_md(run), "",
               "## Many lights: tiled culling (fast kernel)", "", cull_md(run), "",
+              "## Goniometric (IES) lights (alternating rounds)", "", gonio_md(run), "",
               "## Peak memory (one process per size)", "", memory_md(run), "",
               "## End to end: `phongcl shade` to EXR, warm program cache (the command's --verbose split)", "",
               e2e_md(run), "",

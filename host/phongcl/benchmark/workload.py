@@ -19,7 +19,8 @@ import numpy as np
 from ..gbuffer import GBuffer, procedural
 from ..scene import UNBOUNDED, Scene, parse_scene
 
-LIGHT_KINDS = ("directional", "point", "spot", "warn")
+LIGHT_KINDS = ("directional", "point", "spot", "warn")     # the model x viewer x kind sweeps
+STREAMS = LIGHT_KINDS + ("goniometric",)                     # each kind's random stream (light_dicts)
 CAMERA = {"position": [0.0, 0.0, 0.0], "look_at": [0.0, -0.15, -1.0], "fov_y": 60.0}
 GBUFFER_SEED = 7
 LIGHT_SEED = 2024
@@ -65,6 +66,20 @@ class Case:
         return cls(**{k: v for k, v in data.items() if k in names})
 
 
+# The goniometric lights' table (an inline `distribution`, phongcl.ies): a spot-like beam, oval
+# (wider toward C90), sampled as IES files often are: 0.5 degree steps in the beam, 2.5 beyond,
+# quadrant-symmetric (C 0-90 every 15 degrees). Peak 800 cd.
+GONIO_VERTICAL = [0.5 * k for k in range(60)] + [30.0 + 2.5 * k for k in range(25)]
+GONIO_HORIZONTAL = [15.0 * k for k in range(7)]
+
+
+def goniometric_distribution() -> dict:
+    g, c = np.meshgrid(np.radians(GONIO_VERTICAL), np.radians(GONIO_HORIZONTAL))
+    candela = 800.0 * np.cos(g) ** 8 * (1.0 + 0.5 * np.sin(c) ** 2) / 1.5
+    return {"vertical": list(GONIO_VERTICAL), "horizontal": list(GONIO_HORIZONTAL),
+            "candela": [[float(x) for x in row] for row in candela]}
+
+
 def _unit(v) -> list:
     v = np.asarray(v, np.float64)
     return list(map(float, v / np.linalg.norm(v)))
@@ -74,8 +89,10 @@ def light_dicts(kind: str, count: int, *, seed: int = LIGHT_SEED, ranged: bool =
     """`count` lights of one kind as scene-file tables (phongcl/1), deterministic for (kind, seed).
 
     Each kind draws from its own stream, and light k is the same whatever the count, so the
-    first 16 of 64 lights are the 16 lights of the 16-light case."""
-    rng = np.random.default_rng([seed, LIGHT_KINDS.index(kind)])
+    first 16 of 64 lights are the 16 lights of the 16-light case. Goniometric lights (not in the
+    model x kind sweeps: no peer or FLOP count has their table lookup) aim like spot lights and
+    share one table (goniometric_distribution)."""
+    rng = np.random.default_rng([seed, STREAMS.index(kind)])
     draws = rng.uniform(size=(count, 12))
     share = 1.0 / max(count, 1)
     out = []
@@ -93,6 +110,8 @@ def light_dicts(kind: str, count: int, *, seed: int = LIGHT_SEED, ranged: bool =
             light["intensity"] = 12.0 * share
             if ranged:
                 light["range"] = FINITE_RANGE
+        if kind == "goniometric":
+            light["direction"] = _unit(np.subtract(target, position))
         if kind in ("spot", "warn"):
             light["direction"] = _unit(np.subtract(target, position))
             light["exponent"] = float(2.0 + 14.0 * u[9])
@@ -106,6 +125,10 @@ def light_dicts(kind: str, count: int, *, seed: int = LIGHT_SEED, ranged: bool =
             half = 1.5 + 1.5 * float(u[11])
             light["flaps"] = {"x": [-half, half], "y": [-half, half], "z": [0.1, 30.0]}
             light["flap_softness"] = 0.5
+        if kind == "goniometric":
+            light["up"] = [0.0, 0.0, -1.0]
+            light["intensity"] = 30.0 * share / 800.0     # as bright as a spot light at the beam's peak
+            light["distribution"] = goniometric_distribution()
         out.append(light)
     return out
 

@@ -7,6 +7,9 @@
   lists, without them (every light tested per 16-pixel pack, the per-pack early exits kept) and with
   no early exit at all (-DFAST_NO_SKIP: every light at every pixel); alternating rounds, so ratios
   are medians of per-round ratios;
+- goniometric: 16 goniometric (IES table) lights shaded by the fast kernel, by the readable one,
+  and the same lights as point lights by the fast kernel (what the table lookup costs), in
+  alternating rounds;
 - devices: the headline case on every OpenCL device this process sees (`phongcl devices`; another
   runtime is added through the ICD loader, e.g. OCL_ICD_VENDORS), the fast and the readable kernel,
   all in alternating rounds with each device's FMA peak, so device-to-device ratios are per-round
@@ -29,8 +32,8 @@ import time
 import numpy as np
 import pytest
 
-from phongcl.benchmark.matrix import (PRESETS, TARGET_ROUNDS_FACTOR, e2e_engines, many_lights_case,
-                                     memory_sizes)
+from phongcl.benchmark.matrix import (PRESETS, TARGET_ROUNDS_FACTOR, e2e_engines, goniometric_case,
+                                     many_lights_case, memory_sizes)
 from phongcl.benchmark.workload import GBUFFER_SEED, make_gbuffer, make_scene, rows_step, scene_toml, subsample
 
 
@@ -147,6 +150,47 @@ def test_culling(benchmark, specular, rounds, device, preset):
         kernel_median_s=statistics.median(culled),
         variant_kernel_median_s={k: statistics.median(v) for k, v in times.items()},
         speedup_median={k: statistics.median(b / a for a, b in zip(culled, v)) for k, v in times.items()})
+
+
+GONIO_VARIANTS = ("fast kernel", "readable kernel", "fast kernel, the same lights as point lights")
+
+
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_goniometric(benchmark, specular, rounds, device, preset):
+    """matrix.goniometric_case: the fast kernel's even-grid table lookup against the readable
+    kernel's (goniometric.h: built-in atan2, binary searches), and against point lights at the same
+    places with the same attenuation (each image checked against the reference first)."""
+    from dataclasses import replace
+
+    from phongcl.shading import ShadeStats, shade
+
+    benchmark.group = "goniometric"
+    case = goniometric_case(preset, specular)
+    gbuffer = make_gbuffer(case.width, case.height, device=device)
+    scene = make_scene(case, gbuffer)
+    as_points = replace(scene, lights=tuple(replace(l, type="point", photometry=None,
+                                                    intensity=l.intensity * l.photometry.peak)
+                                            for l in scene.lights))
+    variants = {GONIO_VARIANTS[0]: (scene, "fast"), GONIO_VARIANTS[1]: (scene, "simple"),
+                GONIO_VARIANTS[2]: (as_points, "fast")}
+    step = rows_step(gbuffer, case.lights, budget=5e5)
+    for name, (sc, engine) in variants.items():          # also builds each variant: not a round
+        _assert_matches_reference(shade(sc, gbuffer, device=device, engine=engine), sc, gbuffer, step, name)
+    times = {name: [] for name in variants}
+
+    def one_round():
+        for name, (sc, engine) in variants.items():
+            st = ShadeStats()
+            shade(sc, gbuffer, device=device, engine=engine, stats=st)
+            times[name].append(st.kernel)
+
+    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    first = times[GONIO_VARIANTS[0]]
+    benchmark.extra_info.update(
+        kind="gonio", case=case.as_dict(), case_id=case.id, kernel_s=times,
+        kernel_median_s=statistics.median(first),
+        variant_kernel_median_s={k: statistics.median(v) for k, v in times.items()},
+        time_over_fast_median={k: statistics.median(b / a for a, b in zip(first, v)) for k, v in times.items()})
 
 
 DEVICE_ENGINES = ("fast", "simple")
