@@ -249,8 +249,9 @@ FAST_INLINE float16 gather16(__global const float *t, int16 idx)
  * range, as goniometric.h (kernels/shade.cl) and phongcl.reference.bilinear_candela. The host has put
  * the table on an even grid of both angles that keeps every angle of the file (phongcl.fast.even_grid:
  * bilinear values at the added angles, so the interpolant is the file's), so a cell is found by one
- * multiply, and stores each cell's four corners together (FastGoniometric): one 16-byte load per lane
- * (OpenCL C has no gather; these are the only per-lane loads of the light loops). */
+ * multiply, and stores each cell's four corners together (FastGoniometric): with AVX-512 four
+ * gathers (one per corner), elsewhere one 16-byte load per lane (OpenCL C has no gather). These are
+ * the only per-lane loads of the light loops. */
 #define CORNERS_LANE(c, k) const float4 q##c = quads[cell.s##c];
 #define CORNER(m) ((float16)(q0.m, q1.m, q2.m, q3.m, q4.m, q5.m, q6.m, q7.m, \
                              q8.m, q9.m, qa.m, qb.m, qc.m, qd.m, qe.m, qf.m))

@@ -174,8 +174,9 @@ def goniometric_pack(lights) -> tuple[np.ndarray, np.ndarray]:
         rec["horizontal"] = (first_h, last_h, (len(h) - 1) / (last_h - first_h), 0.0)
         rec["table"] = offsets[id(light.photometry)]
         rec["n_vertical_cells"], rec["n_horizontal_cells"] = len(v) - 1, len(h) - 1
-    if size >= 2 ** 31:
-        raise ValueError(f"goniometric tables of {size} cells: the fast kernel indexes them with 32-bit ints")
+    if size >= 2 ** 29:
+        raise ValueError(f"goniometric tables of {size} cells: the fast kernel indexes their floats (4 per cell) "
+                         "with 32-bit ints")
     return records, (np.concatenate(parts) if parts else np.zeros((1, 4), np.float32))
 
 
