@@ -6,7 +6,16 @@
  * Camera: `cam` holds the world-from-camera matrix rows 0..2 as three float4 (row-major 3x4);
  * the ray of pixel (i, j) in camera space is (x tan_x, y tan_y, -1) with x, y the pixel centre in
  * [-1, 1] (+y up, row 0 at the top): the camera looks down its -Z.
+ * Written with plain arithmetic and SQRT (clang's __builtin_sqrtf, an LLVM intrinsic, where the
+ * compiler is clang): PoCL's built-in dot/normalize/sqrt stay calls into its library and keep the
+ * work-items from being vectorised (see fast_math.h).
  */
+#ifdef __clang__
+#define SQRT(x) __builtin_sqrtf(x)
+#else
+#define SQRT(x) sqrt(x)
+#endif
+#define DOT3(a, b) ((a).x * (b).x + (a).y * (b).y + (a).z * (b).z)
 
 __kernel void raycast(const float4 cam0, const float4 cam1, const float4 cam2,
                       const float tan_x, const float tan_y, const int width, const int height,
@@ -27,7 +36,8 @@ __kernel void raycast(const float4 cam0, const float4 cam1, const float4 cam2,
     float3 dc = (float3)((2.0f * (i + 0.5f) / width - 1.0f) * tan_x,
                          (1.0f - 2.0f * (j + 0.5f) / height) * tan_y, -1.0f);        /* camera space */
     const float3 eye = (float3)(cam0.w, cam1.w, cam2.w);                                /* world */
-    float3 d = normalize((float3)(dot(cam0.xyz, dc), dot(cam1.xyz, dc), dot(cam2.xyz, dc)));   /* world */
+    float3 d = (float3)(DOT3(cam0, dc), DOT3(cam1, dc), DOT3(cam2, dc));                  /* world */
+    d *= 1.0f / SQRT(DOT3(d, d));
 
     float best = 3.0e38f;
     float3 n = (float3)(0.0f);
@@ -35,10 +45,14 @@ __kernel void raycast(const float4 cam0, const float4 cam1, const float4 cam2,
     for (int s = 0; s < n_spheres; ++s) {
         float3 oc = eye - spheres[s].xyz;
         float r = spheres[s].w;
-        float b = dot(oc, d), c = dot(oc, oc) - r * r;
-        float disc = b * b - c;
+        float b = DOT3(oc, d);
+        /* disc = r^2 - |f|^2 with f = oc - b d, the centre's offset from the ray, rather than
+         * b^2 - (|oc|^2 - r^2): for a sphere far from the eye that difference of two large squares
+         * cancelled to 1e-5 of the distance in P (Haines et al., Ray Tracing Gems, ch. 7) */
+        float3 f = oc - b * d;
+        float disc = r * r - DOT3(f, f);
         if (disc < 0.0f) continue;
-        float t = -b - sqrt(disc);
+        float t = -b - SQRT(disc);
         if (t > 1e-4f && t < best) {
             best = t;
             n = (eye + t * d - spheres[s].xyz) / r;
@@ -46,9 +60,9 @@ __kernel void raycast(const float4 cam0, const float4 cam1, const float4 cam2,
         }
     }
     for (int k = 0; k < n_planes; ++k) {
-        float denom = dot(planes[k].xyz, d);
-        if (fabs(denom) < 1e-8f) continue;
-        float t = (planes[k].w - dot(planes[k].xyz, eye)) / denom;
+        float denom = DOT3(planes[k], d);
+        if (denom < 1e-8f && denom > -1e-8f) continue;
+        float t = (planes[k].w - DOT3(planes[k], eye)) / denom;
         if (t > 1e-4f && t < best) {
             best = t;
             n = denom < 0.0f ? planes[k].xyz : -planes[k].xyz;   /* face the camera */

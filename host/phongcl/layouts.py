@@ -335,7 +335,7 @@ def resolve_channel(value, what: str, names: set, source) -> tuple[str, ...]:
     return found
 
 
-def stack_passes(image: ImageFile, layout: Layout) -> tuple[dict, dict]:
+def read_passes_and_types(image: ImageFile, layout: Layout) -> tuple[dict, dict]:
     """pass -> float32 array ((H, W) or (H, W, 3)), read from the file, and pass -> stored channel types."""
     passes = read_pass_arrays(image, layout.passes)
     types = {what: tuple(image.types.get(n, "float") for n in names) for what, names in layout.passes.items()}
@@ -383,5 +383,5 @@ def read_passes(path: str | Path, spec=None) -> tuple[dict, dict]:
         return passes, {"layout": layout, "types": types, "image": None, "owned": False}
     image = read_image_file(path)
     layout = detect(image.channels, layer=layer, channels=channels, source=path)
-    passes, types = stack_passes(image, layout)
+    passes, types = read_passes_and_types(image, layout)
     return passes, {"layout": layout, "types": types, "image": image, "owned": True}
