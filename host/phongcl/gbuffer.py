@@ -474,18 +474,24 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
         a = np.ascontiguousarray(a, dtype=dtype)
         return rt.buffer(a if a.size else np.zeros(4, dtype))
 
-    planes_buf = rt.empty(6 * n_pixels * 4)
-    matid_buf = rt.empty(n_pixels * 4)
+    planes = np.empty((6, height, width), np.float32)
+    matid = np.empty((height, width), np.int32)
+    if rt.shares_host_memory:      # the kernel writes into the arrays: no second 32 B per pixel to fill and copy
+        planes_buf, matid_buf = rt.wrap(planes, writable=True), rt.wrap(matid, writable=True)
+    else:
+        planes_buf, matid_buf = rt.empty(planes.nbytes), rt.empty(matid.nbytes)
     raycast(rt.queue, (width, height), None, m[0], m[1], m[2], np.float32(tx), np.float32(ty),
                  np.int32(width), np.int32(height),
                  const(layout.spheres, np.float32), const(layout.sphere_mat, np.int32), np.int32(len(layout.spheres)),
                  const(layout.planes, np.float32), const(layout.plane_mat, np.int32), np.int32(len(layout.planes)),
                  planes_buf, matid_buf)
-    planes = np.empty((6, height, width), np.float32)
-    matid = np.empty((height, width), np.int32)
-    cl.enqueue_copy(rt.queue, planes, planes_buf)
-    cl.enqueue_copy(rt.queue, matid, matid_buf)
-    rt.queue.finish()
+    if rt.shares_host_memory:
+        rt.sync(planes_buf, planes)
+        rt.sync(matid_buf, matid)
+    else:
+        cl.enqueue_copy(rt.queue, planes, planes_buf)
+        cl.enqueue_copy(rt.queue, matid, matid_buf)
+        rt.queue.finish()
     normal = np.moveaxis(planes[3:], 0, -1)
     # The ray caster already follows the background rule (misses: P = N = 0, everything finite),
     # so finalize()'s clean-up passes over the arrays are skipped: they cost more than the kernel.
