@@ -247,7 +247,7 @@ FAST_INLINE float16 gather16(__global const float *t, int16 idx)
 /* The candela of goniometric light g toward angles gamma (to the axis) and C (from C0 toward C90), both
  * radians, C in [0, 2 pi]: bilinear between the four samples around (gamma, C), 0 outside the vertical
  * range, as goniometric.h (kernels/shade.cl) and phongcl.reference.bilinear_candela. The host has put
- * the table on an even grid of both angles that keeps every angle of the file (phongcl.fast.even_grid:
+ * the table on an even grid of both angles that keeps every angle of the file (phongcl.ies.even_grid:
  * bilinear values at the added angles, so the interpolant is the file's), so a cell is found by one
  * multiply, and stores each cell's four corners together (FastGoniometric): with AVX-512 four
  * gathers (one per corner), elsewhere one 16-byte load per lane (OpenCL C has no gather). These are

@@ -29,7 +29,7 @@ typedef struct {
 } FastLight;
 
 /* A goniometric light's measured table (IES type C), one per goniometric light in light order, on an
- * even grid of both angles (phongcl.fast.even_grid): n_vertical_cells steps of gamma from gamma_first
+ * even grid of both angles (phongcl.ies.even_grid): n_vertical_cells steps of gamma from gamma_first
  * to gamma_last, n_horizontal_cells steps of C from 0 to 2 pi. Its cells are float4s of the
  * `gonio_quads` buffer from `table` on, row by row of C (cell (j, i) at table + j n_vertical_cells + i),
  * each the candela at its corners: (gamma_i, C_j), (gamma_i+1, C_j), (gamma_i, C_j+1), (gamma_i+1, C_j+1). */

@@ -77,7 +77,7 @@ distribution = {{ vertical = {vertical}, horizontal = [0], candela = [[300, 200,
                                                                               "shade goniometric light table")])
 def test_verbose_names_the_engine_and_why_auto_fell_back(procedural_scene, tmp_path, capsys, vertical, engine):
     """A table on 30-degree steps takes the fast kernel; one on steps of a third of 100 degrees
-    has no even grid (phongcl.fast.even_grid), and --verbose says so."""
+    has no even grid (phongcl.ies.even_grid), and --verbose says so."""
     scene = tmp_path / "gonio.toml"
     scene.write_text(procedural_scene.read_text() + GONIOMETRIC.format(vertical=vertical))
     assert cli.main(["shade", str(scene), "-o", str(tmp_path / "g.exr"), "--size", "20x10", "-v"]) == 0

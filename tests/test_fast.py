@@ -429,41 +429,6 @@ def test_planar_and_interleaved_layouts_agree(device):
 
 # --- goniometric lights: the even grid, the fallback, culling ----------------------------------
 
-def test_even_steps_closed_forms():
-    assert fast.even_steps([0.0, 0.5, 1.0, 2.5, 90.0]) == 180          # common step 0.5 degree
-    assert fast.even_steps([0.0, 90.0]) == 1
-    assert fast.even_steps([90.0, 120.0, 180.0]) == 3
-    assert fast.even_steps([0.0, 22.5, 45.0, 90.0]) == 4
-    assert fast.even_steps([0.0, 0.25, 0.3, 90.0]) == 1800              # gcd(2500, 3000) units of 1e-4: 0.05
-    assert fast.even_steps([0.0, 100.0 / 3.0, 90.0]) is None            # 33.333...: on no 1e-4 degree grid
-
-
-@pytest.mark.parametrize("name", ["narrow_spot.ies", "oval_flood.ies", "asymmetric_wash.ies", "inline"])
-def test_even_grid_keeps_the_files_interpolant(name):
-    """The even grid holds every angle of the file, on its own even steps, and gives the file's own
-    bilinear values everywhere: Photometry.candela_at (the reference's lookup) of both tables agree at
-    random angles, and at the file's angles. narrow_spot has uneven steps (0.5 degree to 30, then 2.5);
-    the inline table (tests/testscenes.py) too (2.5 to 10, then 5, 10, 15, 30)."""
-    from phongcl import ies
-
-    if name == "inline":
-        ph = ts.scene(ts.LIGHTS["goniometric"][:1]).lights[0].photometry
-    else:
-        ph = ies.read_ies(ts.SCENES / "ies" / name).photometry()
-    v, h, cd = fast.even_grid(ph)
-    for even, angles in ((v, ph.vertical), (h, ph.horizontal)):
-        steps = np.diff(even)
-        assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
-        assert np.abs(even[:, None] - angles[None, :]).min(axis=0).max() < 1e-9     # every file angle kept
-    assert len(v) > len(ph.vertical) or name != "narrow_spot.ies"
-    on_grid = ies.Photometry(vertical=v, horizontal=h, candela=cd)
-    rng = np.random.default_rng(7)
-    gamma = np.concatenate([rng.uniform(ph.vertical[0], ph.vertical[-1], 20000), ph.vertical])
-    c = np.concatenate([rng.uniform(0.0, 360.0, 20000), np.resize(ph.horizontal, ph.vertical.size)])
-    np.testing.assert_allclose(on_grid.candela_at(gamma, c), ph.candela_at(gamma, c), rtol=1e-12,
-                               atol=1e-12 * ph.peak)
-
-
 def test_goniometric_table_off_any_even_grid_takes_the_readable_kernel(device):
     """Angles with no common step of a multiple of 1e-4 degree: the fast path declines (with the
     reason), "auto" shades with the readable kernel, "fast" says why it cannot."""

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import phongcl
+import testscenes as ts
 from phongcl import ies
 from phongcl.cli import main
 from phongcl.gbuffer import finalize
@@ -299,6 +300,42 @@ def test_scene_error_keeps_the_ies_file_and_line(tmp_path):
 
 
 # ---------------------------------------------------------------------------------------------
+# The even grid the fast kernel looks tables up on.
+
+def test_even_steps_closed_forms():
+    assert ies.even_steps([0.0, 0.5, 1.0, 2.5, 90.0]) == 180          # common step 0.5 degree
+    assert ies.even_steps([0.0, 90.0]) == 1
+    assert ies.even_steps([90.0, 120.0, 180.0]) == 3
+    assert ies.even_steps([0.0, 22.5, 45.0, 90.0]) == 4
+    assert ies.even_steps([0.0, 0.25, 0.3, 90.0]) == 1800              # gcd(2500, 3000) units of 1e-4: 0.05
+    assert ies.even_steps([0.0, 100.0 / 3.0, 90.0]) is None            # 33.333...: on no 1e-4 degree grid
+
+
+@pytest.mark.parametrize("name", ["narrow_spot.ies", "oval_flood.ies", "asymmetric_wash.ies", "inline"])
+def test_even_grid_keeps_the_files_interpolant(name):
+    """The even grid holds every angle of the file, on its own even steps, and gives the file's own
+    bilinear values everywhere: Photometry.candela_at (the reference's lookup) of both tables agree at
+    random angles, and at the file's angles. narrow_spot has uneven steps (0.5 degree to 30, then 2.5);
+    the inline table (tests/testscenes.py) too (2.5 to 10, then 5, 10, 15, 30)."""
+    if name == "inline":
+        ph = ts.scene(ts.LIGHTS["goniometric"][:1]).lights[0].photometry
+    else:
+        ph = ies.read_ies(ROOT / "scenes" / "ies" / name).photometry()
+    v, h, cd = ies.even_grid(ph)
+    for even, angles in ((v, ph.vertical), (h, ph.horizontal)):
+        steps = np.diff(even)
+        assert np.allclose(steps, steps[0], rtol=0, atol=1e-9)
+        assert np.abs(even[:, None] - angles[None, :]).min(axis=0).max() < 1e-9     # every file angle kept
+    assert len(v) > len(ph.vertical) or name != "narrow_spot.ies"
+    on_grid = ies.Photometry(vertical=v, horizontal=h, candela=cd)
+    rng = np.random.default_rng(7)
+    gamma = np.concatenate([rng.uniform(ph.vertical[0], ph.vertical[-1], 20000), ph.vertical])
+    c = np.concatenate([rng.uniform(0.0, 360.0, 20000), np.resize(ph.horizontal, ph.vertical.size)])
+    np.testing.assert_allclose(on_grid.candela_at(gamma, c), ph.candela_at(gamma, c), rtol=1e-12,
+                               atol=1e-12 * ph.peak)
+
+
+# ---------------------------------------------------------------------------------------------
 # Shading: closed forms (spot and point lights), symmetry, orientation, kernel vs reference.
 
 POSE = {"position": [0.6, 3.0, -4.5], "direction": [-0.2, -1.0, -0.5], "up": [0.0, 0.0, -1.0]}
@@ -480,6 +517,10 @@ def test_cli_light_info_and_plot(tmp_path, capsys):
     assert "0-90: symmetric" in out and "peak:               600 cd" in out
     # closed forms of the oval flood (cos^4 in C0-C180, cos^30 in C90-C270), within the 2.5-degree table
     assert "beam angle (50%):   C0-C180 65." in out and "C90-C270 24." in out
+    assert "even grid:          37 x 37 angles, steps 2.5 x 10 deg (expanded C): the fast kernel" in out
+    # steps of 0.5 degree to 30, 2.5 beyond, one plane: on the 0.5-degree grid, C0 and C360
+    assert main(["light", "info", str(ROOT / "scenes" / "ies" / "narrow_spot.ies")]) == 0
+    assert "even grid:          181 x 2 angles, steps 0.5 x 360 deg" in capsys.readouterr().out
     pytest.importorskip("matplotlib")
     png = tmp_path / "polar.png"
     assert main(["light", "plot", str(src), "-o", str(png)]) == 0

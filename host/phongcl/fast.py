@@ -18,7 +18,7 @@ What makes it fast, besides the kernel itself:
 - Bands: the image is shaded in bands of whole rows of at most `band_pixels` pixels, so the device
   working set (band inputs, band output, tile lists) is bounded whatever the image size.
 - Goniometric tables go on an even grid of both angles that keeps every angle of the file
-  (`even_grid`: the added angles get the file's bilinear values, so the interpolated light is the
+  (phongcl.ies.even_grid: the added angles get the file's bilinear values, so the interpolated light is the
   same), so the kernel finds a cell with a multiply instead of two binary searches, and each cell's
   four corners sit together (`goniometric_pack`).
 """
@@ -32,6 +32,7 @@ import pyopencl as cl
 
 from . import structs
 from .gbuffer import GBuffer
+from .ies import EVEN_GRID_MAX_CELLS, EVEN_GRID_UNIT, even_grid
 from .runtime import Runtime, event_seconds
 from .scene import UNBOUNDED, Scene
 from .shading import model_defines
@@ -65,8 +66,6 @@ fast_goniometric_dtype = np.dtype([("vertical", _F4), ("horizontal", _F4), ("tab
                                    ("pad", np.int32)], align=True)
 FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastGoniometric": fast_goniometric_dtype,
                 "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
-GONIO_GRID_UNIT = 1e-4         # degrees: the even grid's step (see even_grid) is a multiple of this
-GONIO_MAX_CELLS = 1 << 20      # most cells of one goniometric table's even grid (16 MiB of corners)
 
 
 # --- scene-level rules ------------------------------------------------------------------------
@@ -112,7 +111,7 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
     for light in scene.lights:
         if light.type == "goniometric" and even_grid(light.photometry) is None:
             return (f"goniometric light table {light.photometry.source}: its angles are on no even grid of at "
-                    f"most {GONIO_MAX_CELLS} cells with a step a multiple of {GONIO_GRID_UNIT} degree")
+                    f"most {EVEN_GRID_MAX_CELLS} cells with a step a multiple of {EVEN_GRID_UNIT} degree")
     if len(scene.lights) > MAX_LIGHTS:
         return f"{len(scene.lights)} lights (fast path: at most {MAX_LIGHTS})"
     if runtime is not None and runtime.device.max_constant_buffer_size < MAX_LIGHTS * fast_light_dtype.itemsize:
@@ -121,38 +120,6 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
 
 
 # --- packing ----------------------------------------------------------------------------------
-
-def even_steps(angles) -> int | None:
-    """How many equal steps from the first to the last of `angles` (degrees, ascending) put every one
-    of them on a grid point (to 1e-6 degree): the span over the angles' greatest common step, in units
-    of GONIO_GRID_UNIT degrees. None when they have no such step (angles off the 1e-4 degree grid)."""
-    offsets = np.asarray(angles, np.float64) - float(angles[0])
-    units = np.round(offsets / GONIO_GRID_UNIT)
-    if np.abs(units * GONIO_GRID_UNIT - offsets).max() > 1e-6:
-        return None
-    units = units.astype(np.int64)
-    return int(units[-1] // np.gcd.reduce(units[1:]))
-
-
-def even_grid(photometry) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The table on an even grid of both angles that keeps every angle of the file: (vertical,
-    horizontal, candela) as Photometry holds them (degrees; candela (n_h, n_v)), or None when the
-    angles have no common step or the grid would exceed GONIO_MAX_CELLS cells.
-
-    The added angles get the file's own bilinear values (linear along each axis in turn), so the
-    bilinear interpolant of the even grid is the file's, exactly: within a cell of the file, bilinear
-    is linear along each axis, and cutting a cell along a line where it takes its own values changes
-    nothing. (IES files often use uneven steps, finer near the beam: 0.5 degree up to 30, 2.5 beyond.)"""
-    v, h = photometry.vertical, photometry.horizontal
-    m_v, m_h = even_steps(v), even_steps(h)
-    if m_v is None or m_h is None or m_v * m_h > GONIO_MAX_CELLS:
-        return None
-    v_even = np.linspace(v[0], v[-1], m_v + 1)
-    h_even = np.linspace(h[0], h[-1], m_h + 1)
-    along_v = np.stack([np.interp(v_even, v, row) for row in photometry.candela])           # (n_h, m_v + 1)
-    candela = np.stack([np.interp(h_even, h, column) for column in along_v.T], axis=1)      # (m_h + 1, m_v + 1)
-    return v_even, h_even, candela
-
 
 def goniometric_pack(lights) -> tuple[np.ndarray, np.ndarray]:
     """(FastGoniometric records, float4 cell corners) of the goniometric lights among `lights` (kernel

@@ -101,6 +101,46 @@ class Photometry:
 
 
 # ---------------------------------------------------------------------------------------------
+# The table on an even grid (what the fast kernel looks up).
+
+EVEN_GRID_UNIT = 1e-4         # degrees: an even grid's step is a multiple of this
+EVEN_GRID_MAX_CELLS = 1 << 20  # most cells of one even grid (16 MiB of float4 corners on the device)
+
+
+def even_steps(angles) -> int | None:
+    """How many equal steps from the first to the last of `angles` (degrees, ascending) put every one
+    of them on a grid point (to 1e-6 degree): the span over the angles' greatest common step, in units
+    of EVEN_GRID_UNIT degrees. None when they have no such step (angles off the 1e-4 degree grid)."""
+    offsets = np.asarray(angles, np.float64) - float(angles[0])
+    units = np.round(offsets / EVEN_GRID_UNIT)
+    if np.abs(units * EVEN_GRID_UNIT - offsets).max() > 1e-6:
+        return None
+    units = units.astype(np.int64)
+    return int(units[-1] // np.gcd.reduce(units[1:]))
+
+
+def even_grid(photometry: "Photometry") -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The table on an even grid of both angles that keeps every angle of the file: (vertical,
+    horizontal, candela) as Photometry holds them (degrees; candela (n_h, n_v)), or None when the
+    angles have no common step or the grid would exceed EVEN_GRID_MAX_CELLS cells.
+
+    The added angles get the file's own bilinear values (linear along each axis in turn), so the
+    bilinear interpolant of the even grid is the file's, exactly: within a cell of the file, bilinear
+    is linear along each axis, and cutting a cell along a line where it takes its own values changes
+    nothing. (IES files often use uneven steps, finer near the beam: 0.5 degree up to 30, 2.5 beyond.)
+    The fast shading kernel (phongcl.fast) looks tables up on this grid: a cell by one multiply."""
+    v, h = photometry.vertical, photometry.horizontal
+    m_v, m_h = even_steps(v), even_steps(h)
+    if m_v is None or m_h is None or m_v * m_h > EVEN_GRID_MAX_CELLS:
+        return None
+    v_even = np.linspace(v[0], v[-1], m_v + 1)
+    h_even = np.linspace(h[0], h[-1], m_h + 1)
+    along_v = np.stack([np.interp(v_even, v, row) for row in photometry.candela])           # (n_h, m_v + 1)
+    candela = np.stack([np.interp(h_even, h, column) for column in along_v.T], axis=1)      # (m_h + 1, m_v + 1)
+    return v_even, h_even, candela
+
+
+# ---------------------------------------------------------------------------------------------
 # Checking and expanding a table (shared by the file parser and inline scene distributions).
 
 Locate = Callable[[str, object], str]   # (part, index) -> "line 12" or "lights[0].distribution.vertical[3]"
@@ -481,11 +521,22 @@ def summary(ies: IESFile) -> dict:
            "input_watts": ies.input_watts, "vertical": (float(ies.vertical[0]), float(ies.vertical[-1]), len(ies.vertical)),
            "horizontal": (float(ies.horizontal[0]), float(ies.horizontal[-1]), len(ies.horizontal)),
            "symmetry": ies.symmetry, "peak_cd": ph.peak, "peak_at": (float(ph.vertical[v]), float(ph.horizontal[h])),
-           "flux_lm": ph.flux(), "beam": {}, "field": {}}
+           "flux_lm": ph.flux(), "beam": {}, "field": {}, "even_grid": _even_grid_text(ph)}
     for c, name in PLANES:
         out["beam"][name] = spread_angle(ph, c, 0.5)
         out["field"][name] = spread_angle(ph, c, 0.1)
     return out
+
+
+def _even_grid_text(ph: Photometry) -> str:
+    grid = even_grid(ph)
+    if grid is None:
+        return (f"none of at most {EVEN_GRID_MAX_CELLS} cells with a step a multiple of {EVEN_GRID_UNIT:g} deg: "
+                "the readable kernel shades this light")
+    v, h, _ = grid
+    step = lambda a: f"{a[1] - a[0]:.6g}" if len(a) > 1 else "-"  # noqa: E731
+    return (f"{len(v)} x {len(h)} angles, steps {step(v)} x {step(h)} deg (expanded C): the fast kernel "
+            "shades this light")
 
 
 def _steps(angles: np.ndarray) -> str:
@@ -525,6 +576,7 @@ def info_text(path: str | Path) -> str:
         f"horizontal angles:  {s['horizontal'][0]:g} .. {s['horizontal'][1]:g} deg, {_count(s['horizontal'][2])}"
         + _steps(ies.horizontal),
         f"symmetry:           {SYMMETRIES[s['symmetry']]}",
+        f"even grid:          {s['even_grid']}",
         f"peak:               {s['peak_cd']:.6g} cd at gamma {s['peak_at'][0]:g}, C {s['peak_at'][1]:g} deg",
         f"flux:               {s['flux_lm']:.6g} lm (integral of the candela table)",
         "beam angle (50%):   " + ", ".join(f"{n} {fmt(s['beam'][n])}" for _, n in PLANES),
