@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 import re
+import weakref
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -119,7 +120,19 @@ def even_steps(angles) -> int | None:
     return int(units[-1] // np.gcd.reduce(units[1:]))
 
 
+_EVEN_GRIDS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()    # Photometry -> its even_grid
+
+
 def even_grid(photometry: "Photometry") -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """`_even_grid`, once per Photometry (lights that share a file share one; ~2 ms for a 1-degree
+    full table, asked for by the engine choice and by the packing of every light). The arrays are
+    shared between callers: read them, do not modify them."""
+    if photometry not in _EVEN_GRIDS:
+        _EVEN_GRIDS[photometry] = _even_grid(photometry)
+    return _EVEN_GRIDS[photometry]
+
+
+def _even_grid(photometry: "Photometry") -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The table on an even grid of both angles that keeps every angle of the file: (vertical,
     horizontal, candela) as Photometry holds them (degrees; candela (n_h, n_v)), or None when the
     angles have no common step or the grid would exceed EVEN_GRID_MAX_CELLS cells.
