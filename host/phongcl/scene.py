@@ -143,7 +143,8 @@ class Shading:
                       choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"))
     engine: str = _field("auto", "choice", "'fast': kernels/shade_fast.cl (tiled light culling, own inline math, "
                          "see phongcl.fast); 'simple': the readable kernels/shade.cl; 'auto': fast where it supports "
-                         "the scene (not a pow other than exp2, more than 512 lights or a goniometric table on no even grid; "
+                         "the scene (not a pow other than exp2, more lights than phongcl.fast.MAX_LIGHTS or a goniometric "
+                         "table on no even grid; "
                          "see phongcl.fast.unsupported), else simple",
                          choices=("auto", "fast", "simple"))
     light_threshold: float = _field(0.0, "float", "a point/spot/Warn/goniometric light ends where att * max(colour * "
