@@ -18,20 +18,6 @@
 
 #define FAST_PACK 16
 
-/* 16 values of a plane from pixel p0 on; a short pack stores its first `count` lanes only */
-#define STORE_LANE(c, k) if (k < count) dst[k] = v.s##c;
-FAST_INLINE void store_plane(__global float *dst, int count, float16 v)
-{
-    if (count == FAST_PACK) {
-        STORE16U(v, dst);
-    } else {
-        STORE_LANE(0, 0) STORE_LANE(1, 1) STORE_LANE(2, 2) STORE_LANE(3, 3) STORE_LANE(4, 4) STORE_LANE(5, 5)
-        STORE_LANE(6, 6) STORE_LANE(7, 7) STORE_LANE(8, 8) STORE_LANE(9, 9) STORE_LANE(a, 10) STORE_LANE(b, 11)
-        STORE_LANE(c, 12) STORE_LANE(d, 13) STORE_LANE(e, 14) STORE_LANE(f, 15)
-    }
-}
-#undef STORE_LANE
-
 PACKED_KERNEL void raycast(const float4 cam0, const float4 cam1, const float4 cam2,
                            const float tan_x, const float tan_y, const int width, const int height,
                            __constant float4 *spheres,    /* xyz centre, w radius */
@@ -103,12 +89,12 @@ PACKED_KERNEL void raycast(const float4 cam0, const float4 cam1, const float4 ca
     }
     const int16 hit = best < 3.0e38f;
     const float16 t = hit ? best : 0.0f;
-    __global float *o = out_planes + p0;
-    store_plane(o, count, hit ? ex + t * dx : 0.0f);
-    store_plane(o + n_pixels, count, hit ? ey + t * dy : 0.0f);
-    store_plane(o + 2 * n_pixels, count, hit ? ez + t * dz : 0.0f);
-    store_plane(o + 3 * n_pixels, count, nx);
-    store_plane(o + 4 * n_pixels, count, ny);
-    store_plane(o + 5 * n_pixels, count, nz);
-    store_plane((__global float *)(matid + p0), count, as_float16(id));
+    __global float *o = out_planes + p0;                                           /* pack16.h's stores */
+    STORE16_FIRST(hit ? ex + t * dx : 0.0f, o, count);
+    STORE16_FIRST(hit ? ey + t * dy : 0.0f, o + n_pixels, count);
+    STORE16_FIRST(hit ? ez + t * dz : 0.0f, o + 2 * n_pixels, count);
+    STORE16_FIRST(nx, o + 3 * n_pixels, count);
+    STORE16_FIRST(ny, o + 4 * n_pixels, count);
+    STORE16_FIRST(nz, o + 5 * n_pixels, count);
+    STORE16_FIRST(as_float16(id), (__global float *)(matid + p0), count);
 }

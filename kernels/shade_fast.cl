@@ -704,22 +704,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 #undef STORE_LANE
 #undef STORE_LANE_IF
 #ifdef WRITE_AOVS
-#define AOV_LANE(c, k) if (k < count) q[k] = aov_value.s##c;
-#define STORE_AOV(plane, v)                                                          \
-    do {                                                                             \
-        __global float *q = aovs + (size_t)(plane) * aov_plane + p0;                 \
-        const float16 aov_value = (v);                                               \
-        if (count == FAST_PACK) {                                                    \
-            STORE16U(aov_value, q);                                                  \
-        } else {                                                                     \
-            FOR_LANES(AOV_LANE)                                                      \
-        }                                                                            \
-    } while (0)
+#define STORE_AOV(plane, v) STORE16_FIRST((v), aovs + (size_t)(plane) * aov_plane + p0, count)
     STORE_AOV(0, aov_ar); STORE_AOV(1, aov_ag); STORE_AOV(2, aov_ab);
     STORE_AOV(3, aov_dr); STORE_AOV(4, aov_dg); STORE_AOV(5, aov_db);
     STORE_AOV(6, aov_sr); STORE_AOV(7, aov_sg); STORE_AOV(8, aov_sb);
 #undef STORE_AOV
-#undef AOV_LANE
 #endif
 }
 
