@@ -384,6 +384,13 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
     int16 lit = surface & (ndl > 0.0f) & (d2 <= lt->position.w);                     \
     SKIP_IF_NONE(lit);                                                               \
     const float16 inv_d = rsqrt_fast_pos(d2);
+/* q_x, q_y of q = P - position = -(L d) in the frame of a Warn or goniometric light (x = y cross z,
+ * y = fy, `up` made orthogonal to the axis, z = fz, the axis); as LOCAL_LIGHT_START, statements. */
+#define LIGHT_FRAME_XY(fy, fz)                                                       \
+    const float fxx = fy.y * fz.z - fy.z * fz.y, fxy = fy.z * fz.x - fy.x * fz.z,    \
+                fxz = fy.x * fz.y - fy.y * fz.x;     /* frame x = y cross z (per light, scalar) */ \
+    const float16 qx = -(lx * fxx + ly * fxy + lz * fxz);                            \
+    const float16 qy = -(lx * fy.x + ly * fy.y + lz * fy.z);
 #define CONE_EDGE()                                                                  \
     do {                                                                             \
         if (lt->cone.y == 0.0f) {                                 /* hard edge */    \
@@ -602,10 +609,7 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             float16 s;
             CONE_EDGE();
             SKIP_IF_NONE(lit);
-            const float fxx = fy.y * fz.z - fy.z * fz.y, fxy = fy.z * fz.x - fy.x * fz.z,
-                        fxz = fy.x * fz.y - fy.y * fz.x;              /* frame x = y cross z (per light, scalar) */
-            const float16 qx = -(lx * fxx + ly * fxy + lz * fxz);
-            const float16 qy = -(lx * fy.x + ly * fy.y + lz * fy.z);
+            LIGHT_FRAME_XY(fy, fz)
             const float4 lo = lt->flap_min, hi = lt->flap_max;
             if (lo.w == 0.0f) {                                       /* hard flap edges */
                 lit &= (qx >= lo.x) & (qx <= hi.x) & (qy >= lo.y) & (qy <= hi.y) & (qz >= lo.z) & (qz <= hi.z);
@@ -632,11 +636,8 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             __constant FastLight *lt = &lights[l];
             LOCAL_LIGHT_START()
             const float4 fz = lt->direction, fy = lt->halfway;
-            const float fxx = fy.y * fz.z - fy.z * fz.y, fxy = fy.z * fz.x - fy.x * fz.z,
-                        fxz = fy.x * fz.y - fy.y * fz.x;              /* frame x = y cross z (per light, scalar) */
-            const float16 qx = -(lx * fxx + ly * fxy + lz * fxz);
-            const float16 qy = -(lx * fy.x + ly * fy.y + lz * fy.z);
-            const float16 qz = -(lx * fz.x + ly * fz.y + lz * fz.z);
+            LIGHT_FRAME_XY(fy, fz)
+            const float16 qz = -(lx * fz.x + ly * fz.y + lz * fz.z);   /* q = -(L d) in the light frame */
             const float16 rho2 = qx * qx + qy * qy;
             const float16 gamma = atan2_fast(rho2 * rsqrt_fast(rho2), qz);   /* |q_xy| is 0 on the axis */
             float16 c = atan2_fast(qx, qy);
