@@ -45,7 +45,7 @@ FAST_INLINE float16 log2_colour(float16 x)
     const int16 i = as_int16(x);
     const int16 e = (i - 0x3f3504f3) >> 23;
     const float16 f = as_float16(i - as_int16(as_uint16(e) << 23)) - 1.0f;
-    const float16 ef = as_float16(e + 0x4B400000) - 12582912.0f;   /* int -> float through the bits */
+    const float16 ef = int16_to_float16(e);
     float16 p = 0.12581043f;
     p = p * f - 0.20723819f;
     p = p * f + 0.21571124f;
@@ -94,7 +94,7 @@ FAST_INLINE float16 abs_pow16(float16 x, float e)
  * one step down where that rounded up */
 FAST_INLINE float16 floor16(float16 t)
 {
-    const float16 r = as_float16(as_int16(t + 12582912.0f)) - 12582912.0f;
+    const float16 r = int16_to_float16(round_to_int16(t));
     return r > t ? r - 1.0f : r;
 }
 

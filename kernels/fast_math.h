@@ -40,6 +40,12 @@
 #define FAST_INLINE inline
 #endif
 
+/* Integer <-> float through the bits, for |k| < 2^22 and |x| < 2^22: exact, no built-in, and no
+ * reassociation can undo them (adding 1.5 * 2^23 puts the integer in the low mantissa bits).
+ * round_to_int16 rounds to nearest, ties to even. */
+FAST_INLINE float16 int16_to_float16(int16 k) { return as_float16(k + 0x4B400000) - 12582912.0f; }
+FAST_INLINE int16 round_to_int16(float16 x) { return as_int16(x + 12582912.0f) - 0x4B400000; }
+
 /* For kernels whose work-items already work on float16 packs. A compiler that vectorises across
  * work-items (Intel's CPU runtime: 16 work-items at a time) would otherwise widen every float16 by
  * 16 again and spill. Measured with Intel's runtime 2026.2 on this 2-core Xeon, alternating rounds:
@@ -245,7 +251,7 @@ FAST_INLINE float16 log2_fast(float16 x)
     const int16 i = as_int16(x);
     const int16 e = (i - 0x3f3504f3) >> 23;
     const float16 f = as_float16(i - as_int16(as_uint16(e) << 23)) - 1.0f;
-    const float16 ef = as_float16(e + 0x4B400000) - 12582912.0f;   /* int -> float through the bits */
+    const float16 ef = int16_to_float16(e);
     float16 p = -0.20619093f;
     p = p * f + 0.3182f;
     p = p * f - 0.36649176f;
@@ -260,8 +266,8 @@ FAST_INLINE float16 exp2_fast(float16 t)
     const int16 keep = t > -126.0f;                                /* below: flush to zero */
     t = keep ? t : -126.0f;
     t = t < 127.0f ? t : 127.0f;
-    const int16 k = as_int16(t + 12582912.0f) - 0x4B400000;         /* round to nearest integer */
-    const float16 r = t - (as_float16(k + 0x4B400000) - 12582912.0f);  /* in [-1/2, 1/2] */
+    const int16 k = round_to_int16(t);
+    const float16 r = t - int16_to_float16(k);                      /* in [-1/2, 1/2] */
     float16 p = 0.0013276471f;
     p = p * r + 0.009675542f;
     p = p * r + 0.05550713f;

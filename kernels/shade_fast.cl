@@ -221,12 +221,12 @@ FAST_INLINE float16 flap_window(float16 q, float lo, float hi, float inv_soft)
 
 /* The cell coordinate x (>= 0, up to n_cells) split into a cell index in 0 .. n_cells - 1 and the
  * fraction t in [0, 1] within it. The index is floor(x) or, where x is an integer, possibly x - 1
- * with t = 1 (round to nearest of x - 1/2, through the bits): the same point either way. */
+ * with t = 1 (round to nearest of x - 1/2): the same point either way. */
 FAST_INLINE int16 cell_of(float16 x, int n_cells, float16 *t)
 {
-    int16 k = as_int16(x - 0.5f + 12582912.0f) - 0x4B400000;
+    int16 k = round_to_int16(x - 0.5f);
     k = k < 0 ? 0 : (k > n_cells - 1 ? (int16)(n_cells - 1) : k);
-    *t = x - (as_float16(k + 0x4B400000) - 12582912.0f);
+    *t = x - int16_to_float16(k);
     return k;
 }
 
