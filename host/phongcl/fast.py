@@ -35,7 +35,7 @@ from .gbuffer import GBuffer
 from .ies import EVEN_GRID_MAX_CELLS, EVEN_GRID_UNIT, even_grid
 from .runtime import Runtime, event_seconds
 from .scene import UNBOUNDED, Scene
-from .shading import model_defines
+from .shading import aov_passes, model_defines
 
 FAST_PACK = 16            # pixels per work-item (kernels/shade_fast.h)
 FAST_TILE = 16            # culling tile edge, pixels
@@ -381,8 +381,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         stats.extra["cull (in kernel)"] = stats.extra.get("cull (in kernel)", 0.0) + cull_s
     if not aovs:
         return out
-    return out, {name: np.moveaxis(aov[3 * k:3 * k + 3], 0, -1)
-                 for k, name in enumerate(("ambient_emission", "diffuse", "specular"))}
+    return out, aov_passes(aov)
 
 
 def shade_to_space(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, space: str | None = None,

@@ -172,6 +172,14 @@ def model_defines(scene: Scene, gbuffer: GBuffer) -> dict:
     return defines
 
 
+AOV_PASSES = ("ambient_emission", "diffuse", "specular")    # the kernels' 9 AOV planes, 3 per pass, in order
+
+
+def aov_passes(planes: np.ndarray) -> dict:
+    """The (9, H, W) AOV planes both kernels write (WRITE_AOVS) as {pass: (H, W, 3) view}."""
+    return {name: np.moveaxis(planes[3 * k:3 * k + 3], 0, -1) for k, name in enumerate(AOV_PASSES)}
+
+
 def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict:
     """-D options of kernels/shade.cl."""
     defines = {"POW_IMPL": POW_DEFINES[scene.shading.pow], **model_defines(scene, gbuffer)}
@@ -256,8 +264,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     if aovs:
         raw = np.empty((9, h, w), np.float32)
         cl.enqueue_copy(rt.queue, raw, extra[0])
-        passes = {name: np.moveaxis(raw[3 * k:3 * k + 3], 0, -1) for k, name in
-                  enumerate(("ambient_emission", "diffuse", "specular"))}
+        passes = aov_passes(raw)
     rt.queue.finish()
     stats.download += time.perf_counter() - t0
     return (out, passes) if aovs else out
