@@ -112,6 +112,30 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
                                 kernel_median_s=statistics.median(kernel))
 
 
+def _variant_rounds(benchmark, variants: dict, shade_one, rounds: int) -> dict:
+    """{variant name: [ShadeStats of each round]}: every round shades every variant once, in turn, so
+    a busy spell of the shared machine hits them alike. shade_one(variant, stats) shades one."""
+    from phongcl.shading import ShadeStats
+
+    stats = {name: [] for name in variants}
+
+    def one_round():
+        for name, variant in variants.items():
+            st = ShadeStats()
+            shade_one(variant, st)
+            stats[name].append(st)
+
+    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
+    return stats
+
+
+def _medians_against(times: dict, first: str) -> tuple[dict, dict]:
+    """(median kernel time of each variant, median over rounds of its time / variant `first`'s)."""
+    base = times[first]
+    return ({k: statistics.median(v) for k, v in times.items()},
+            {k: statistics.median(b / a for a, b in zip(base, v)) for k, v in times.items()})
+
+
 CULL_VARIANTS = {"culled": {"cull": True},
                  "brute force (per-pack early exits)": {"cull": False},
                  "every light at every pixel": {"cull": False, "defines": {"FAST_NO_SKIP": None}}}
@@ -132,24 +156,14 @@ def test_culling(benchmark, specular, rounds, device, preset):
     for name, options in CULL_VARIANTS.items():       # also builds each variant: not a round
         _assert_matches_reference(fast.shade(scene, gbuffer, device, ShadeStats(), **options), scene, gbuffer,
                                   step, name)
-    times = {name: [] for name in CULL_VARIANTS}
-    cull_s = []
-
-    def one_round():
-        for name, options in CULL_VARIANTS.items():
-            st = ShadeStats()
-            fast.shade(scene, gbuffer, device, st, **options)
-            times[name].append(st.kernel)
-            if name == "culled":
-                cull_s.append(st.extra.get("cull (in kernel)", 0.0))
-
-    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
-    culled = times["culled"]
+    stats = _variant_rounds(benchmark, CULL_VARIANTS,
+                            lambda options, st: fast.shade(scene, gbuffer, device, st, **options), rounds)
+    times = {name: [st.kernel for st in runs] for name, runs in stats.items()}
+    medians, speedups = _medians_against(times, "culled")
     benchmark.extra_info.update(
-        kind="cull", case=case.as_dict(), case_id=case.id, kernel_s=times, cull_kernel_s=cull_s,
-        kernel_median_s=statistics.median(culled),
-        variant_kernel_median_s={k: statistics.median(v) for k, v in times.items()},
-        speedup_median={k: statistics.median(b / a for a, b in zip(culled, v)) for k, v in times.items()})
+        kind="cull", case=case.as_dict(), case_id=case.id, kernel_s=times,
+        cull_kernel_s=[st.extra.get("cull (in kernel)", 0.0) for st in stats["culled"]],
+        kernel_median_s=medians["culled"], variant_kernel_median_s=medians, speedup_median=speedups)
 
 
 GONIO_VARIANTS = ("fast kernel", "readable kernel", "fast kernel, the same lights as point lights")
@@ -162,7 +176,7 @@ def test_goniometric(benchmark, specular, rounds, device, preset):
     places with the same attenuation (each image checked against the reference first)."""
     from dataclasses import replace
 
-    from phongcl.shading import ShadeStats, shade
+    from phongcl.shading import shade
 
     benchmark.group = "goniometric"
     case = goniometric_case(preset, specular)
@@ -176,21 +190,13 @@ def test_goniometric(benchmark, specular, rounds, device, preset):
     step = rows_step(gbuffer, case.lights, budget=5e5)
     for name, (sc, engine) in variants.items():          # also builds each variant: not a round
         _assert_matches_reference(shade(sc, gbuffer, device=device, engine=engine), sc, gbuffer, step, name)
-    times = {name: [] for name in variants}
-
-    def one_round():
-        for name, (sc, engine) in variants.items():
-            st = ShadeStats()
-            shade(sc, gbuffer, device=device, engine=engine, stats=st)
-            times[name].append(st.kernel)
-
-    benchmark.pedantic(one_round, rounds=rounds, iterations=1, warmup_rounds=0)
-    first = times[GONIO_VARIANTS[0]]
+    stats = _variant_rounds(benchmark, variants, lambda variant, st: shade(variant[0], gbuffer, device=device,
+                                                                           engine=variant[1], stats=st), rounds)
+    times = {name: [st.kernel for st in runs] for name, runs in stats.items()}
+    medians, over_fast = _medians_against(times, GONIO_VARIANTS[0])
     benchmark.extra_info.update(
-        kind="gonio", case=case.as_dict(), case_id=case.id, kernel_s=times,
-        kernel_median_s=statistics.median(first),
-        variant_kernel_median_s={k: statistics.median(v) for k, v in times.items()},
-        time_over_fast_median={k: statistics.median(b / a for a, b in zip(first, v)) for k, v in times.items()})
+        kind="gonio", case=case.as_dict(), case_id=case.id, kernel_s=times, kernel_median_s=medians[GONIO_VARIANTS[0]],
+        variant_kernel_median_s=medians, time_over_fast_median=over_fast)
 
 
 DEVICE_ENGINES = ("fast", "simple")
