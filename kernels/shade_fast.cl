@@ -16,7 +16,7 @@
  * what PoCL turns into full-width AVX-512 code; no built-in function is called anywhere on the hot
  * path (see fast_math.h for why and for the error bounds). Blinn uses (N.H)^ns = (c^2)^(ns/2) with
  * c^2 = (N.h)^2 / |h|^2, both from the vector h = L + V (see spec_lv), no normalised H; Phong uses
- * V.R = 2 (N.L)(N.V) - L.V. Packs where no lane is lit by a light skip it (lights behind the surface,
+ * V.R = L.R_V with R_V = 2 (N.V) N - V formed once per pixel. Packs where no lane is lit by a light skip it (lights behind the surface,
  * out of range, outside the cone or a Warn light's flaps); packs where no lane's specular term can
  * reach 2^-24 skip the pow (material threshold, host-computed). Background packs exit at once. A pack of one material whose
  * exponent is an integer up to 256 (ns, Blinn ns/2: the usual case) raises to it by repeated
@@ -144,9 +144,12 @@ FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16
     return on ? pow_fast(base, exponent) * scale : 0.0f;
 }
 
-/* What the specular base needs of L and V besides N.L and N.V, for L = (lx, ly, lz) s (unit up to
- * rounding: s = 1/d for a positional light, 1 for a directional one). Phong: L.V (*ndoth unused).
- * Blinn: |h|^2 and *ndoth = N.h for h = L + V, both from the vector h itself:
+/* What the specular base needs of L besides N.L, for L = (lx, ly, lz) s (unit up to rounding: s = 1/d
+ * for a positional light, 1 for a directional one) and the pixel's specular vector W = (wx, wy, wz).
+ * Phong: W = R_V = 2 (N.V) N - V, V mirrored about N (formed once per pixel), and the result is the
+ * base itself, L.R_V = V.R (*ndoth unused): R = 2 (N.L) N - L, the mirrored L, is never formed, and
+ * per light that is one dot product instead of 2 (N.L)(N.V) - L.V, one multiply fewer.
+ * Blinn: W = V, and the result is |h|^2 and *ndoth = N.h for h = L + V, both from the vector h itself:
  * - |h|^2 not as 2 + 2 L.V: that form takes |L| = |V| = 1, and where L is near -V (a rim light
  *   behind the surface) the few roundings by which they are not cancel against the 2 into a large
  *   relative error of |h|^2, which x^ns then multiplies by ns: with the Blender scene's rim light at
@@ -159,14 +162,14 @@ FAST_INLINE float16 specular_term(int16 lit, float16 base, float16 skip, float16
  * a few roundings of L and V pointing anywhere, and the highlight fades out instead of following it
  * (the reference: no highlight where L = -V); above |h|^2 = 1e-4 c^2 changes by < 1e-6 relative
  * (the rim-light test above: no change). */
-FAST_INLINE float16 spec_lv(float16 lx, float16 ly, float16 lz, float16 s, float16 vx, float16 vy, float16 vz,
+FAST_INLINE float16 spec_lv(float16 lx, float16 ly, float16 lz, float16 s, float16 wx, float16 wy, float16 wz,
                             float16 nx, float16 ny, float16 nz, float16 *ndoth)
 {
 #ifdef SPECULAR_PHONG
     *ndoth = 0.0f;
-    return (vx * lx + vy * ly + vz * lz) * s;
+    return (wx * lx + wy * ly + wz * lz) * s;
 #else
-    const float16 hx = lx * s + vx, hy = ly * s + vy, hz = lz * s + vz;
+    const float16 hx = lx * s + wx, hy = ly * s + wy, hz = lz * s + wz;
     *ndoth = nx * hx + ny * hy + nz * hz;
     return hz * hz + (hy * hy + (hx * hx + 1e-10f));
 #endif
@@ -181,11 +184,11 @@ FAST_INLINE float16 dist2(float16 lx, float16 ly, float16 lz)
 }
 
 /* Blinn: base c^2 = (N.h)^2 / |h|^2 for h = L + V, with lv = |h|^2 and ndoth = N.h from spec_lv; the
- * caller's exponent is ns/2. Phong: base V.R = 2 (N.L)(N.V) - L.V with lv = L.V. */
-FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 lv, float16 ndoth)
+ * caller's exponent is ns/2. Phong: spec_lv's lv is the base V.R. */
+FAST_INLINE float16 spec_base(float16 lv, float16 ndoth)
 {
 #ifdef SPECULAR_PHONG
-    return 2.0f * ndotl * ndotv - lv;
+    return lv;
 #else
     const float16 c2 = ndoth * ndoth * recip_fast_pos(lv);   /* lv >= 1e-10 (spec_lv) */
     return ndoth > 0.0f ? c2 : 0.0f;
@@ -195,12 +198,11 @@ FAST_INLINE float16 spec_base(float16 ndotl, float16 ndotv, float16 lv, float16 
 /* The specular base of a point/spot light (lv as for spec_base) and its attenuation 1/att_den,
  * sharing one reciprocal for Blinn (1/(att_den |L+V|^2) gives both 1/att_den and 1/|L+V|^2; its
  * + 1e-30 keeps it finite for any att_den >= 0 and costs nothing: the multiply becomes an FMA). */
-FAST_INLINE float16 spec_base_att(float16 ndotl, float16 ndotv, float16 lv, float16 ndoth, float16 att_den,
-                                   float16 *att)
+FAST_INLINE float16 spec_base_att(float16 lv, float16 ndoth, float16 att_den, float16 *att)
 {
 #ifdef SPECULAR_PHONG
     *att = recip_fast(att_den);
-    return 2.0f * ndotl * ndotv - lv;
+    return lv;
 #else
     const float16 q = recip_fast_pos(att_den * lv + 1e-30f);
     *att = lv * q;
@@ -320,7 +322,7 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
 #define PT_STEP2(k) float16 dd##k = (d2##k * att_den##k) * att_den##k + 1e-30f; dd##k = dd##k < 1e36f ? dd##k : 1e36f;
 #define PT_STEP3(k) const float16 r##k = rsqrt_fast_pos(dd##k);
 #define PT_STEP4(k) const float16 inv_d##k = att_den##k * r##k;
-#define PT_STEP5(k) const float16 base##k = (ndl##k * two_ndotv - (vx * lx##k + vy * ly##k + vz * lz##k)) * inv_d##k;
+#define PT_STEP5(k) const float16 base##k = (wx * lx##k + wy * ly##k + wz * lz##k) * inv_d##k;   /* L.R_V */
 #define PT_STEP6(k) const float16 scale##k = d2##k * inv_d##k * r##k;
 #define PT_STEP7(k) const float16 fd##k = lit##k ? ndl##k * r##k : 0.0f;
 #else
@@ -333,10 +335,10 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
 #define PT_STEP2(k) const float16 d##k = d2##k * inv_d##k;
 #define PT_STEP3(k) const float16 ndotl##k = ndl##k * inv_d##k;
 #define PT_STEP4(k) float16 ndoth##k; \
-    const float16 lv##k = spec_lv(lx##k, ly##k, lz##k, inv_d##k, vx, vy, vz, nx, ny, nz, &ndoth##k);
+    const float16 lv##k = spec_lv(lx##k, ly##k, lz##k, inv_d##k, wx, wy, wz, nx, ny, nz, &ndoth##k);
 #define PT_STEP5(k) const float16 att_den##k = PT_ATT_DEN(k);
 #define PT_STEP6(k) float16 scale##k; \
-    const float16 base##k = spec_base_att(ndotl##k, ndotv, lv##k, ndoth##k, att_den##k, &scale##k);
+    const float16 base##k = spec_base_att(lv##k, ndoth##k, att_den##k, &scale##k);
 #define PT_STEP7(k) const float16 fd##k = lit##k ? ndotl##k * scale##k : 0.0f;
 #endif
 /* The specular term as specular_term does it, the power of both lights at once. */
@@ -414,9 +416,9 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
         const float16 d = d2 * inv_d;                                                \
         const float16 ndotl = ndl * inv_d;                                           \
         float16 ndoth;                                                               \
-        const float16 lv = spec_lv(lx, ly, lz, inv_d, vx, vy, vz, nx, ny, nz, &ndoth); \
+        const float16 lv = spec_lv(lx, ly, lz, inv_d, wx, wy, wz, nx, ny, nz, &ndoth); \
         float16 att;                                                                 \
-        const float16 base = spec_base_att(ndotl, ndotv, lv, ndoth,                  \
+        const float16 base = spec_base_att(lv, ndoth,                                \
             lt->attenuation.x + d * (lt->attenuation.y + d * lt->attenuation.z), &att); \
         att *= s;                                                                    \
         const float16 fs = specular_term(lit, base, skip, exponent, int_exponent, att); \
@@ -478,8 +480,13 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 #else
         const float16 vx = ex * inv_eye, vy = ey * inv_eye, vz = ez * inv_eye;
 #endif
+#ifdef SPECULAR_PHONG
         const float16 ndotv = nx * vx + ny * vy + nz * vz;
-        const float16 two_ndotv = 2.0f * ndotv;
+        /* the specular vector W of spec_lv: R_V, V mirrored about N (3 registers for V and 2 N.V) */
+        const float16 wx = (2.0f * ndotv) * nx - vx, wy = (2.0f * ndotv) * ny - vy, wz = (2.0f * ndotv) * nz - vz;
+#else
+        const float16 wx = vx, wy = vy, wz = vz;
+#endif
 
         /* material: one table entry for the whole pack when its ids agree, else per lane */
         float16 kdr, kdg, kdb, ksr, ksg, ksb, ber, beg, beb, ns, skip;
@@ -552,10 +559,9 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
             const float16 fs = specular_term(lit & (c > 0.0f), c * c, skip, exponent, int_exponent, 1.0f);
 #else
             float16 ndoth;
-            const float16 lv = spec_lv(lt->direction.x, lt->direction.y, lt->direction.z, 1.0f, vx, vy, vz,
+            const float16 lv = spec_lv(lt->direction.x, lt->direction.y, lt->direction.z, 1.0f, wx, wy, wz,
                                        nx, ny, nz, &ndoth);
-            const float16 fs = specular_term(lit, spec_base(ndotl, ndotv, lv, ndoth), skip, exponent, int_exponent,
-                                             1.0f);
+            const float16 fs = specular_term(lit, spec_base(lv, ndoth), skip, exponent, int_exponent, 1.0f);
 #endif
             ACCUMULATE(lt->color, ndotl, fs);
         }
