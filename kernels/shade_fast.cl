@@ -378,7 +378,8 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
  * lanes it may light (in front of the surface, within the range), skipped when none, and 1/d.
  * CONE_EDGE: s = the cone's smooth edge (1 for a hard one) and lit narrowed to the lanes inside the
  * cone. LOCAL_LIGHT_TAIL: s times the full attenuation 1/(a0 + a1 d + a2 d^2), both terms,
- * accumulated; CONE_LIGHT_TAIL does cos^a of the angle to the axis (Warn: cos^c) first. */
+ * accumulated; CONE_LIGHT_TAIL does cos^a of the angle to the axis (Warn: cos^c) first, by repeated squaring
+ * where a is an integer up to FAST_POW_INT_MAX (FastLight.cone.w, as the material's exponent). */
 #define LOCAL_LIGHT_START()                                                          \
     const float16 lx = lt->position.x - px, ly = lt->position.y - py, lz = lt->position.z - pz; \
     const float16 d2 = dist2(lx, ly, lz);                                            \
@@ -407,7 +408,9 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
     } while (0)
 #define CONE_LIGHT_TAIL()                                                            \
     do {                                                                             \
-        if (lt->cone.z != 0.0f)                                                      \
+        if (lt->cone.w != 0.0f)                   /* an integer exponent: squaring */ \
+            s *= pow_int_fast(cos_axis > 0.0f ? cos_axis : 0.0f, (int)lt->cone.w);   \
+        else if (lt->cone.z != 0.0f)                                                 \
             s *= pow_fast(cos_axis > 1e-30f ? cos_axis : 1e-30f, (float16)lt->cone.z); \
         LOCAL_LIGHT_TAIL();                                                          \
     } while (0)

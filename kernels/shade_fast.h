@@ -22,7 +22,8 @@ typedef struct {
                             Warn, goniometric: frame y (`up` made orthogonal to the axis, unit; frame x = y cross z
                             in the kernel); goniometric: C0 is frame y, C90 frame x */
     float4 cone;         /* spot, Warn: x cos(cutoff or cone), y 1/(cos(angle - softness) - cos(angle)) (0: hard edge),
-                            z exponent a of cos^a (Warn: concentration c), w unused; goniometric: unused (0) */
+                            z exponent a of cos^a (Warn: concentration c), w the same a if it is an integer in
+                            1..FAST_POW_INT_MAX (then squared, as FastMaterial.base.w), else 0; goniometric: unused (0) */
     float4 flap_min;     /* Warn: xyz lower corner of the flap box in the light frame (shading-space units, within
                             +-1e18); w: 1/flap softness (0: hard flap edges; capped at 1e18 so nothing overflows) */
     float4 flap_max;     /* Warn: xyz upper corner of the flap box; w unused */

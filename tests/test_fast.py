@@ -233,6 +233,19 @@ def test_quadratic_attenuation_and_exponent_paths(device, specular, shininess):
     check(scene, ts.synthetic_gbuffer(37, 23, seed=11), device)
 
 
+@pytest.mark.parametrize("kind", ["spot", "warn"])
+@pytest.mark.parametrize("exponent", [6.0, 7.5, 300.0], ids=["squared", "fractional", "above-squaring"])
+def test_cone_exponent_paths(device, kind, exponent):
+    """cos^a of spot and Warn lights: an integer a up to 256 is packed for repeated squaring
+    (FastLight.cone.w), any other a for exp2/log2; both against the reference."""
+    lights = [dict(light, exponent=exponent) for light in ts.LIGHTS[kind]]
+    scene = ts.scene(lights, specular="phong")
+    cone = fast.pack(scene, ts.synthetic_gbuffer(4, 4))[1]["cone"]
+    assert list(cone[:, 2]) == [exponent] * len(lights)
+    assert list(cone[:, 3]) == [exponent if exponent == 6.0 else 0.0] * len(lights)
+    check(scene, ts.synthetic_gbuffer(37, 23, seed=12), device)
+
+
 # Point lights of the pair tests: lit from in front of the plane z = -5 (facing +Z), one behind it
 # (N.L < 0 at every pixel, bright enough to show if it leaked in) and one whose range reaches no pixel.
 _IN_FRONT = {"type": "point", "position": [1.0, 0.5, -2.0], "color": [1.0, 0.6, 0.3], "intensity": 3.0,

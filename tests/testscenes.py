@@ -33,7 +33,7 @@ LIGHTS = {
          "color": [1.0, 1.0, 0.8], "intensity": 3.0, "exponent": 2.0, "cone": 60.0, "softness": 5.0,
          "flaps": {"x": [-1.5, 1.0], "y": [-2.0, 0.5]}, "attenuation": [1.0, 0.0, 0.05]},
         {"type": "warn", "position": [-2.0, 3.0, -5.0], "direction": [0.5, -1.0, 0.0], "up": [0.0, 1.0, 0.0],
-         "color": [0.4, 0.6, 1.0], "intensity": 2.0, "exponent": 10.0, "cone": 40.0,
+         "color": [0.4, 0.6, 1.0], "intensity": 2.0, "exponent": 7.5, "cone": 40.0,
          "flaps": {"x": [-1.0, 1.0], "z": [0.0, 4.0]}, "flap_softness": 0.4},
     ],
     # inline IES-style tables (phongcl.ies): uneven vertical steps, finer near the beam as files have them,

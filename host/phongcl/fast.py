@@ -68,6 +68,11 @@ FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastGoniometric": fast_goniometr
                 "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
 
 
+def integer_exponent(exponent: float) -> float:
+    """`exponent` where repeated squaring can take it (an integer in 1..POW_INT_MAX: pow_int_fast), else 0."""
+    return exponent if exponent == int(exponent) and 1 <= exponent <= POW_INT_MAX else 0.0
+
+
 # --- scene-level rules ------------------------------------------------------------------------
 
 def threshold_range(light, threshold: float) -> float:
@@ -171,7 +176,7 @@ def pack(scene: Scene, gbuffer: GBuffer):
         out["halfway"][:3] = rec["halfway"][:3]
         cos_outer, cos_inner, exponent, flap_softness = (float(v) for v in rec["cone"])
         width = cos_inner - cos_outer
-        out["cone"][:3] = (cos_outer, 1.0 / width if width > 0 else 0.0, exponent)
+        out["cone"] = (cos_outer, 1.0 / width if width > 0 else 0.0, exponent, integer_exponent(exponent))
         if k >= sum(counts[:4]):                          # goniometric: frame y = C0; the table is elsewhere
             out["halfway"][:3] = rec["frame_y"][:3]
             out["cone"] = 0.0
@@ -190,8 +195,7 @@ def pack(scene: Scene, gbuffer: GBuffer):
         exponent = m.shininess if phong else 0.5 * m.shininess
         mats[k]["specular"] = (*m.ks, SPEC_FLOOR ** (1.0 / exponent))
         mats[k]["base"][:3] = np.asarray(m.emission) + np.asarray(m.ka) * ambient
-        # the exponent as an integer where repeated squaring can take it (pow_int_fast), else 0
-        mats[k]["base"][3] = exponent if exponent == int(exponent) and 1 <= exponent <= POW_INT_MAX else 0
+        mats[k]["base"][3] = integer_exponent(exponent)
 
     fog = scene.fog
     p = np.zeros(1, fast_params_dtype)
