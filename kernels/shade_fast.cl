@@ -1,10 +1,11 @@
 /* shade_fast.cl: the fast path of Phong / Blinn-Phong shading (same model as shade.cl).
  *
- * Provides two kernels:
+ * Provides three kernels:
  *   shade_fast   one work-item shades FAST_PACK (16) consecutive pixels of a row as float16 lanes;
  *                with -DCULLED it reads each 16x16 tile's list of point, spot, Warn and goniometric
  *                lights (from cull_tiles) instead of looping over every light.
- *   cull_tiles   one work-item per 16x16 tile: the bounding box of the tile's surface points P, and
+ *   pack_bounds  one work-item per pack: the bounding box of its surface points P (for cull_tiles);
+ *   cull_tiles   one work-item per 16x16 tile: the union of its packs' boxes, and
  *                the point/spot/Warn/goniometric lights whose range sphere meets that box (a
  *                conservative test: a light left out cannot reach any pixel of the tile).
  *   I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L,0) + ks*S_l], then fog,
@@ -95,6 +96,19 @@ FAST_INLINE void load_xyz(__global const float *src, int stride, int p0, int cou
 #undef TAIL_Y
 #undef TAIL_Z
 }
+
+/* The pack of this work-item, as statements of a kernel whose FastParams is prm: gx its pack in the
+ * row, y its row in the band, x0 its first pixel's column, count its pixels (1..16: a row's last pack
+ * may be short) and p0 its first pixel's index in the buffers. Work-items past the band's rows or the
+ * row's end return. */
+#define PACK_OF_WORK_ITEM()                                                          \
+    const int gx = get_global_id(0), y = get_global_id(1);                           \
+    const int width = prm->width;                                                    \
+    const int x0 = gx * FAST_PACK;                                                   \
+    if (y >= prm->rows || x0 >= width)                                               \
+        return;                                                                      \
+    const int count = width - x0 < FAST_PACK ? width - x0 : FAST_PACK;               \
+    const int p0 = (prm->row0 + y) * width + x0;
 
 FAST_INLINE float hmin16(float16 v)
 {
@@ -446,13 +460,7 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                          __global const FastGoniometric *gonio,   /* GONIOMETRIC: per such light, in light order */
                          __global const float4 *gonio_quads)      /* GONIOMETRIC: their tables' cells */
 {
-    const int gx = get_global_id(0), y = get_global_id(1);
-    const int width = prm->width;
-    const int x0 = gx * FAST_PACK;
-    if (y >= prm->rows || x0 >= width)
-        return;
-    const int count = width - x0 < FAST_PACK ? width - x0 : FAST_PACK;
-    const int p0 = (prm->row0 + y) * width + x0;
+    PACK_OF_WORK_ITEM()
     const float16 lane = (float16)(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f,
                                    8.0f, 9.0f, 10.0f, 11.0f, 12.0f, 13.0f, 14.0f, 15.0f);
     const int16 in_pack = lane < (float)count;
@@ -722,14 +730,40 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 #endif
 }
 
-/* Per 16x16 tile of the band: the box around its surface points, then every point/spot/Warn/goniometric
- * light (cull arrays: centre x, y, z and range^2, n_cull_padded each, padding has range^2 = -1) whose
- * sphere meets the box. Writes the tile's entries in ascending order (point, spot, Warn, then
- * goniometric lights, as in the light array), their count, and how many are point lights, point +
- * spot lights and point + spot + Warn lights. */
+/* Per pack of 16 pixels of the band (one work-item each, so that consecutive work-items read
+ * consecutive bytes of every plane and the hardware prefetcher streams them): the box around the
+ * pack's surface points P, as 8 floats at bounds + 8 (y tiles_x + pack): min x, y, z, max x, y, z
+ * and 2 unused; an empty box (min 1e30 > max -1e30) for a background pack. Why a pass of its own:
+ * cull_tiles reading its tile's 16 rows itself touched 6 planes x 16 rows of other pages per tile,
+ * which no prefetcher follows (its reads ran at about half the copy bandwidth). */
+__kernel void pack_bounds(__constant FastParams *prm,
+                          __global const float *P,
+                          __global const float *N,
+                          __global float *bounds)          /* rows x tiles_x x 8 floats */
+{
+    PACK_OF_WORK_ITEM()
+    const float big = 1e30f;
+    float lox = big, loy = big, loz = big, hix = -big, hiy = -big, hiz = -big;
+    float16 nx, ny, nz;
+    load_xyz(N, prm->stride_N, p0, count, &nx, &ny, &nz);       /* a short pack repeats its last pixel */
+    const int16 s = (nx * nx + ny * ny + nz * nz) > 0.0f;
+    if (any16(s)) {
+        float16 px, py, pz;
+        load_xyz(P, prm->stride_P, p0, count, &px, &py, &pz);
+        lox = hmin16(s ? px : big); loy = hmin16(s ? py : big); loz = hmin16(s ? pz : big);
+        hix = hmax16(s ? px : -big); hiy = hmax16(s ? py : -big); hiz = hmax16(s ? pz : -big);
+    }
+    __global float *b = bounds + 8 * ((size_t)y * prm->tiles_x + gx);
+    b[0] = lox; b[1] = loy; b[2] = loz; b[3] = hix; b[4] = hiy; b[5] = hiz;
+}
+
+/* Per 16x16 tile of the band: the union of its packs' boxes (pack_bounds), then every
+ * point/spot/Warn/goniometric light (cull arrays: centre x, y, z and range^2, n_cull_padded each,
+ * padding has range^2 = -1) whose sphere meets the box. Writes the tile's entries in ascending order
+ * (point, spot, Warn, then goniometric lights, as in the light array), their count, and how many are
+ * point lights, point + spot lights and point + spot + Warn lights. */
 __kernel void cull_tiles(__constant FastParams *prm,
-                         __global const float *P,
-                         __global const float *N,
+                         __global const float *bounds,        /* pack_bounds' boxes of this band */
                          __global const float *cull_lights,   /* 4 x n_cull_padded floats, SoA */
                          const int n_cull_padded,
                          __global int *tile_counts,
@@ -739,33 +773,19 @@ __kernel void cull_tiles(__constant FastParams *prm,
     const int tiles_y = (prm->rows + FAST_TILE - 1) / FAST_TILE;
     if (tx >= prm->tiles_x || ty >= tiles_y)
         return;
-    const int width = prm->width;
-    const int x0 = tx * FAST_TILE;
-    const int count = width - x0 < FAST_PACK ? width - x0 : FAST_PACK;
     const int y1 = (ty + 1) * FAST_TILE < prm->rows ? (ty + 1) * FAST_TILE : prm->rows;
     const float big = 1e30f;
-    float16 lox = big, loy = big, loz = big, hix = -big, hiy = -big, hiz = -big;
-    int16 any_surface = 0;
+    float bx0 = big, by0 = big, bz0 = big, bx1 = -big, by1 = -big, bz1 = -big;
     for (int y = ty * FAST_TILE; y < y1; ++y) {
-        float16 nx, ny, nz, px, py, pz;
-        const int p0 = (prm->row0 + y) * width + x0;
-        load_xyz(N, prm->stride_N, p0, count, &nx, &ny, &nz);
-        const int16 s = (nx * nx + ny * ny + nz * nz) > 0.0f;
-        if (!any16(s))
-            continue;
-        any_surface |= s;
-        load_xyz(P, prm->stride_P, p0, count, &px, &py, &pz);
-        lox = (s & (px < lox)) ? px : lox; hix = (s & (px > hix)) ? px : hix;
-        loy = (s & (py < loy)) ? py : loy; hiy = (s & (py > hiy)) ? py : hiy;
-        loz = (s & (pz < loz)) ? pz : loz; hiz = (s & (pz > hiz)) ? pz : hiz;
+        __global const float *b = bounds + 8 * ((size_t)y * prm->tiles_x + tx);
+        bx0 = b[0] < bx0 ? b[0] : bx0; by0 = b[1] < by0 ? b[1] : by0; bz0 = b[2] < bz0 ? b[2] : bz0;
+        bx1 = b[3] > bx1 ? b[3] : bx1; by1 = b[4] > by1 ? b[4] : by1; bz1 = b[5] > bz1 ? b[5] : bz1;
     }
     const int tile = ty * prm->tiles_x + tx;
     __global ushort *list = tile_lists + (size_t)tile * prm->list_stride;
     int n = 0, n_point = 0, n_point_spot = 0, n_point_spot_warn = 0;
     const int spot_end = prm->n_point + prm->n_spot, warn_end = spot_end + prm->n_warn;
-    if (any16(any_surface)) {
-        const float bx0 = hmin16(lox), bx1 = hmax16(hix), by0 = hmin16(loy), by1 = hmax16(hiy),
-                    bz0 = hmin16(loz), bz1 = hmax16(hiz);
+    if (bx0 <= bx1) {                                        /* the tile has a surface pixel */
         for (int k = 0; k < n_cull_padded; k += 16) {
             const float16 cx = LOAD16U(cull_lights + k), cy = LOAD16U(cull_lights + n_cull_padded + k),
                           cz = LOAD16U(cull_lights + 2 * n_cull_padded + k),

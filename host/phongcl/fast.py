@@ -11,12 +11,13 @@ What makes it fast, besides the kernel itself:
 - The G-buffer's own interleaved (H, W, 3) arrays go to the device as they are (no planar re-layout,
   no float conversion); on a device sharing host memory (PoCL CPU) the buffers wrap the numpy
   arrays (CL_MEM_USE_HOST_PTR) and the kernel writes straight into the output array.
-- Culling: where point/spot/Warn/goniometric lights have finite ranges, `cull_tiles` lists for each 16x16 tile the
-  lights whose range sphere meets the box around the tile's surface points, and the shading kernel
+- Culling: where point/spot/Warn/goniometric lights have finite ranges, `pack_bounds` finds the box
+  around each 16-pixel pack's surface points (one pass in row order), `cull_tiles` lists for each
+  16x16 tile the lights whose range sphere meets the union of its packs' boxes, and the shading kernel
   loops over that list only. The result is the same as shading every light (a light left out
   contributes exactly 0 to the tile), so culling needs no error bound of its own.
 - Bands: the image is shaded in bands of whole rows of at most `band_pixels` pixels, so the device
-  working set (band inputs, band output, tile lists) is bounded whatever the image size.
+  working set (band inputs, band output, tile lists, pack boxes) is bounded whatever the image size.
 - Goniometric tables go on an even grid of both angles that keeps every angle of the file
   (phongcl.ies.even_grid: the added angles get the file's bilinear values, so the interpolated light is the
   same), so the kernel finds a cell with a multiply instead of two binary searches, and each cell's
@@ -290,6 +291,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     stats.build += rt.build_seconds - builds_before
     shade_kernel = cl.Kernel(prog, "shade_fast")
     cull_kernel = cl.Kernel(prog, "cull_tiles") if culled else None
+    bounds_kernel = cl.Kernel(prog, "pack_bounds") if culled else None
 
     h, w = gbuffer.shape
     band_rows = max(FAST_TILE, (int(band_pixels or DEFAULT_BAND_PIXELS) // w) // FAST_TILE * FAST_TILE)
@@ -322,6 +324,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         soa_buf = rt.buffer(soa)
         max_tiles = -(-band_rows // FAST_TILE) * tiles_x
         counts_buf = rt.empty(max_tiles * 4 * 4)      # per tile: (all, point, point + spot, point + spot + Warn)
+        bounds_buf = rt.empty(band_rows * tiles_x * 8 * 4)   # per pack: its box (pack_bounds)
         lists_buf = rt.empty(max_tiles * int(params["list_stride"][0]) * 2)
     else:
         counts_buf = lists_buf = dummy
@@ -359,7 +362,9 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
 
         if culled:
             tiles_y = -(-rows // FAST_TILE)
-            cull_kernel.set_args(params_buf, ins[0], ins[1], soa_buf, np.int32(padded), counts_buf, lists_buf)
+            bounds_kernel.set_args(params_buf, ins[0], ins[1], bounds_buf)
+            cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, bounds_kernel, (packs_x, rows), None))
+            cull_kernel.set_args(params_buf, bounds_buf, soa_buf, np.int32(padded), counts_buf, lists_buf)
             cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, cull_kernel, (tiles_x, tiles_y), None))
         aov_plane = (h if zero_copy else rows) * w         # the whole image's planes, or the band's
         shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf, aov_buf,
