@@ -415,8 +415,9 @@ def cull_md(run: Run) -> str:
             rows.append((case.specular, f"{case.lights} @ {case.width}x{case.height}", name, _fmt_ms(med),
                          _fmt_ms(cull) if name == "culled" else "",
                          "1" if name == "culled" else f"{rec['speedup_median'][name]:.1f}x"))
-    return _table(["model", "ranged point lights", "variant", "kernel ms (median)", "of which cull_tiles ms",
-                   "culled is faster by (median of per-round ratios)"], rows) if rows else "(not measured)"
+    return _table(["model", "ranged point lights", "variant", "kernel ms (median)",
+                   "of which culling (pack_bounds, cull_tiles) ms", "culled is faster by (median of per-round ratios)"],
+                  rows) if rows else "(not measured)"
 
 
 def gonio_md(run: Run) -> str:
