@@ -493,7 +493,8 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 #endif
 #ifdef SPECULAR_PHONG
         const float16 ndotv = nx * vx + ny * vy + nz * vz;
-        /* the specular vector W of spec_lv: R_V, V mirrored about N (3 registers for V and 2 N.V) */
+        /* the specular vector W of spec_lv: R_V, V mirrored about N (in the light loops its 3 registers
+         * replace V's 3 and 2 N.V's) */
         const float16 wx = (2.0f * ndotv) * nx - vx, wy = (2.0f * ndotv) * ny - vy, wz = (2.0f * ndotv) * nz - vz;
 #else
         const float16 wx = vx, wy = vy, wz = vz;
@@ -734,8 +735,8 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
  * consecutive bytes of every plane and the hardware prefetcher streams them): the box around the
  * pack's surface points P, as 8 floats at bounds + 8 (y tiles_x + pack): min x, y, z, max x, y, z
  * and 2 unused; an empty box (min 1e30 > max -1e30) for a background pack. Why a pass of its own:
- * cull_tiles reading its tile's 16 rows itself touched 6 planes x 16 rows of other pages per tile,
- * which no prefetcher follows (its reads ran at about half the copy bandwidth). */
+ * when cull_tiles read its tile's 16 rows of P and N itself, each row lay a page or more from the
+ * last, which no prefetcher follows (its reads ran at about half the copy bandwidth). */
 __kernel void pack_bounds(__constant FastParams *prm,
                           __global const float *P,
                           __global const float *N,
