@@ -468,7 +468,6 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
     raycast = rt.kernel("gbuffer.cl", "raycast")
     m = camera.world_from_camera().astype(np.float32)
     tx, ty = camera.tan_half_fov(width, height)
-    n_pixels = width * height
 
     def const(a, dtype):
         a = np.ascontiguousarray(a, dtype=dtype)
