@@ -265,9 +265,10 @@ FAST_INLINE float16 gather16(__global const float *t, int16 idx)
  * range, as goniometric.h (kernels/shade.cl) and phongcl.reference.bilinear_candela. The host has put
  * the table on an even grid of both angles that keeps every angle of the file (phongcl.ies.even_grid:
  * bilinear values at the added angles, so the interpolant is the file's), so a cell is found by one
- * multiply, and stores each cell's four corners together (FastGoniometric): with AVX-512 four
- * gathers (one per corner), elsewhere one 16-byte load per lane (OpenCL C has no gather). These are
- * the only per-lane loads of the light loops. */
+ * multiply, and stores each cell's four corners together (FastGoniometric). A pack within two
+ * consecutive cells reads them once; any other reads per lane: with AVX-512 four gathers (one per
+ * corner), elsewhere one 16-byte load per lane (OpenCL C has no gather). These are the only
+ * per-lane loads of the light loops. */
 #define CORNERS_LANE(c, k) const float4 q##c = quads[cell.s##c];
 #define CORNER(m) ((float16)(q0.m, q1.m, q2.m, q3.m, q4.m, q5.m, q6.m, q7.m, \
                              q8.m, q9.m, qa.m, qb.m, qc.m, qd.m, qe.m, qf.m))
@@ -280,17 +281,32 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
     y = y > 0.0f ? (y < (float)nh ? y : (float)nh) : 0.0f;
     float16 tv, th;
     const int16 cell = cell_of(y, nh, &th) * nv + cell_of(x, nv, &tv) + g->table;
+    float16 c00, c01, c10, c11;
+    /* Neighbouring pixels mostly fall in one cell, or in two consecutive cells of one C row: then
+     * the pack reads those cells once and picks per lane (1.20-1.25x the per-lane reads below with
+     * 16 lights, 3 alternating runs; the same test with a 2x2 block of cells was 1.09x, the selects
+     * cost more than the reads they save). Lanes 0 and 15 give the first cell; a pack whose lanes do
+     * not all fit reads per lane. */
+    const int first = cell.s0 < cell.sf ? cell.s0 : cell.sf;
+    const int16 second = cell == first + 1;
+    if (all16((cell == first) | second)) {
+        const int last = g->table + nv * nh - 1;          /* first + 1 may lie past the light's table */
+        const float4 lower = quads[first], upper = quads[first < last ? first + 1 : first];
+        c00 = second ? upper.x : lower.x; c01 = second ? upper.y : lower.y;
+        c10 = second ? upper.z : lower.z; c11 = second ? upper.w : lower.w;
+    } else {
 #if FAST_MATH == FAST_MATH_AVX512
-    /* four gathers, one per corner: 1.16x the 16-byte loads and their transposes below (1080p, 16
-     * lights, 15 alternating rounds) */
-    __global const float *corners = (__global const float *)quads;
-    const int16 at = 4 * cell;
-    const float16 c00 = gather16(corners, at), c01 = gather16(corners, at + 1);
-    const float16 c10 = gather16(corners, at + 2), c11 = gather16(corners, at + 3);
+        /* four gathers, one per corner: 1.16x the 16-byte loads and their transposes below (1080p,
+         * 16 lights, 15 alternating rounds) */
+        __global const float *corners = (__global const float *)quads;
+        const int16 at = 4 * cell;
+        c00 = gather16(corners, at); c01 = gather16(corners, at + 1);
+        c10 = gather16(corners, at + 2); c11 = gather16(corners, at + 3);
 #else
-    FOR_LANES(CORNERS_LANE)
-    const float16 c00 = CORNER(x), c01 = CORNER(y), c10 = CORNER(z), c11 = CORNER(w);
+        FOR_LANES(CORNERS_LANE)
+        c00 = CORNER(x); c01 = CORNER(y); c10 = CORNER(z); c11 = CORNER(w);
 #endif
+    }
     const float16 lo = (c01 - c00) * tv + c00, hi = (c11 - c10) * tv + c10;
     const float16 value = (hi - lo) * th + lo;
     return ((gamma >= g->vertical.x) & (gamma <= g->vertical.y)) ? value : 0.0f;
