@@ -283,9 +283,9 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
     const int16 cell = cell_of(y, nh, &th) * nv + cell_of(x, nv, &tv) + g->table;
     float16 c00, c01, c10, c11;
     /* Neighbouring pixels mostly fall in one cell, or in two consecutive cells of one C row: then
-     * the pack reads those cells once and picks per lane (1.20-1.25x the per-lane reads below with
-     * 16 lights, 3 alternating runs; the same test with a 2x2 block of cells was 1.09x, the selects
-     * cost more than the reads they save). Lanes 0 and 15 give the first cell; a pack whose lanes do
+     * the pack reads those cells once and picks per lane (1.22-1.31x the per-lane reads below,
+     * alternating rounds, bench/RESULTS.md; the same test with a 2x2 block of cells was 1.09x: the
+     * selects cost more than the reads they save). Lanes 0 and 15 give the first cell; a pack whose lanes do
      * not all fit reads per lane. */
     const int first = cell.s0 < cell.sf ? cell.s0 : cell.sf;
     const int16 second = cell == first + 1;
