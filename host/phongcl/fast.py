@@ -271,8 +271,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     out_channels: floats per output pixel (4 = RGBA; fewer with OUTPUT_SPACE defines, see shade_to_space).
 
     Memory: on a device sharing host memory the buffers wrap the G-buffer's arrays and the output
-    array (nothing is copied) and only the tile lists of one band are extra; elsewhere each band is
-    copied in and out, so the device holds one band of inputs, outputs and lists."""
+    array (nothing is copied) and only one band's tile lists and pack boxes are extra; elsewhere each
+    band is copied in and out, so the device holds one band of inputs, outputs, lists and boxes."""
     import time
 
     culled = should_cull(scene) if cull is None else bool(cull)
