@@ -16,8 +16,6 @@
 #include "fast_math.h"
 #include "pack16.h"
 
-#define FAST_PACK 16
-
 PACKED_KERNEL void raycast(const float4 cam0, const float4 cam1, const float4 cam2,
                            const float tan_x, const float tan_y, const int width, const int height,
                            __constant float4 *spheres,    /* xyz centre, w radius */

@@ -1,7 +1,8 @@
 /* pack16.h: moving 16 pixels between memory and float16 registers, for the kernels that work on
- * packs of 16 pixels (colour_fast.cl, shade_fast.cl).
+ * packs of 16 pixels (colour_fast.cl, shade_fast.cl, gbuffer.cl).
  *
  * Provides:
+ *   FAST_PACK                 16, the pixels of a pack (one float16 lane each)
  *   float16_u                 clang: a float16 that may sit at any float-aligned address (unaligned
  *                             vector moves, no slower when aligned); elsewhere plain float16
  *   LOAD16U(p), STORE16U(v, p)  16 consecutive floats at any float-aligned address p (clang: one
@@ -25,6 +26,8 @@
  */
 #ifndef PHONG_PACK16_H
 #define PHONG_PACK16_H
+
+#define FAST_PACK 16    /* pixels of one row per pack (and per work-item of shade_fast.cl and gbuffer.cl) */
 
 #if defined(__clang__)
 typedef float16 float16_u __attribute__((aligned(4)));

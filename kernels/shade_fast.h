@@ -1,6 +1,7 @@
 /* shade_fast.h: the structs the host hands to kernels/shade_fast.cl.
  *
- * Provides: FastLight, FastGoniometric, FastMaterial, FastParams and FAST_PACK (pixels per work-item).
+ * Provides: FastLight, FastGoniometric, FastMaterial, FastParams and FAST_TILE (the culling tile's edge;
+ * FAST_PACK, the pixels per work-item, is pack16.h's).
  * Mirrored by numpy dtypes in host/phongcl/fast.py; tests/test_fast.py checks sizes and offsets on
  * the device. Only float4 and int members, float4s first (same layout everywhere, as phong_types.h).
  * Everything is in the shading space (the space of the G-buffer's P and N); per-light and
@@ -9,7 +10,6 @@
 #ifndef PHONG_SHADE_FAST_H
 #define PHONG_SHADE_FAST_H
 
-#define FAST_PACK 16    /* pixels of one row per work-item: one float16 lane each */
 #define FAST_TILE 16    /* culling tiles are FAST_TILE x FAST_TILE pixels: one work-group of 16 packs */
 
 typedef struct {

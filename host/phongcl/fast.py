@@ -38,7 +38,7 @@ from .runtime import Runtime, event_seconds
 from .scene import UNBOUNDED, Scene
 from .shading import aov_passes, model_defines
 
-FAST_PACK = 16            # pixels per work-item (kernels/shade_fast.h)
+FAST_PACK = 16            # pixels per work-item (kernels/pack16.h), of shade_fast.cl and gbuffer.cl
 FAST_TILE = 16            # culling tile edge, pixels
 SUPPORTED_KINDS = ("directional", "point", "spot", "warn", "goniometric")
 MAX_LIGHTS = 512          # 128 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has

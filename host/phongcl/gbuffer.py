@@ -460,6 +460,7 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
     """Ray-cast a procedural G-buffer on the device (world space)."""
     import pyopencl as cl
 
+    from .fast import FAST_PACK          # here: phongcl.fast imports this module
     from .runtime import get_runtime
 
     camera = camera or Camera()
@@ -479,7 +480,7 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
         planes_buf, matid_buf = rt.wrap(planes, writable=True), rt.wrap(matid, writable=True)
     else:
         planes_buf, matid_buf = rt.empty(planes.nbytes), rt.empty(matid.nbytes)
-    raycast(rt.queue, (-(-width // 16), height), None, m[0], m[1], m[2], np.float32(tx), np.float32(ty),
+    raycast(rt.queue, (-(-width // FAST_PACK), height), None, m[0], m[1], m[2], np.float32(tx), np.float32(ty),
                  np.int32(width), np.int32(height),
                  const(layout.spheres, np.float32), const(layout.sphere_mat, np.int32), np.int32(len(layout.spheres)),
                  const(layout.planes, np.float32), const(layout.plane_mat, np.int32), np.int32(len(layout.planes)),
