@@ -15,7 +15,8 @@
  *
  * Why it is written this way: explicit float16 vectors and plain x*a+b (FP_CONTRACT gives FMAs) are
  * what PoCL turns into full-width AVX-512 code; no built-in function is called anywhere on the hot
- * path (see fast_math.h for why and for the error bounds). Blinn uses (N.H)^ns = (c^2)^(ns/2) with
+ * path (see fast_math.h for why and for the error bounds); on x86 CPUs each work-item prefetches the
+ * lines of the pack PREFETCH_AHEAD packs on. Blinn uses (N.H)^ns = (c^2)^(ns/2) with
  * c^2 = (N.h)^2 / |h|^2, both from the vector h = L + V (see spec_lv), no normalised H; Phong uses
  * V.R = L.R_V with R_V = 2 (N.V) N - V formed once per pixel. Packs where no lane is lit by a light skip it (lights behind the surface,
  * out of range, outside the cone or a Warn light's flaps); packs where no lane's specular term can
@@ -96,6 +97,30 @@ FAST_INLINE void load_xyz(__global const float *src, int stride, int p0, int cou
 #undef TAIL_Y
 #undef TAIL_Z
 }
+
+/* Software prefetch, on x86 CPUs (the FAST_MATH_AVX paths: clang's __builtin_prefetch, reached
+ * through size_t as gather16 is; prefetches never fault, so a pack past the band's end is harmless):
+ * the lines that the work-item PREFETCH_AHEAD packs on will read (P, N, matid, albedo, specular) and
+ * write (out, for writing). Why: the pack's first loads and its stores stalled on memory (perf: ~10%
+ * of the kernel's samples on them), which the hardware prefetcher did not hide; 1080p Blinn 1.00x,
+ * Phong 1.02-1.05x, 4K 1.02-1.07x (alternating rounds, bench/RESULTS.md). Elsewhere, nothing. */
+#define PREFETCH_AHEAD 4
+#if FAST_MATH != FAST_MATH_PORTABLE
+#define PREFETCH_LINE(ptr, write) __builtin_prefetch((const void *)(size_t)(ptr), write, 3)
+FAST_INLINE void prefetch_xyz(__global const float *src, int stride, int p)
+{
+    if (stride != 0) {                             /* planar: 16 floats of each plane */
+        PREFETCH_LINE(src + p, 0); PREFETCH_LINE(src + p + stride, 0); PREFETCH_LINE(src + p + 2 * stride, 0);
+    } else {                                       /* interleaved: 48 floats */
+        PREFETCH_LINE(src + 3 * p, 0); PREFETCH_LINE(src + 3 * p + 16, 0); PREFETCH_LINE(src + 3 * p + 32, 0);
+    }
+}
+#define PREFETCH_OUT(ptr) do { for (int i_ = 0; i_ < OUTPUT_CH * FAST_PACK; i_ += 16) PREFETCH_LINE((ptr) + i_, 1); } while (0)
+#else
+#define PREFETCH_LINE(ptr, write) ((void)0)
+#define prefetch_xyz(src, stride, p) ((void)0)
+#define PREFETCH_OUT(ptr) ((void)0)
+#endif
 
 /* The pack of this work-item, as statements of a kernel whose FastParams is prm: gx its pack in the
  * row, y its row in the band, x0 its first pixel's column, count its pixels (1..16: a row's last pack
@@ -477,6 +502,21 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                          __global const float4 *gonio_quads)      /* GONIOMETRIC: their tables' cells */
 {
     PACK_OF_WORK_ITEM()
+    {                                                /* see PREFETCH_AHEAD */
+        const int ahead = p0 + PREFETCH_AHEAD * FAST_PACK;
+        prefetch_xyz(N, prm->stride_N, ahead);
+        prefetch_xyz(P, prm->stride_P, ahead);
+#ifdef HAS_MATID
+        PREFETCH_LINE(matid + ahead, 0);
+#endif
+#ifdef HAS_ALBEDO
+        prefetch_xyz(albedo, prm->stride_albedo, ahead);
+#endif
+#ifdef HAS_SPECULAR
+        prefetch_xyz(spec_plane, prm->stride_specular, ahead);
+#endif
+        PREFETCH_OUT(out + OUTPUT_CH * (size_t)ahead);
+    }
     const float16 lane = (float16)(0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f,
                                    8.0f, 9.0f, 10.0f, 11.0f, 12.0f, 13.0f, 14.0f, 15.0f);
     const int16 in_pack = lane < (float)count;
