@@ -101,7 +101,9 @@ def test_nan_pixels_are_counted_and_become_background(tmp_path, capsys):
     img = oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT)
     assert img[1, 2, 3] == 0 and img[2, 3, 3] == 0 and img[0, 0, 3] == 1
     rc, out = run(tmp_path, scene, "--strict", output="strict.exr")
-    expect_error(capsys, rc, out, "2 pixel(s) with NaN", "--strict")
+    err = capsys.readouterr().err
+    assert rc == 2 and not out.exists() and "2 pixel(s) with NaN" in err and "--strict makes them an error" in err
+    assert "shaded as background" not in err, err
 
 
 def test_unwritable_output(tmp_path, capsys):
@@ -117,3 +119,42 @@ def test_unwritable_output(tmp_path, capsys):
     expect_error(capsys, rc, out, "out.png: --aovs/--per-light write layers, which only EXR holds")
     rc, out = run(tmp_path, scene, "--bits", "16", output="out.jpg")
     expect_error(capsys, rc, out, "JPEG is 8-bit only")
+
+
+def test_npz_pass_with_the_wrong_channel_count(tmp_path, capsys):
+    P, N = passes()
+    np.savez(tmp_path / "g.npz", P=P[..., :2], N=N)
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.npz"))
+    expect_error(capsys, rc, out, "g.npz: pass position has 2 channel(s) per pixel, expected 3")
+
+
+def test_npz_that_is_not_numbers_or_not_an_archive(tmp_path, capsys):
+    _, N = passes()
+    np.savez(tmp_path / "g.npz", P=np.array("x"), N=N)
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.npz"))
+    expect_error(capsys, rc, out, "g.npz: array 'P' (position) holds <U1 values: expected numbers")
+    (tmp_path / "g.npz").write_bytes(b"\x80\x04 not a zip archive" * 8)
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.npz"))
+    expect_error(capsys, rc, out, "g.npz: not an .npz archive")
+
+
+def test_one_channel_pass_named_by_a_vector_prefix(tmp_path, capsys):
+    """matid = "N" would silently take N.Z (the first scalar suffix found): refused, with the candidates."""
+    P, N = passes()
+    write_exr(tmp_path / "g.exr", {**vector("P", P), **vector("N", N)})
+    scene = scene_file(tmp_path, "g.exr", extra="channels = { position = 'P', normal = 'N', matid = 'N' }")
+    rc, out = run(tmp_path, scene)
+    expect_error(capsys, rc, out, "gbuffer.channels.matid = 'N'", "prefix matches 3 (N.X, N.Y, N.Z)")
+
+
+def test_material_ids_beyond_int32(tmp_path, capsys):
+    """A float id of 1e12 is reported by the materials check, without NumPy's cast warning first."""
+    import warnings
+
+    P, N = passes()
+    ids = np.zeros((H, W)); ids[1, 1] = 1e12
+    write_exr(tmp_path / "g.exr", {**vector("P", P), **vector("N", N), "matid": ids})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rc, out = run(tmp_path, scene_file(tmp_path, "g.exr"))
+    expect_error(capsys, rc, out, "matid has values 0..")

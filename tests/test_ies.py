@@ -274,7 +274,7 @@ type = "point"
     ({"type": "goniometric", "ies": "x.ies", "distribution": {"vertical": [0, 90], "candela": [[1, 1]]}},
      "exactly one of ies"),
     ({"type": "goniometric", "ies": "missing.ies"}, "lights[0].ies: expected an existing IES file"),
-    ({"type": "goniometric", "exponent": 3}, "lights[0].exponent: expected no such key"),
+    ({"type": "goniometric", "exponent": 3}, "lights[0].exponent: no such key"),
     (gonio({"vertical": [0, 90], "horizontal": [0], "candela": [[1, 1, 1]]}), "lights[0].distribution.candela"),
     (gonio({"vertical": [0, 90], "horizontal": [0], "candela": [[1, -1]]}),
      "lights[0].distribution.candela[0][1]: candela: expected values >= 0"),

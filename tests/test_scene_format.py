@@ -39,6 +39,13 @@ BAD = [
     ("cutoff = 30", "cutoff = 30\nflaps = { x = [0, 1] }", "lights[1].flaps", "no such key"),
     ("[gbuffer]", '[fog]\nmode = "linear"\nstart = 5\nend = 2\n[gbuffer]', "fog.end", "> fog.start"),
     ("[gbuffer]", "[[materials]]\nshininess = -1\n[gbuffer]", "materials[0].shininess", "> 0"),
+    ('type = "spot"', 'type = ["spot"]', "lights[1].type", "one of"),
+    ('position = [0, 2, -3]', 'positon = [0, 2, -3]', "lights[0].positon", "did you mean 'position'?"),
+    ('position = [0, 2, -3]', 'position = [1e39, 2, -3]', "lights[0].position[0]", "float32"),
+    ("[gbuffer]", "[[materials]]\nshininess = 1e39\n[gbuffer]", "materials[0].shininess", "float32"),
+    ("direction = [0, -1, 0]", "direction = [1e-200, 0, 0]", "lights[1].direction", "non-zero"),
+    ("width = 16", 'width = 16\nspace = "view"', "gbuffer.space", "applies only to a G-buffer file"),
+    ('type = "point"\n', 'type = "point"\nname = "light1_spot"\n', "lights[1]", "a name no other light has"),
 ]
 
 
@@ -106,3 +113,42 @@ def test_scene_defaults_live_in_the_model():
 
     sc = parse_scene({"gbuffer": {"procedural": "plane"}})
     assert sc.camera == Scene().camera and sc.shading == Scene().shading
+
+
+def test_scene_file_that_is_not_text(tmp_path):
+    """An EXR given where the scene goes (an easy slip) is reported, not a UnicodeDecodeError."""
+    path = tmp_path / "scene.toml"
+    path.write_bytes(b"v/1\x01\xb2\x00\x00")
+    with pytest.raises(SceneError, match="expected UTF-8 TOML text"):
+        load_scene(path)
+
+
+def test_fog_mode_defaults_to_exp_in_a_fog_table_only():
+    from phongcl.scene import Fog, parse_scene
+
+    assert parse_scene({"gbuffer": {"procedural": "plane"}}).fog == Fog() and Fog().mode == "none"
+    assert parse_scene({"gbuffer": {"procedural": "plane"}, "fog": {"density": 0.2}}).fog.mode == "exp"
+
+
+def test_unknown_key_without_a_near_name_has_no_hint(tmp_path):
+    path = write(tmp_path, GOOD.replace('type = "point"\n', 'type = "point"\nzzz = 1\n', 1))
+    with pytest.raises(SceneError) as info:
+        load_scene(path)
+    assert "no such key; known keys are" in str(info.value) and "did you mean" not in str(info.value)
+
+
+def test_camera_errors_come_without_numpy_warnings(tmp_path):
+    import warnings
+
+    path = write(tmp_path, GOOD.replace("[gbuffer]", "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 0]\n[gbuffer]"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SceneError, match="camera.look_at"):
+            load_scene(path)
+
+
+def test_a_scene_without_lights_is_shaded_with_a_warning(tmp_path, capsys):
+    text = GOOD[:GOOD.index("[[lights]]")]
+    out = tmp_path / "out.exr"
+    assert cli.main(["shade", str(write(tmp_path, text)), "-o", str(out)]) == 0 and out.exists()
+    assert "no [[lights]]: the image is ambient and emission only" in capsys.readouterr().err

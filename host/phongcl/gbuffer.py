@@ -24,6 +24,8 @@ import numpy as np
 
 from .scene import Camera, GBufferSpec, Material
 
+INT32_FLOAT_LIMIT = np.float32(2**31 - 128)   # the largest float32 below 2^31
+
 MATERIALS_ATTRIBUTE = "phongcl:materials"  # JSON material table in a written G-buffer's header
 DEPTH_SENTINEL = 1e9  # depth at or beyond this is background
 
@@ -85,11 +87,17 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     array's pages are faulted in on first touch, which on the 1080p EXR of the end-to-end case
     cost more than the arithmetic (bench/RESULTS.md, end to end).
     """
+    if np.ndim(normal) != 3 or np.shape(normal)[2] != 3:
+        raise GBufferError(f"{source}: pass normal has shape {np.shape(normal)}, expected (height, width, 3)")
     h, w = np.shape(normal)[:2]
     for name, arr, tail in (("position", position, (3,)), ("normal", normal, (3,)), ("albedo", albedo, (3,)),
                             ("specular", specular, (3,)), ("matid", matid, ()), ("alpha", alpha, ()),
                             ("depth", depth, ())):
         if arr is not None and np.shape(arr) != (h, w) + tail:
+            if np.shape(arr)[:2] == (h, w):          # the size is right: the channel count is not
+                got = np.shape(arr)[2] if np.ndim(arr) == 3 else 1
+                raise GBufferError(f"{source}: pass {name} has {got} channel(s) per pixel, expected "
+                                   f"{tail[0] if tail else 1}")
             raise GBufferError(f"{source}: pass {name} has shape {np.shape(arr)}, expected {(h, w) + tail}: "
                                "all passes must have the same size")
 
@@ -200,6 +208,9 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
             m = matid[rows]
             if m.dtype.kind not in "iub":
                 np.rint(m, out=m)
+                # beyond int32 the cast is undefined (and warns): such ids become the extreme float32s
+                # inside int32, which the materials check then reports
+                np.clip(m, -INT32_FLOAT_LIMIT, INT32_FLOAT_LIMIT, out=m)
             np.copyto(ids[rows], m, casting="unsafe")
             ids[rows][band_bad] = 0
     meta = dict(meta or {})
@@ -287,12 +298,14 @@ def face_viewer(gb: GBuffer, eye) -> int:
     return count
 
 
-def nan_report(gb: GBuffer) -> str | None:
-    """A one-line report of the pixels with NaN/inf (they became background), or None."""
+def nan_report(gb: GBuffer, strict: bool = False) -> str | None:
+    """A one-line report of the pixels with NaN/inf (they became background), or None; strict: as
+    the error of --strict, which shades nothing."""
     if not gb.nan_pixels:
         return None
     per = ", ".join(f"{k} {v}" for k, v in gb.meta.get("nan_by_pass", {}).items())
-    return f"{gb.source}: {gb.nan_pixels} pixel(s) with NaN or inf values ({per}); they are shaded as background"
+    what = "--strict makes them an error" if strict else "they are shaded as background"
+    return f"{gb.source}: {gb.nan_pixels} pixel(s) with NaN or inf values ({per}); {what}"
 
 
 def position_from_depth(depth: np.ndarray, camera: Camera, space: str, kind: str, window=None,
@@ -421,7 +434,7 @@ class ProceduralLayout:
     materials: tuple
 
 
-def procedural_layout(name: str, seed: int = 7) -> ProceduralLayout:
+def procedural_layout(name: str, seed: int = GBufferSpec.seed) -> ProceduralLayout:
     """Geometry and materials of a procedural G-buffer (world space, +Y up, ground at y = -1).
 
     spheres: 24 spheres, radius 0.3..0.9, centres x in [-6, 6], z in [-14, -4], resting on the
@@ -455,7 +468,7 @@ def procedural_layout(name: str, seed: int = 7) -> ProceduralLayout:
     raise GBufferError(f"unknown procedural G-buffer {name!r}: expected spheres, plane or studio")
 
 
-def procedural(name: str, width: int, height: int, camera: Camera | None = None, seed: int = 7,
+def procedural(name: str, width: int, height: int, camera: Camera | None = None, seed: int = GBufferSpec.seed,
                device=None) -> GBuffer:
     """Ray-cast a procedural G-buffer on the device (world space)."""
     import pyopencl as cl

@@ -241,9 +241,10 @@ def photometry_from_table(vertical, horizontal, candela, *, source: str = "<tabl
         _fail(source, where, "expected non-empty vertical and horizontal angle lists")
     rows = list(candela)
     if len(rows) != len(horizontal) or any(len(r) != len(vertical) for r in rows):
-        shape = [len(r) for r in rows]
-        _fail(source, f"{where}.candela", f"expected {len(horizontal)} rows (one per horizontal angle) of "
-                                         f"{len(vertical)} values (one per vertical angle), got rows of {shape}")
+        lengths = ", ".join(str(len(r)) for r in rows)
+        _fail(source, f"{where}.candela", f"expected {len(horizontal)} row(s) (one per horizontal angle) of "
+                                         f"{len(vertical)} values (one per vertical angle), got {len(rows)} row(s) "
+                                         f"of {lengths} values")
 
     def locate(part, index):
         if part == "candela":

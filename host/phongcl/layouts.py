@@ -242,6 +242,11 @@ def _find_scalar(names: set, base: str) -> tuple[str, ...] | None:
     return None
 
 
+def _prefix_channels(names: set, base: str) -> list[str]:
+    """The channels directly under a prefix (base.<suffix>, one level)."""
+    return sorted(n for n in names if n.startswith(base + ".") and "." not in n[len(base) + 1:])
+
+
 def _detect_generic(names: set) -> tuple[str, dict]:
     passes = {}
     for what, bases in GENERIC_VECTOR.items():
@@ -328,6 +333,11 @@ def resolve_channel(value, what: str, names: set, source) -> tuple[str, ...]:
             raise GBufferError(f"{where}: no channel {', '.join(missing)} in the file; it has {listing}")
         return tuple(value)
     found = _find_vector(names, value) if want == 3 else _find_scalar(names, value)
+    under = _prefix_channels(names, value)
+    if want == 1 and found is not None and found[0] != value and len(under) > 1:
+        # a one-channel pass named by the prefix of a vector (matid = "Normal"): which one is meant?
+        raise GBufferError(f"{where}: expected one channel, but the prefix matches {len(under)} "
+                           f"({', '.join(under)}): name the channel itself")
     if found is None:
         expected = (f"channels {value}.X/Y/Z, .R/G/B, .x/y/z, .r/g/b or .red/green/blue" if want == 3
                     else f"a channel {value} (or {value}.<suffix>)")
@@ -343,6 +353,10 @@ def read_passes_and_types(image: ImageFile, layout: Layout) -> tuple[dict, dict]
 
 
 def read_npz(path: Path, channels=None) -> tuple[dict, Layout]:
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        raise GBufferError(f"{path}: not an .npz archive (a zip of .npy arrays, as numpy.savez writes)")
     try:
         data = np.load(path)
         arrays = {k: np.asarray(data[k]) for k in data.files}
@@ -366,6 +380,8 @@ def read_npz(path: Path, channels=None) -> tuple[dict, Layout]:
     for what, arr in passes.items():
         if what == "matid" and np.issubdtype(arr.dtype, np.integer):
             continue
+        if arr.dtype.kind not in "biuf":
+            raise GBufferError(f"{path}: array {found[what][0]!r} ({what}) holds {arr.dtype} values: expected numbers")
         passes[what] = np.asarray(arr, np.float32)
     return passes, Layout("npz", found, explicit=tuple(explicit))
 

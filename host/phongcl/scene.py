@@ -1,15 +1,19 @@
 """Scene model and the TOML scene format `phongcl/1` (documented in scenes/README.md).
 
 The dataclasses below are the one place where every field, its default, its unit and its valid
-range are written down; the parser reads them to know which keys exist, so a field added here is
-parsed, validated and defaulted with no other change.
+range are written down; the parser reads them to know which keys exist and how to check them (a new
+field of a section is parsed, validated and defaulted with no other change; a new light field also
+goes into LIGHT_KEYS, the keys each light kind accepts; a new top-level table into parse_scene).
 
-Conventions: right-handed world; the camera looks down its -Z with +Y up (OpenGL). Angles in the
-file are degrees (cone angles are half-angles); inside, radians. Colours are linear RGB. Distances
-are in the G-buffer's units. Light positions and directions are given in world space.
+Conventions: right-handed world; the camera looks down its -Z with +Y up (OpenGL). Angles are
+degrees in the file and in this model (cone angles are half-angles); the kernels' data is packed in
+radians (shading.pack_lights, fast.goniometric_pack; the reference converts alike). Colours are
+linear RGB. Distances are in the G-buffer's units. Light positions and directions are given in world
+space. Every number must fit a float32 (|x| <= FLOAT32_MAX), the device's type.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import re
 import sys
@@ -27,6 +31,8 @@ else:  # pragma: no cover
 FORMAT = "phongcl/1"
 UNBOUNDED = 1e30  # "no limit" for ranges and flaps: finite, so fast-math builds stay valid
 LIGHT_NAME = re.compile(r"[A-Za-z0-9_-]+")  # a light's name labels an EXR layer
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # every number goes to the device as a float32
+MIN_VECTOR_LENGTH = 1e-30   # a direction shorter than this is taken as zero (its square underflows soon after)
 
 
 class SceneError(ValueError):
@@ -118,6 +124,11 @@ class GBufferSpec:
                                     table="ChannelMap")
 
 
+# GBufferSpec fields that only one G-buffer source reads (the parser refuses them with the other).
+GBUFFER_PROCEDURAL_KEYS = {"width", "height", "seed"}
+GBUFFER_FILE_KEYS = {"space", "depth", "layer", "channels"}
+
+
 @dataclass(frozen=True)
 class ChannelMap:
     """[gbuffer.channels]: a channel name ("dd.y.T"), a prefix whose suffixes are found (.X/.Y/.Z,
@@ -155,8 +166,10 @@ class Shading:
 
 @dataclass(frozen=True)
 class Fog:
-    mode: str = _field("none", "choice", "'exp': exp(-density r); 'exp2': exp(-(density r)^2); 'linear': (end-r)/(end-start)",
-                       choices=("none", "exp", "exp2", "linear"))
+    mode: str = _field("none", "choice", "f of C = f C + (1 - f) color: 'none' (no fog: the default without a [fog] "
+                       "table); 'exp': exp(-density r) (the default in one); 'exp2': exp(-(density r)^2); 'linear': "
+                       "(end - r)/(end - start) clamped to [0, 1]",
+                       choices=("none", "exp", "exp2", "linear"), table_default="exp")
     density: float = _field(0.05, "float", "k, per distance unit (exp, exp2)", ge=0.0)
     start: float = _field(0.0, "float", "linear: distance where fog begins", ge=0.0)
     end: float = _field(100.0, "float", "linear: distance of full fog", gt=0.0)
@@ -203,7 +216,7 @@ class Light:
     direction: tuple = _field((0.0, 0.0, -1.0), "vec3", "the way the light travels, world (L = -direction); "
                               "goniometric: the photometric axis (nadir, vertical angle 0)", nonzero=True)
     attenuation: tuple = _field((1.0, 0.0, 0.0), "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); goniometric "
-                                "default [0, 0, 1] (inverse square: candela already carries the intensity)",
+                                "lights default to inverse square (candela already carries the intensity)",
                                 per_type={"goniometric": (0.0, 0.0, 1.0)})
     range: float = _field(UNBOUNDED, "float", "no light beyond this distance", gt=0.0)
     exponent: float = _field(0.0, "float", "spot: a of cos^a; warn: concentration c", ge=0.0)
@@ -231,6 +244,12 @@ LIGHT_KEYS = {
              "flap_softness"},
     "goniometric": {"position", "direction", "up", "attenuation", "range", "ies", "distribution"},
 }
+
+
+def light_name(index: int, light: "Light") -> str:
+    """The light's label (its --per-light EXR layer): its name, else light<index>_<type>, index in
+    the scene's light list."""
+    return light.name or f"light{index}_{light.type}"
 
 
 def per_type_defaults(cls, kind: str) -> dict:
@@ -271,9 +290,17 @@ class _Reader:
         tail = "" if got is MISSING else f", got {got!r}"
         raise SceneError(f"{self.source}: {where}: expected {expected}{tail}")
 
+    def unknown(self, where: str, key: str, names) -> None:
+        """A key the table does not have: the known ones, and the nearest as a hint."""
+        near = difflib.get_close_matches(key, names, n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        raise SceneError(f"{self.source}: {where}: no such key{hint}; known keys are " + ", ".join(sorted(names)))
+
     def number(self, where, value):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
             self.fail(where, "a finite number", value)
+        if abs(value) > FLOAT32_MAX:
+            self.fail(where, f"a number a float32 holds (|x| <= {FLOAT32_MAX:.4g})", value)
         return float(value)
 
     def vector(self, where, value, n, what):
@@ -291,7 +318,7 @@ class _Reader:
                 self.fail(where, "an integer", value)
             out = value
         elif kind == "choice":
-            if value not in meta["choices"]:
+            if not isinstance(value, str) or value not in meta["choices"]:
                 self.fail(where, "one of " + ", ".join(repr(c) for c in meta["choices"]), value)
             out = value
         elif kind == "path":
@@ -302,8 +329,8 @@ class _Reader:
             out = self.vector(where, value, 3, "an RGB colour" if kind == "rgb" else "a 3-vector")
             if kind == "rgb" and min(out) < 0:
                 self.fail(where, "non-negative colour components", value)
-            if meta.get("nonzero") and not any(out):
-                self.fail(where, "a non-zero vector", value)
+            if meta.get("nonzero") and not math.hypot(*out) >= MIN_VECTOR_LENGTH:
+                self.fail(where, f"a non-zero vector (length >= {MIN_VECTOR_LENGTH:g})", value)
         elif kind == "str":
             if not isinstance(value, str) or not value:
                 self.fail(where, "a non-empty string", value)
@@ -351,12 +378,12 @@ class _Reader:
         if not isinstance(data, dict):
             self.fail(where, "a table", data)
         known = {f.name: f for f in fields(cls) if "kind" in f.metadata}
-        kwargs = {}
+        # a table written in the file: fields whose default differs there (Fog.mode)
+        kwargs = {name: f.metadata["table_default"] for name, f in known.items() if "table_default" in f.metadata}
         for key, value in data.items():
             path = f"{where}.{key}" if where else key
             if key not in known or (allowed is not None and key not in allowed):
-                names = sorted(allowed if allowed is not None else known)
-                self.fail(path, "no such key; known keys are " + ", ".join(names))
+                self.unknown(path, key, allowed if allowed is not None else known)
             kwargs[key] = self.value(path, known[key], value)
         return cls(**kwargs)
 
@@ -367,7 +394,7 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
     top = {"format", "camera", "gbuffer", "shading", "fog", "materials", "lights"}
     for key in data:
         if key not in top:
-            r.fail(key, "no such key; known keys are " + ", ".join(sorted(top)))
+            r.unknown(key, key, top)
     fmt = data.get("format", FORMAT)
     if fmt != FORMAT:
         r.fail("format", f"{FORMAT!r}", fmt)
@@ -377,8 +404,8 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         r.fail("camera.matrix", "either matrix or position/look_at/up, not both")
     if camera.focal_length is not None and "fov_y" in data.get("camera", {}):
         r.fail("camera.focal_length", "either focal_length (with sensor_width/sensor_fit) or fov_y, not both")
-    m = camera.world_from_camera()
     if camera.matrix is not None:
+        m = camera.world_from_camera()
         rot = m[:3, :3]
         if not np.allclose(rot.T @ rot, np.eye(3), atol=1e-4) or np.linalg.det(rot) <= 0 or \
                 not np.allclose(m[3], [0, 0, 0, 1]):
@@ -397,12 +424,15 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         base = Path(source).parent if source != "<scene>" else Path.cwd()
         if not (base / gbuffer.path).is_file():
             r.fail("gbuffer.path", "an existing file", str(base / gbuffer.path))
+    stray = GBUFFER_FILE_KEYS if gbuffer.procedural is not None else GBUFFER_PROCEDURAL_KEYS
+    for key in data.get("gbuffer", {}):
+        if key in stray:                             # accepted by GBufferSpec, meaningless for this source
+            this, other = (("gbuffer.procedural", "a G-buffer file (gbuffer.path)") if gbuffer.procedural is not None
+                           else ("gbuffer.path", "gbuffer.procedural"))
+            raise SceneError(f"{r.source}: gbuffer.{key}: applies only to {other}, not with {this}")
 
     shading = r.table("shading", Shading, data.get("shading", {}))
-    raw_fog = data.get("fog", {})
-    if "fog" in data and isinstance(raw_fog, dict):
-        raw_fog = {"mode": "exp", **raw_fog}        # a [fog] table without a mode means exponential haze
-    fog = r.table("fog", Fog, raw_fog)
+    fog = r.table("fog", Fog, data["fog"]) if "fog" in data else Fog()   # no table: Fog's defaults (no fog)
     if fog.mode == "linear" and not fog.end > fog.start:
         r.fail("fog.end", f"a value > fog.start ({fog.start})", fog.end)
 
@@ -423,14 +453,16 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         if not isinstance(raw, dict):
             r.fail(where, "a table", raw)
         kind = raw.get("type", Light.type)
-        if kind not in LIGHT_KEYS:
+        if not isinstance(kind, str) or kind not in LIGHT_KEYS:
             r.fail(f"{where}.type", "one of " + ", ".join(repr(k) for k in LIGHT_KEYS), kind)
         light = r.table(where, Light, raw, allowed={"type", "name", "color", "intensity"} | LIGHT_KEYS[kind])
         if light.name is not None:
             if not LIGHT_NAME.fullmatch(light.name):
                 r.fail(f"{where}.name", "letters, digits, '_' and '-' only (it names an EXR layer)", light.name)
-            if light.name in {l.name for l in lights}:
-                r.fail(f"{where}.name", "a name no other light has", light.name)
+        taken = {light_name(k, l) for k, l in enumerate(lights)}     # explicit names and the defaults
+        if light_name(i, light) in taken:
+            r.fail(f"{where}.name" if light.name else where,
+                   "a name no other light has (default names are light<k>_<type>)", light_name(i, light))
         light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items() if k not in raw})
         limit = light.cutoff if kind == "spot" else light.cone
         if kind in ("spot", "warn") and light.softness > limit:
@@ -476,9 +508,12 @@ def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file; raises SceneError naming the file and key on bad input."""
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SceneError(f"{path}: cannot read the scene file: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{path}: not a scene file: expected UTF-8 TOML text, found byte {exc.object[exc.start]:#04x} "
+                         f"at offset {exc.start}") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -488,7 +523,11 @@ def load_scene(path: str | Path) -> Scene:
 
 def field_docs(cls) -> list[tuple[str, Any, str]]:
     """(name, default, doc) of each field of a model class, for documentation and `--help`."""
-    return [(f.name, f.default, f.metadata["doc"]) for f in fields(cls) if "doc" in f.metadata]
+    def doc(f):                                      # per-kind defaults are stated from the metadata
+        extra = "".join(f"; default for {kind}: {_doc_value(v)}" for kind, v in f.metadata.get("per_type", {}).items())
+        return f.metadata["doc"] + extra
+
+    return [(f.name, f.metadata.get("table_default", f.default), doc(f)) for f in fields(cls) if "doc" in f.metadata]
 
 
 def _doc_value(value: Any) -> str:
