@@ -6,7 +6,7 @@ import pytest
 import phongcl
 from phongcl import cli, runtime
 from phongcl.gbuffer import read_gbuffer
-from phongcl.images import read_image, srgb_encode
+from phongcl.images import read_image
 from phongcl.scene import GBufferSpec, load_scene
 from testscenes import SCENES
 
@@ -42,13 +42,19 @@ def test_shade_exr_is_float_rgba_of_the_library_result(procedural_scene, tmp_pat
     np.testing.assert_allclose(pixels, expected, atol=1e-4, rtol=1e-4)
 
 
+def srgb_iec(linear):
+    """The sRGB transfer function written out from IEC 61966-2-1 (the test's own oracle), of the clamp to [0, 1]."""
+    x = np.clip(np.asarray(linear, np.float64), 0.0, 1.0)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)
+
+
 def test_shade_png_is_srgb_of_clamped(procedural_scene, tmp_path, device):
     out = tmp_path / "out.png"
     assert cli.main(["shade", str(procedural_scene), "-o", str(out), "--specular", "phong"]) == 0
     pixels, names = read_image(out)
     sc = load_scene(procedural_scene).with_overrides(specular="phong")
     linear = phongcl.reference.shade(sc, device=device)
-    np.testing.assert_allclose(pixels[..., :3], srgb_encode(linear[..., :3]), atol=1.01 / 255)
+    np.testing.assert_allclose(pixels[..., :3], srgb_iec(linear[..., :3]), atol=1.01 / 255)
     np.testing.assert_array_equal(pixels[..., 3], linear[..., 3])
 
 

@@ -227,9 +227,15 @@ def test_srgb_closed_forms(convert):
 
 
 def test_srgb_matches_display_writer(convert):
+    """The kernel and the display writers' images.srgb_encode both give IEC 61966-2-1's piecewise
+    formula, written out here (not taken from the code under test)."""
     from phongcl.images import srgb_encode
     x = np.linspace(0, 1, 999, dtype=np.float32).reshape(-1, 3)
-    assert np.allclose(convert(x, "rgb", "srgb"), srgb_encode(x.astype(np.float64)), rtol=0, atol=1e-6)
+    xd = x.astype(np.float64)
+    iec = np.where(xd <= 0.0031308, 12.92 * xd, 1.055 * xd ** (1 / 2.4) - 0.055)
+    assert np.allclose(convert(x, "rgb", "srgb"), iec, rtol=0, atol=1e-6)
+    assert np.allclose(srgb_encode(xd), iec, rtol=0, atol=1e-12)
+    assert np.allclose(srgb_encode(np.array([-0.5, 2.0])), [0.0, 1.0], rtol=0, atol=1e-12)   # the writers clamp first
 
 
 def test_log_closed_forms_and_exposure(convert):
@@ -359,10 +365,15 @@ def test_exr_round_trip_through_cli(tmp_path, rng):
 
 
 def test_png_round_trip_through_cli(tmp_path, rng):
+    """img is straight colour; the EXR holds it premultiplied (OpenEXR's convention), and a PNG
+    holds straight alpha, so the PNG's codes are those of img itself."""
     from phongcl.cli import main
     img = rgba_image(rng, 6, 30)
+    img[..., 3] = np.maximum(img[..., 3], 0.05)               # no 0/0: every pixel's colour is known
     src, png, back = tmp_path / "in.exr", tmp_path / "srgb.png", tmp_path / "back.exr"
-    _write(src, img, ["R", "G", "B", "A"])
+    premultiplied = img.copy()
+    premultiplied[..., :3] *= img[..., 3:]
+    _write(src, premultiplied, ["R", "G", "B", "A"])
     assert main(["convert", str(src), str(png), "--to", "srgb"]) == 0
     data, names, spec = _read(png)
     assert str(spec.format) == "uint8" and data.shape == img.shape
@@ -429,3 +440,57 @@ def test_shade_refuses_yiq_png_before_shading(tmp_path, capsys, monkeypatch):
     assert cli.main(["shade", str(scene), "-o", str(tmp_path / "x.png"), "--space", "yiq"]) == 2
     assert "signed" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+def _premultiplied_exr(path):
+    """Linear RGBA EXR, premultiplied as OpenEXR has it: straight colour (0.8, 0.4, 0.2) at coverage
+    1, 0.5 and 0 (background, colour 0), in a data window (2, 1) of a 10x6 display window."""
+    import OpenImageIO as oiio
+    straight = np.array([0.8, 0.4, 0.2])
+    alpha = np.array([[1.0, 0.5, 0.0]] * 2)
+    pixels = np.concatenate([alpha[..., None] * straight, alpha[..., None]], axis=-1).astype(np.float32)
+    spec = oiio.ImageSpec(3, 2, 4, "float")
+    spec.channelnames = ("R", "G", "B", "A")
+    spec.alpha_channel = 3
+    spec.x, spec.y = 2, 1
+    spec.full_x, spec.full_y, spec.full_width, spec.full_height = 0, 0, 10, 6
+    spec.attribute("studio:shot", "B02")
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec)
+    assert out.write_image(pixels)
+    out.close()
+    return straight, alpha
+
+
+def test_convert_exr_to_png_and_tiff_unpremultiplies(tmp_path):
+    """PNG and TIFF hold straight alpha: the half-covered pixel gets the surface's own colour
+    (sRGB(0.8) = 0.906), as `phongcl shade -o x.png` writes it, not sRGB(0.4) = 0.665."""
+    from phongcl.cli import main
+    straight, alpha = _premultiplied_exr(tmp_path / "in.exr")
+    iec = lambda x: np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)  # noqa: E731
+    assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.png"), "--to", "srgb"]) == 0
+    data, names, _ = _read(tmp_path / "o.png")
+    want = np.rint(iec(straight) * 255)
+    assert np.abs(data[0, 1, :3].astype(np.int64) - want).max() <= 1          # the half-covered pixel
+    assert np.abs(data[0, 0, :3].astype(np.int64) - want).max() <= 1
+    assert list(data[0, :, 3]) == [255, 128, 0] and list(data[0, 2, :3]) == [0, 0, 0]
+    assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.tif"), "--to", "rgb"]) == 0
+    data, _, spec = _read(tmp_path / "o.tif")
+    np.testing.assert_allclose(data[0, 1, :3], straight, rtol=1e-6)
+    assert spec.get_int_attribute("tiff:UnassociatedAlpha") == 1              # and says so
+    # JPEG has no alpha: the premultiplied colour is the image over black
+    assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.jpg"), "--to", "srgb"]) == 0
+    data, _, _ = _read(tmp_path / "o.jpg")
+    over_black, straight_code = np.rint(iec(0.5 * straight) * 255), np.rint(iec(straight) * 255)
+    got = data[0, 1, :3].astype(np.int64)                       # JPEG's chroma loss: near, not exact
+    assert np.abs(got - over_black).max() < np.abs(got - straight_code).min()
+
+
+def test_convert_exr_to_exr_keeps_the_windows(tmp_path):
+    from phongcl.cli import main
+    _premultiplied_exr(tmp_path / "in.exr")
+    assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.exr"), "--to", "hsv"]) == 0
+    _, names, spec = _read(tmp_path / "o.exr")
+    assert (spec.x, spec.y, spec.width, spec.height) == (2, 1, 3, 2)
+    assert (spec.full_x, spec.full_y, spec.full_width, spec.full_height) == (0, 0, 10, 6)
+    assert spec.getattribute("studio:shot") == "B02" and spec.getattribute("phongcl:colour_space") == "hsv"

@@ -233,8 +233,9 @@ def test_display_exposure_tonemap_bits_alpha(tmp_path):
     r = Render(colour=colour, alpha=np.array([[1.0, 0.5]], np.float32))
     enc = display_pixels(r, exposure=1.0)
     decode = lambda v: np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)  # noqa: E731
-    # the device's sRGB encoding: <= 5.2e-7 relative (colour_fast.h), 2.4x that once decoded
-    np.testing.assert_allclose(decode(enc[0, 0, :3].astype(np.float64)), 2 * colour[0, 0], rtol=1.3e-6)
+    # the device's sRGB encoding: <= 6.3e-7 relative above 0.01 (measured, display_pixels), at most
+    # 2.4x that once decoded (the power law's exponent)
+    np.testing.assert_allclose(decode(enc[0, 0, :3].astype(np.float64)), 2 * colour[0, 0], rtol=1.6e-6)
     np.testing.assert_allclose(enc[0, :, 3], [1.0, 0.5])                    # straight alpha kept
     lum = 0.2126 * 3.0 + 0.7152 * 1.0 + 0.0722 * 0.5
     np.testing.assert_allclose(tonemap_reinhard(colour[0, 1].astype(np.float64)), colour[0, 1] / (1 + lum), rtol=1e-6)

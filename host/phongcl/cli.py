@@ -3,29 +3,58 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
+from .colour import MAX_EXPOSURE_STOPS, check_exposure
 from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError
 from .colour_reference import SPACES as COLOUR_SPACES
+from .compositing import EXR_COMPRESSIONS, TONEMAPS
 from .gbuffer import GBufferError
 from .ies import IESError
 from .images import OutputError
 from .runtime import DeviceError, KernelBuildError
-from .scene import SceneError
+from .scene import GBufferSpec, SceneError
 
 USER_ERRORS = (SceneError, GBufferError, OutputError, DeviceError, KernelBuildError, ColourError, IESError)
 
 
+#: the largest --size side: OpenEXR's practical limit, and 32-bit pixel indices stay far from overflow
+MAX_SIDE = 65536
+GBUFFER_SIZE = (GBufferSpec.width, GBufferSpec.height)   # `phongcl gbuffer`'s default --size: the model's
+
+
+# argparse types: argparse prefixes their messages with "argument --NAME: ", so they do not name the option
 def parse_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
-        if w <= 0 or h <= 0:
+        if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):
             raise ValueError
         return w, h
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--size: expected WIDTHxHEIGHT (e.g. 1920x1080), got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (e.g. 1920x1080), each from 1 to {MAX_SIDE}, "
+                                         f"got {text!r}") from None
+
+
+def parse_stops(text: str) -> float:
+    try:
+        return check_exposure(float(text))
+    except (ValueError, ColourError):
+        raise argparse.ArgumentTypeError(f"expected a finite number of stops from {-MAX_EXPOSURE_STOPS:g} to "
+                                         f"{MAX_EXPOSURE_STOPS:g}, got {text!r}") from None
+
+
+def parse_seed(text: str) -> int:
+    try:
+        value = int(text)
+        if value < 0:
+            raise ValueError
+        return value
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
 
 
 def _refuse_overwrite(output: Path, inputs: list[Path]) -> None:
@@ -62,13 +91,25 @@ def cmd_shade(args) -> int:
                                                   engine=getattr(args, "engine", None))
     inputs = [Path(args.scene)] + ([scene.resolve(scene.gbuffer.path)] if scene.gbuffer.path else [])
     _refuse_overwrite(Path(args.output), inputs)
+    # the output options given (default None / False): one that cannot apply is refused, not ignored
+    given = [name for name, value in (("--aovs", args.aovs), ("--per-light", args.per_light), ("--half", args.half),
+                                      ("--compression", args.compression), ("--exposure", args.exposure),
+                                      ("--tonemap", args.tonemap), ("--bits", args.bits))
+             if value is not None and value is not False]      # identity: --exposure 0 is given too
+    exposure = 0.0 if args.exposure is None else args.exposure
+    tonemap, bits = args.tonemap or "none", args.bits or 8
+    compression = args.compression or "zip"
     space = getattr(args, "space", None)
     if space in (None, "rgb"):                       # fail before shading if the output cannot be written
         from .compositing import check_output
-        check_output(Path(args.output), bits=args.bits, layers=args.aovs or args.per_light)
+        check_output(Path(args.output), bits=bits, layers=args.aovs or args.per_light, options=given)
     else:
         from .colour import check_space_output
-        check_space_output(Path(args.output), space, getattr(args, "bits", 8) or 8)
+        linear_only = [name for name in ("--aovs", "--per-light", "--tonemap") if name in given]
+        if linear_only:
+            raise OutputError(f"{args.output}: {', '.join(linear_only)} cannot be used with --space {space}: "
+                              "layers and tone mapping are made of linear RGB, which --space converts away")
+        check_space_output(Path(args.output), space, bits, options=given)
     t_setup = time.perf_counter()
     rt = get_runtime(args.device)
     stats = ShadeStats()
@@ -78,27 +119,26 @@ def cmd_shade(args) -> int:
     gbuffer = load_gbuffer(scene, size=args.size, device=rt)
     stats.extra["read"] = time.perf_counter() - t_read
     from .gbuffer import nan_report
-    nan_message = nan_report(gbuffer)
+    nan_message = nan_report(gbuffer, strict=args.strict)
     if nan_message and args.strict:
-        raise GBufferError(f"{nan_message} (--strict makes this an error)")
+        raise GBufferError(nan_message)
     if nan_message:
         print(f"phongcl: warning: {nan_message}", file=sys.stderr)
-    attributes = {"phongcl:scene": str(Path(args.scene).resolve()), "phongcl:specular": scene.shading.specular,
-                  "phongcl:viewer": scene.shading.viewer}
-    if space not in (None, "rgb"):
-        exposure = getattr(args, "exposure", 0.0) or 0.0     # stops, applied before the encoding
+    if not scene.lights:                             # valid, but most likely a scene file missing its [[lights]]
+        print(f"phongcl: warning: {args.scene}: no [[lights]]: the image is ambient and emission only",
+              file=sys.stderr)
+    if space not in (None, "rgb"):                   # exposure: stops, applied before the encoding
+        from .compositing import space_output
         rgba = shade(scene, gbuffer, device=rt, stats=stats, space=space, colour_options={"exposure": exposure})
         t_write = time.perf_counter()
-        from .colour import write_space_image
-        write_space_image(args.output, rgba, space, attributes=attributes, bits=getattr(args, "bits", 8) or 8,
-                          exposure=exposure)
+        space_output(args.output, rgba, space, scene=scene, gbuffer=gbuffer, exposure=exposure, bits=bits,
+                     half=args.half, compression=compression)
     else:                                            # coverage, AOVs, display encoding: phongcl.compositing
         from .compositing import render, write_output
         result = render(scene, gbuffer, aovs=args.aovs, per_light=args.per_light, device=rt, stats=stats)
         t_write = time.perf_counter()
-        write_output(args.output, result, scene=scene, gbuffer=gbuffer, exposure=args.exposure, tonemap=args.tonemap,
-                     bits=args.bits, half=args.half, compression=args.compression, consume=True,
-                     device=rt)
+        write_output(args.output, result, scene=scene, gbuffer=gbuffer, exposure=exposure, tonemap=tonemap,
+                     bits=bits, half=args.half, compression=compression, consume=True, device=rt)
     stats.extra["write"] = time.perf_counter() - t_write
     if args.verbose:
         h, w = gbuffer.shape
@@ -144,6 +184,13 @@ def cmd_inspect(args) -> int:
 def cmd_gbuffer(args) -> int:
     from .gbuffer import procedural, write_gbuffer_exr
 
+    output = Path(args.output)                       # checked before the ray casting, not after
+    if output.suffix.lower() != ".exr":
+        raise OutputError(f"{output}: -o: a G-buffer is written as OpenEXR: expected a .exr file, "
+                          f"got {output.suffix or 'no extension'}")
+    directory = output.parent if str(output.parent) else Path(".")
+    if not directory.is_dir():
+        raise OutputError(f"{output}: cannot write: folder {directory} does not exist")
     w, h = args.size
     gb = procedural(args.name, w, h, seed=args.seed, device=args.device)
     write_gbuffer_exr(gb, args.output)
@@ -152,10 +199,11 @@ def cmd_gbuffer(args) -> int:
 
 
 def cmd_convert(args) -> int:
-    from .colour import convert_file
+    from .colour import check_space_output, convert_file
 
     _refuse_overwrite(Path(args.output), [Path(args.input)])
-    src, dst = convert_file(args.input, args.output, args.to, args.from_, device=args.device, bits=args.bits,
+    check_space_output(Path(args.output), args.to, args.bits or 8, options=["--bits"] if args.bits else [])
+    src, dst = convert_file(args.input, args.output, args.to, args.from_, device=args.device, bits=args.bits or 8,
                             exposure=args.exposure, gamma=args.gamma, log_stops=tuple(args.log_stops))
     print(f"wrote {args.output} ({src} -> {dst})")
     return 0
@@ -197,28 +245,34 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("shade", help="shade a scene's G-buffer to an image")
     s.add_argument("scene", help="scene file (.toml, format phongcl/1)")
-    s.add_argument("-o", "--output", required=True, help="output image: .exr (float RGBA, linear) or .png (8-bit sRGB)")
+    s.add_argument("-o", "--output", required=True,
+                   help="output image: .exr (float RGBA, linear, premultiplied), .png/.tif/.tiff (8- or 16-bit sRGB, "
+                        "straight alpha) or .jpg/.jpeg (8-bit sRGB over the background)")
     s.add_argument("--specular", choices=("phong", "blinn"), help="override [shading].specular")
     s.add_argument("--viewer", choices=("local", "infinite"), help="override [shading].viewer")
     s.add_argument("--pow", choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"), help="override [shading].pow")
     s.add_argument("--engine", choices=("auto", "fast", "simple"),
                    help="override [shading].engine: fast (tiled culling, phongcl.fast), simple (readable kernel)")
-    s.add_argument("--size", type=parse_size, help="WxH for procedural G-buffers")
+    s.add_argument("--size", type=parse_size, help=f"WxH for procedural G-buffers (each side 1 to {MAX_SIDE})")
     s.add_argument("--device", help="device index or name (see 'phongcl devices'); default PHONGCL_DEVICE or PoCL CPU")
     s.add_argument("-v", "--verbose", action="store_true", help="report build, upload, kernel, download times")
     s.add_argument("--space", "--output-space", dest="space", type=str.lower, choices=COLOUR_SPACES,
-                   help="convert the shaded image to this colour space on the device, as the last stage")
+                   help="convert the shaded image to this colour space on the device, as the last stage; alpha is "
+                        "the coverage, straight (not premultiplied); not with --aovs, --per-light, --tonemap")
     s.add_argument("--aovs", action="store_true",
                    help="EXR: also write layers ambient, emission, diffuse, specular (+ fog, background) that add up to RGB")
-    s.add_argument("--per-light", action="store_true", help="EXR: also write one layer per light (light<k>_<type>)")
-    s.add_argument("--exposure", type=float, default=0.0, help="display outputs: exposure in stops (x 2^stops)")
-    s.add_argument("--tonemap", choices=("none", "reinhard"), default="none",
-                   help="display outputs: Reinhard's global operator on luminance, L/(1+L) (default none: clip)")
-    s.add_argument("--bits", type=int, choices=(8, 16), default=8, help="display outputs: bits per channel")
+    s.add_argument("--per-light", action="store_true",
+                   help="EXR: also write one layer per light, named by the light's `name` (default light<k>_<type>: "
+                        "its index in the scene file and its kind, e.g. light0_point)")
+    # defaults None: an option given for a format it does not apply to is refused (compositing.check_output)
+    s.add_argument("--exposure", type=parse_stops, metavar="STOPS",
+                   help=f"PNG/JPEG/TIFF (or with --space): exposure in stops, x 2^STOPS, from {-MAX_EXPOSURE_STOPS:g} "
+                        f"to {MAX_EXPOSURE_STOPS:g} (default 0)")
+    s.add_argument("--tonemap", choices=TONEMAPS,
+                   help="PNG/JPEG/TIFF: Reinhard's global operator on luminance, L/(1+L) (default none: clip)")
+    s.add_argument("--bits", type=int, choices=(8, 16), help="PNG/JPEG/TIFF: bits per channel (default 8)")
     s.add_argument("--half", action="store_true", help="EXR: half-float channels (default float)")
-    s.add_argument("--compression", default="zip",
-                   choices=("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab"),
-                   help="EXR compression (default zip)")
+    s.add_argument("--compression", choices=EXR_COMPRESSIONS, help="EXR compression (default zip)")
     s.add_argument("--strict", action="store_true", help="pixels with NaN in a pass are an error (default: background)")
     s.set_defaults(func=cmd_shade)
 
@@ -234,21 +288,25 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--from", dest="from_", type=str.lower, choices=COLOUR_SPACES,
                    help="source space (default: from the file: its phongcl:colour_space, its channel names "
                         "(H S V, Y I Q, C M Y), else rgb for float files and srgb for 8/16-bit ones)")
-    c.add_argument("--exposure", type=float, default=0.0, help="stops applied to linear RGB before encoding")
+    c.add_argument("--exposure", type=parse_stops, default=0.0, metavar="STOPS",
+                   help=f"stops applied to linear RGB before encoding, from {-MAX_EXPOSURE_STOPS:g} to "
+                        f"{MAX_EXPOSURE_STOPS:g} (default 0)")
     c.add_argument("--gamma", type=float, default=DEFAULT_GAMMA,
                    help=f"exponent of the gamma encoding (default {DEFAULT_GAMMA})")
     c.add_argument("--log-stops", type=float, nargs=2, default=DEFAULT_LOG_STOPS, metavar=("MIN", "MAX"),
                    help="stops around mid grey 0.18 that the log encoding maps to [0, 1] (default %(default)s)")
-    c.add_argument("--bits", type=int, choices=(8, 16), default=8, help="bits per channel of .png output")
+    c.add_argument("--bits", type=int, choices=(8, 16), help="bits per channel of .png output (default 8)")
     c.add_argument("--device", help="device index or name (see 'phongcl devices')")
     c.set_defaults(func=cmd_convert)
 
     g = sub.add_parser("gbuffer", help="write a procedural G-buffer to an EXR")
-    g.add_argument("name", choices=("spheres", "plane", "studio"))
-    g.add_argument("-o", "--output", required=True)
-    g.add_argument("--size", type=parse_size, default=(640, 360))
-    g.add_argument("--seed", type=int, default=7)
-    g.add_argument("--device")
+    g.add_argument("name", choices=("spheres", "plane", "studio"), help="which procedural scene to ray-cast")
+    g.add_argument("-o", "--output", required=True, help="G-buffer file to write (.exr, canonical channels)")
+    g.add_argument("--size", type=parse_size, default=GBUFFER_SIZE,
+                   help=f"WxH (each side 1 to {MAX_SIDE}; default {GBUFFER_SIZE[0]}x{GBUFFER_SIZE[1]})")
+    g.add_argument("--seed", type=parse_seed, default=GBufferSpec.seed,
+                   help="random seed of the scene's layout, a whole number >= 0 (default %(default)s)")
+    g.add_argument("--device", help="device index or name (see 'phongcl devices'); default PHONGCL_DEVICE or PoCL CPU")
     g.set_defaults(func=cmd_gbuffer)
 
     light = sub.add_parser("light", help="inspect IES LM-63 photometric files (goniometric lights)")
@@ -262,7 +320,9 @@ def build_parser() -> argparse.ArgumentParser:
     lp.set_defaults(func=cmd_light_plot)
 
     b = sub.add_parser("bench", help="benchmark the shading and colour kernels against peers and device limits")
-    b.add_argument("--full", action="store_true", help="the whole matrix (hours on a 2-core CPU); same as --preset full")
+    b.add_argument("--full", action="store_true",
+                   help="a larger subset of the matrix (hours on a 2-core CPU; phongcl.benchmark.matrix); "
+                        "same as --preset full")
     b.add_argument("--preset", default="quick", choices=("tiny", "quick", "results", "full"),
                    help="which cases: quick (default, < 3 min on 2 cores), results (bench/RESULTS.md, ~10 min), "
                         "full, tiny (seconds, for tests)")
@@ -282,18 +342,42 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class _Terminated(SystemExit):
+    """SIGTERM as an exception, so that the temporary files of an output being written are removed
+    (images.atomic_write) instead of the process dying on the spot."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    installed = threading.current_thread() is threading.main_thread()   # signal.signal works there only
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if installed else None
     try:
         return args.func(args)
     except USER_ERRORS as exc:
         print(f"phongcl: error: {exc}", file=sys.stderr)
         return 2
+    except MemoryError as exc:                       # NumPy's says how much it asked for
+        print(f"phongcl: error: not enough memory for {args.command}: {exc or 'an allocation failed'} "
+              "(a smaller --size or image needs less)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("phongcl: interrupted", file=sys.stderr)
+        return 130                                   # 128 + SIGINT, as shells report it
+    except _Terminated as exc:
+        print("phongcl: terminated", file=sys.stderr)
+        return exc.code
     except BrokenPipeError:
         # the reader went away (`phongcl light info x.ies | head`): not an error of ours; point
         # stdout at /dev/null so that Python's flush at exit does not raise again
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        if installed:                                # back to the caller's (tests call main in-process)
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 if __name__ == "__main__":

@@ -22,8 +22,9 @@ from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACE
 from .images import read_image
 from .runtime import Runtime, get_runtime
 
-__all__ = ["CHANNELS", "SPACES", "ColourError", "Converter", "convert", "convert_buffer", "convert_file",
-           "out_channels", "output_defines", "read_space_image", "reference", "write_space_image"]
+__all__ = ["CHANNELS", "MAX_EXPOSURE_STOPS", "SPACES", "ColourError", "Converter", "check_exposure", "convert",
+           "convert_buffer", "convert_file", "out_channels", "output_defines", "read_space_image", "reference",
+           "write_space_image"]
 
 # Which kernel branch decodes / encodes each space (colour.cl: DECODE_<X>, ENCODE_<X>).
 _DECODE = {"rgb": "RGB", "cmy": "CMY", "hsv": "HSV", "yiq": "YIQ", "y": "GREY", "y709": "GREY",
@@ -50,6 +51,22 @@ KERNELS = {"fast": ("colour_fast.cl", "convert_fast",
                     16 * FAST_PACKS_PER_ITEM),
            "simple": ("colour.cl", "convert", (), 1)}
 WORK_GROUP = 256    # work-items per group; measured best of 8..256 on PoCL (64 to 1024 alike with 4 packs)
+
+#: the largest |exposure| in stops: 2^64 (1.8e19) is far past any use, and its scale factor and
+#: reciprocal stay normal float32 numbers (2.0 ** 1e6 raised OverflowError, nan/inf gave flat images)
+MAX_EXPOSURE_STOPS = 64.0
+
+
+def check_exposure(stops) -> float:
+    """`stops` as a float if it is finite and within +-MAX_EXPOSURE_STOPS, else ColourError."""
+    try:
+        value = float(stops)
+    except (TypeError, ValueError):
+        raise ColourError(f"exposure: expected a number of stops, got {stops!r}") from None
+    if not (abs(value) <= MAX_EXPOSURE_STOPS):        # false for nan too
+        raise ColourError(f"exposure: expected a finite number of stops from {-MAX_EXPOSURE_STOPS:g} to "
+                          f"{MAX_EXPOSURE_STOPS:g}, got {stops!r}")
+    return value
 
 
 def _float(value: float) -> str:
@@ -86,7 +103,8 @@ def output_defines(space: str, *, exposure: float = 0.0, gamma: float = DEFAULT_
     gamma, low, high = check_options(gamma, log_stops)
     x0, slope = reference.log_toe((low, high))
     defines = {**kernel_defines("rgb", space, True), "OUTPUT_SPACE": space.upper(),
-               "OUTPUT_EXPOSURE_SCALE": _float(2.0 ** float(exposure)), "OUTPUT_INV_GAMMA": _float(1.0 / gamma),
+               "OUTPUT_EXPOSURE_SCALE": _float(2.0 ** check_exposure(exposure)),
+               "OUTPUT_INV_GAMMA": _float(1.0 / gamma),
                "OUTPUT_LOG_LOW": _float(low), "OUTPUT_LOG_INV_SPAN": _float(1.0 / (high - low)),
                "OUTPUT_LOG_X0": _float(x0), "OUTPUT_LOG_SLOPE": _float(slope)}
     return defines, out_channels(space, True)
@@ -123,7 +141,8 @@ class Converter:
         self.kernel.set_scalar_arg_dtypes([None, None, np.int32] + [np.float32] * 9)
         x0, slope = reference.log_toe((low, high))
         span = high - low
-        self.scalars = (2.0 ** float(exposure), gamma, 1.0 / gamma, low, span, 1.0 / span, x0, slope, 1.0 / slope)
+        self.scalars = (2.0 ** check_exposure(exposure), gamma, 1.0 / gamma, low, span, 1.0 / span, x0, slope,
+                        1.0 / slope)
 
     def __call__(self, src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, wait_for=None) -> cl.Event:
         queue = self.runtime.queue
@@ -200,10 +219,10 @@ def guess_space(names: list[str], stored: str | None, is_float: bool) -> str:
     return "rgb" if is_float else "srgb"      # a one- or two-channel file is grey only when told so
 
 
-def read_space_image(path, src: str | None = None) -> tuple[np.ndarray, str]:
-    """An image file as (H, W, channels of the space [+ A]) float32 and its space (given or guessed).
-    Channels are picked by name where the file names them, else by position; H is rescaled from
-    [0, 1] to degrees in integer files."""
+def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
+    """An image file as (H, W, channels of the space [+ A]) float32 and its space (given or guessed),
+    and with_spec its OpenImageIO ImageSpec. Channels are picked by name where the file names them,
+    else by position; H is rescaled from [0, 1] to degrees in integer files."""
     pixels, names, spec = read_image(path, with_spec=True)
     is_float = str(spec.format) in ("float", "half", "double")
     space = check_space(src) if src else guess_space(names, spec.getattribute("phongcl:colour_space"), is_float)
@@ -219,7 +238,8 @@ def read_space_image(path, src: str | None = None) -> tuple[np.ndarray, str]:
     if space == "hsv" and not is_float:
         pixels = pixels.copy()
         pixels[..., 0] *= HUE_SCALE
-    return np.ascontiguousarray(pixels), space
+    pixels = np.ascontiguousarray(pixels)
+    return (pixels, space, spec) if with_spec else (pixels, space)
 
 
 def _attributes(space: str, exposure: float, gamma: float, log_stops) -> dict:
@@ -231,9 +251,14 @@ def _attributes(space: str, exposure: float, gamma: float, log_stops) -> dict:
     return attrs
 
 
-def check_space_output(path, space: str, bits: int = 8) -> str:
+#: options of a colour-space output and the formats they apply to (others are refused, not ignored)
+SPACE_FORMAT_OPTIONS = {"--half": (".exr",), "--compression": (".exr",), "--bits": (".png", ".jpg", ".jpeg")}
+
+
+def check_space_output(path, space: str, bits: int = 8, options=()) -> str:
     """Fail before any work if an image in `space` cannot be written to `path` (format, bits, a
-    signed space in an integer file, a missing folder); returns the checked space name."""
+    signed space in an integer file, a missing folder, one of `options`, the names of the
+    SPACE_FORMAT_OPTIONS given, that does not apply to the format); returns the checked space name."""
     from .images import OutputError
 
     space = check_space(space)
@@ -242,10 +267,15 @@ def check_space_output(path, space: str, bits: int = 8) -> str:
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    if suffix not in FLOAT_FORMATS and suffix not in CODE_FORMATS:
+        raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .tif, .png or .jpg")
+    for name in options:
+        formats = SPACE_FORMAT_OPTIONS.get(name)
+        if formats is not None and suffix not in formats:
+            raise OutputError(f"{path}: {name} applies only to {'/'.join(f[1:].upper() for f in formats)} "
+                              f"outputs in a colour space, not to {suffix}")
     if suffix in FLOAT_FORMATS:
         return space
-    if suffix not in CODE_FORMATS:
-        raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .tif, .png or .jpg")
     if space == "yiq":
         raise ColourError(f"{path}: yiq has signed I and Q channels, which {suffix} cannot hold: write .exr or .tif")
     if bits not in (8, 16) or (bits == 16 and suffix != ".png"):
@@ -254,23 +284,33 @@ def check_space_output(path, space: str, bits: int = 8) -> str:
 
 
 def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, attributes: dict | None = None,
-                      exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS) -> None:
+                      exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS,
+                      source=None, half: bool = False, compression: str = "zip") -> None:
     """Write an image that is in `space` (channels of the space [+ A]), atomically.
 
     EXR and TIFF: float32 values as they are, EXR channels named for the space (H S V, Y I Q, C M Y,
     Y, R G B) and the space recorded in the attribute phongcl:colour_space. PNG/JPEG: code values
     clamped to [0, 1] and quantised (H as H/360); linear rgb is not a code value, so it is written
-    sRGB-encoded; YIQ is refused (I and Q are signed)."""
+    sRGB-encoded; YIQ is refused (I and Q are signed).
+    EXR only: `source`, an input's ImageSpec whose windows, pixel aspect and metadata the file keeps
+    (images.carry_header); `half` channels; `compression` (compositing.EXR_COMPRESSIONS)."""
     from .images import write_channels
 
-    space = check_space_output(path, space, bits)
     path = Path(path)
+    options = [name for name, given in (("--half", half), ("--compression", compression != "zip")) if given]
+    space = check_space_output(path, space, bits, options=options)
     suffix = path.suffix.lower()
     pixels = np.asarray(pixels, np.float32)
     names = list(CHANNELS[space]) + (["A"] if pixels.shape[-1] == len(CHANNELS[space]) + 1 else [])
     attrs = {**_attributes(space, exposure, gamma, log_stops), **(attributes or {})}
     if suffix in FLOAT_FORMATS:
-        write_channels(path, pixels, names, attributes=attrs)
+        if suffix == ".exr":
+            from .compositing import check_compression
+            check_compression(path, compression)
+            write_channels(path, pixels, names, attributes=attrs, pixel_type="half" if half else "float",
+                           compression=compression, source=source)
+        else:                 # TIFF: straight alpha where the caller says so (oiio:UnassociatedAlpha)
+            write_channels(path, pixels, names, attributes=attrs)
         return
     code = pixels.copy()
     if space == "rgb":
@@ -289,12 +329,29 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
 
 def convert_file(input_path, output_path, dst: str, src: str | None = None, *, device=None, bits: int = 8,
                  exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS) -> tuple[str, str]:
-    """Read an image, convert it on the device, write it (see write_space_image). Returns (src, dst)."""
+    """Read an image, convert it on the device, write it (see write_space_image). Returns (src, dst).
+
+    An EXR output keeps an EXR input's data and display windows, pixel aspect and metadata. A linear
+    rgb EXR with alpha is premultiplied (OpenEXR's convention); PNG and TIFF hold straight alpha, so
+    its colour is un-premultiplied first (compositing.unpremultiply), as `phongcl shade -o x.png`
+    writes the straight colour; a JPEG has no alpha and gets the premultiplied colour: the image
+    composited over black."""
+    from .compositing import unpremultiply
+
     dst = check_space(dst)
-    pixels, src = read_space_image(input_path, src)
+    pixels, src, spec = read_space_image(input_path, src, with_spec=True)
+    in_suffix, out_suffix = Path(input_path).suffix.lower(), Path(output_path).suffix.lower()
     options = dict(exposure=exposure, gamma=gamma, log_stops=log_stops)
-    if dst == "rgb" and Path(output_path).suffix.lower() in CODE_FORMATS:
+    if dst == "rgb" and out_suffix in CODE_FORMATS:
         dst = "srgb"          # a display file holds code values: encode on the device, not after
+    has_alpha = pixels.shape[-1] == len(CHANNELS[src]) + 1
+    straight = has_alpha and src == "rgb" and in_suffix == ".exr" and out_suffix not in (".exr", ".jpg", ".jpeg")
+    if straight:
+        unpremultiply(pixels)
     out = convert(pixels, src, dst, device=device, **options)
-    write_space_image(output_path, out, dst, bits=bits, attributes={"phongcl:source": str(input_path)}, **options)
+    attrs = {"phongcl:source": str(input_path)}
+    if straight:
+        attrs["oiio:UnassociatedAlpha"] = 1
+    write_space_image(output_path, out, dst, bits=bits, attributes=attrs,
+                      source=spec if in_suffix == ".exr" and out_suffix == ".exr" else None, **options)
     return src, dst

@@ -21,10 +21,16 @@ file (shaded on its own); they add up to diffuse + specular.
 
 Display outputs (PNG, JPEG, TIFF): straight (un-premultiplied) colour C, times 2^exposure (stops),
 optionally tone mapped with Reinhard's global operator on luminance (Reinhard et al. 2002, eq. 3
-without a white point): L = 0.2126 R + 0.7152 G + 0.0722 B (Rec. 709), rgb *= (L / (1 + L)) / L,
-then clamped to [0, 1], sRGB-encoded (on the device, phongcl.colour) and quantised to 8 or 16 bits. Alpha is written as is (straight
-alpha) where the format has it; JPEG has none, so the image is composited over the background first.
-EXR outputs stay scene-linear: exposure and tone mapping do not apply to them.
+without a white point): L = 0.2126 R + 0.7152 G + 0.0722 B (Rec. 709, colour_reference.LUMA_709),
+rgb *= (L / (1 + L)) / L, then clamped to [0, 1], sRGB-encoded (on the device, phongcl.colour) and
+quantised to 8 or 16 bits. Alpha is written as is (straight alpha) where the format has it; JPEG has
+none, so the image is composited over the background first.
+
+Colour-space outputs (`phongcl shade --space`, space_output): the kernel's converted colour with the
+coverage as straight alpha (the converted channels are not linear RGB; see space_output).
+EXR outputs stay scene-linear: exposure, tone mapping and bits do not apply to them, as half and
+compression do not apply to display formats; check_output refuses an option given for the wrong format
+(FORMAT_OPTIONS) rather than ignoring it.
 """
 from __future__ import annotations
 
@@ -35,15 +41,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import DISPLAY_FORMATS, OutputError, write_image_spec
-from .scene import Fog, Scene
+from .colour_reference import LUMA_709
+from .images import DISPLAY_FORMATS, OutputError, carry_header, write_image_spec
+from .scene import Fog, Scene, light_name
 
 EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
 TONEMAPS = ("none", "reinhard")
-# Input header attributes not carried to outputs: they describe the input file itself, or would
-# make other programs misread ours (Blender reads BlenderMultiChannel files as its own layers).
-_DROP = ("compression", "name", "type", "version", "chunkCount", "BlenderMultiChannel", "PixelAspectRatio",
-         "screenWindowCenter", "screenWindowWidth")
+#: the command line's output options and the formats each applies to: "exr", or "display" (PNG, JPEG, TIFF)
+FORMAT_OPTIONS = {"--aovs": "exr", "--per-light": "exr", "--half": "exr", "--compression": "exr",
+                  "--exposure": "display", "--tonemap": "display", "--bits": "display"}
 
 
 @dataclass
@@ -103,11 +109,6 @@ def fog_factor(scene: Scene, gbuffer) -> np.ndarray:
     return np.clip((fog.end - r) / (fog.end - fog.start), 0.0, 1.0)
 
 
-def light_name(k: int, light) -> str:
-    """The --per-light layer of the k-th light: its `name`, else light<k>_<type>."""
-    return light.name or f"light{k}_{light.type}"
-
-
 def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False, device=None,
            stats=None) -> Render:
     """Shade `gbuffer` and build the layers (see the module doc). per_light shades each light alone."""
@@ -158,14 +159,22 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
 
 # --- files ----------------------------------------------------------------------------------
 
-def check_output(path, *, bits: int = 8, layers: bool = False) -> None:
-    """Fail before any work if `path` cannot be written or the options do not fit its format."""
+def check_output(path, *, bits: int = 8, layers: bool = False, options=()) -> None:
+    """Fail before any work if `path` cannot be written or the options do not fit its format.
+    options: the names of the FORMAT_OPTIONS that were given; one that does not apply to the
+    format is an error (silently ignored, it would look as if it had worked)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix != ".exr" and suffix not in DISPLAY_FORMATS:
         raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .png, .jpg or .tif")
     if layers and suffix != ".exr":
         raise OutputError(f"{path}: --aovs/--per-light write layers, which only EXR holds: use a .exr output")
+    kind = "exr" if suffix == ".exr" else "display"
+    wrong = [name for name in options if FORMAT_OPTIONS.get(name, kind) != kind]
+    if wrong:
+        applies = "EXR outputs" if kind == "display" else "PNG/JPEG/TIFF outputs (EXR stays scene-linear)"
+        raise OutputError(f"{path}: {', '.join(wrong)} {'applies' if len(wrong) == 1 else 'apply'} only to "
+                          f"{applies}, not to {suffix}")
     if bits not in (8, 16):
         raise OutputError(f"{path}: --bits: expected 8 or 16, got {bits}")
     if bits == 16 and suffix in (".jpg", ".jpeg"):
@@ -203,6 +212,50 @@ def scene_attributes(scene: Scene | None, gbuffer=None, **settings) -> dict:
     return attrs
 
 
+def output_attributes(scene: Scene | None, gbuffer, settings: dict, *, passes=(), lights=()) -> dict:
+    """Every output's header attributes: scene_attributes with the output settings, and for layered
+    EXRs the sum rule of the layers (phongcl:passes)."""
+    attrs = scene_attributes(scene, gbuffer, output=settings)
+    if passes or lights:
+        sum_rule = " + ".join(passes) if passes else ""
+        attrs["phongcl:passes"] = (f"R,G,B = {sum_rule}" if sum_rule else "") + \
+            (f"; diffuse + specular = {' + '.join(lights)}" if lights else "")
+    return attrs
+
+
+def unpremultiply(rgba: np.ndarray) -> np.ndarray:
+    """Straight colour of a premultiplied (..., 4) float32 image (EXR's convention), in place:
+    rgb / alpha where alpha > 0; pixels of alpha <= 0 keep their colour (0 on a clean background,
+    and nothing to divide by)."""
+    alpha = rgba[..., 3:4]
+    np.divide(rgba[..., :3], alpha, out=rgba[..., :3], where=alpha > 0)
+    return rgba
+
+
+def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = None, gbuffer=None,
+                 exposure: float = 0.0, bits: int = 8, half: bool = False, compression: str = "zip") -> None:
+    """Write a shading kernel's output converted to colour space `space` (shade(..., space=...)):
+    its alpha (the kernel's hit mask) becomes the G-buffer's coverage, as render() does, and an EXR
+    gets write_exr's header (the input's windows, pixel aspect and metadata; phongcl:settings and
+    phongcl:sceneText). Straight alpha: the converted channels (H S V, sRGB codes ...) are not
+    linear RGB, so premultiplying them would mean nothing; each pixel holds its surface's colour."""
+    from .colour import write_space_image
+
+    path = Path(path)
+    if gbuffer is not None and gbuffer.alpha is not None:
+        coverage = np.asarray(gbuffer.alpha, np.float32)
+        rgba[..., -1] = np.where(rgba[..., -1] > 0, coverage, np.float32(0))
+    settings = {"space": space, "exposure": exposure, "bits": bits, "half": half, "compression": compression}
+    attrs = output_attributes(scene, gbuffer, settings)
+    image = gbuffer.meta.get("image") if gbuffer is not None else None
+    exr = path.suffix.lower() == ".exr"
+    if not exr:               # straight alpha, marked so (TIFF's ExtraSamples); no scene text in a display file
+        attrs = {k: v for k, v in attrs.items() if k != "phongcl:sceneText"}
+        attrs["oiio:UnassociatedAlpha"] = 1
+    write_space_image(path, rgba, space, bits=bits, attributes=attrs, exposure=exposure,
+                      source=image.spec if exr and image is not None else None, half=half, compression=compression)
+
+
 def exr_layers(result: Render, consume: bool = False) -> tuple[np.ndarray, list[str]]:
     """(H, W, C) float32 and channel names: R G B A, then <layer>.R/G/B for each pass and light.
     consume: the beauty may be composited in the Render's own frame (Render.take_beauty)."""
@@ -215,6 +268,11 @@ def exr_layers(result: Render, consume: bool = False) -> tuple[np.ndarray, list[
     return np.concatenate(planes, axis=-1, dtype=np.float32), names
 
 
+def check_compression(path, compression: str) -> None:
+    if compression not in EXR_COMPRESSIONS:
+        raise OutputError(f"{path}: --compression: expected one of {', '.join(EXR_COMPRESSIONS)}, got {compression!r}")
+
+
 def write_exr(path, result: Render, *, image=None, attributes: dict | None = None, half: bool = False,
               compression: str = "zip", consume: bool = False) -> None:
     """Scene-linear EXR: beauty RGBA plus layers. `image` (phongcl.layouts.ImageFile of the input)
@@ -222,23 +280,13 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
     import OpenImageIO as oiio
 
     path = Path(path)
-    if compression not in EXR_COMPRESSIONS:
-        raise OutputError(f"{path}: --compression: expected one of {', '.join(EXR_COMPRESSIONS)}, got {compression!r}")
+    check_compression(path, compression)
     pixels, names = exr_layers(result, consume)
     h, w, c = pixels.shape
 
     spec = oiio.ImageSpec(w, h, c, "half" if half else "float")
     if image is not None and image.spec is not None:
-        for attr in image.spec.extra_attribs:
-            if attr.name in _DROP or attr.name.startswith(("oiio:", "openexr:")):
-                continue
-            spec.attribute(attr.name, attr.type, attr.value)
-        spec.x, spec.y = image.data_window[:2]
-        spec.full_x, spec.full_y, spec.full_width, spec.full_height = image.display_window
-        spec.attribute("PixelAspectRatio", float(image.pixel_aspect))
-        for attr in image.spec.extra_attribs:        # the screen window goes with the display window
-            if attr.name in ("screenWindowCenter", "screenWindowWidth"):
-                spec.attribute(attr.name, attr.type, attr.value)
+        carry_header(spec, image.spec)
     spec.channelnames = tuple(names)
     spec.alpha_channel = 3
     spec.attribute("compression", compression)
@@ -250,7 +298,7 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
 def tonemap_reinhard(rgb: np.ndarray) -> np.ndarray:
     """Reinhard's global operator on Rec. 709 luminance: rgb * (1 / (1 + L)); hue is kept. In the
     precision of rgb (float32 or float64)."""
-    lum = rgb @ np.array([0.2126, 0.7152, 0.0722], rgb.dtype)
+    lum = rgb @ LUMA_709.astype(rgb.dtype)
     return rgb / (1.0 + np.maximum(lum, 0.0))[..., None]
 
 
@@ -258,10 +306,13 @@ def display_pixels(result: Render, *, exposure: float = 0.0, tonemap: str = "non
                    device=None) -> np.ndarray:
     """Encoded display values in [0, 1], float32: (H, W, 4) straight RGBA, or (H, W, 3) over the
     background. Exposure, tone mapping and the clip to [0, 1] are float32 NumPy; the sRGB encoding runs
-    on the device (phongcl.colour's fast kernel, relative error <= 5.2e-7, against a 16-bit code's
-    step of 1.5e-5; NumPy's float64 power took ~0.5 s of a 1080p PNG's ~0.6 s here)."""
-    from .colour import convert
+    on the device (phongcl.colour's fast kernel; measured against the float64 formula, float32 result
+    rounding included: at most 2.1e-7 absolute, 1.1e-6 relative just above the linear/power break at
+    x ~ 0.0033, 6.3e-7 above 0.01; colour_fast.h's 5.2e-7 bounds x^e alone. A 16-bit code's step is
+    1.5e-5. NumPy's float64 power took ~0.5 s of a 1080p PNG's ~0.6 s here)."""
+    from .colour import check_exposure, convert
 
+    exposure = check_exposure(exposure)
     if tonemap not in TONEMAPS:
         raise OutputError(f"--tonemap: expected one of {', '.join(TONEMAPS)}, got {tonemap!r}")
     h, w = np.shape(result.alpha)
@@ -311,14 +362,13 @@ def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=No
     consume=True lets an EXR's beauty be composited in the Render's own frame (Render.take_beauty),
     which spends `result`: for a caller that writes it once and drops it (the CLI)."""
     path = Path(path)
-    check_output(path, bits=bits, layers=bool(result.passes or result.lights))
+    changed = [name for name, value, default in (("--exposure", exposure, 0.0), ("--tonemap", tonemap, "none"),
+                                                 ("--bits", bits, 8), ("--half", half, False),
+                                                 ("--compression", compression, "zip")) if value != default]
+    check_output(path, bits=bits, layers=bool(result.passes or result.lights), options=changed)
     settings = {"exposure": exposure, "tonemap": tonemap, "bits": bits, "half": half, "compression": compression,
                 "layers": list(result.passes) + list(result.lights)}
-    attrs = scene_attributes(scene, gbuffer, output=settings)
-    if result.passes or result.lights:
-        sum_rule = " + ".join(result.passes) if result.passes else ""
-        attrs["phongcl:passes"] = (f"R,G,B = {sum_rule}" if sum_rule else "") + \
-            (f"; diffuse + specular = {' + '.join(result.lights)}" if result.lights else "")
+    attrs = output_attributes(scene, gbuffer, settings, passes=list(result.passes), lights=list(result.lights))
     if path.suffix.lower() == ".exr":
         image = gbuffer.meta.get("image") if gbuffer is not None else None
         write_exr(path, result, image=image, attributes=attrs, half=half, compression=compression,

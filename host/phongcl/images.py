@@ -1,8 +1,9 @@
-"""Image files: atomic writing, EXR channels, reading; the sRGB transfer function.
-(Display outputs with exposure and tone mapping are in compositing.py.)
+"""Image files: atomic writing, EXR channels and headers, reading.
+(Display outputs with exposure and tone mapping are in compositing.py; the sRGB transfer function
+and its constants in colour_reference.py.)
 
 Every writer renders into a temporary file beside the target and renames it into place, so a
-failed run never leaves a half-written output and an existing file is replaced in one step.
+failed or interrupted run never leaves a half-written output and an existing file is replaced in one step.
 """
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import colour_reference
+
 
 class OutputError(OSError):
     """An output cannot be written (the message names the path)."""
@@ -19,41 +22,61 @@ class OutputError(OSError):
 
 DISPLAY_FORMATS = {".png", ".jpg", ".jpeg", ".tif", ".tiff"}
 
+# Input header attributes not carried to outputs: they describe the input file itself, or would
+# make other programs misread ours (Blender reads BlenderMultiChannel files as its own layers).
+# The pixel aspect and screen window are set with the windows (carry_header).
+_DROP = ("compression", "name", "type", "version", "chunkCount", "BlenderMultiChannel", "PixelAspectRatio",
+         "screenWindowCenter", "screenWindowWidth")
+
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
-    """sRGB transfer function (IEC 61966-2-1) of linear values clamped to [0, 1]."""
-    x = np.clip(linear, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+    """sRGB transfer function (IEC 61966-2-1) of linear values clamped to [0, 1]: the display
+    writers' clip, then colour_reference's encoding (the one source of its constants)."""
+    return colour_reference.srgb_encode(np.clip(linear, 0.0, 1.0))
+
+
+def carry_header(spec, source) -> None:
+    """Give the output ImageSpec `spec` what an output keeps of its input's header `source` (an
+    ImageSpec): metadata (less _DROP and reader-private oiio:/openexr: attributes), the data and
+    display windows, the pixel aspect and the screen window that goes with the display window."""
+    for attr in source.extra_attribs:
+        if attr.name in _DROP or attr.name.startswith(("oiio:", "openexr:")):
+            continue
+        spec.attribute(attr.name, attr.type, attr.value)
+    spec.x, spec.y = source.x, source.y
+    spec.full_x, spec.full_y, spec.full_width, spec.full_height = (source.full_x, source.full_y,
+                                                                   source.full_width, source.full_height)
+    spec.attribute("PixelAspectRatio", float(source.get_float_attribute("PixelAspectRatio", 1.0)))
+    for attr in source.extra_attribs:
+        if attr.name in ("screenWindowCenter", "screenWindowWidth"):
+            spec.attribute(attr.name, attr.type, attr.value)
 
 
 def atomic_write(path, write) -> None:
     """Call write(tmp) on a temporary file beside `path`, then rename it into place with the usual
-    file mode; on any failure the temporary file is removed and `path` is left as it was."""
+    file mode; on any failure, Ctrl-C or SIGTERM included (the CLI turns SIGTERM into SystemExit),
+    the temporary file is removed and `path` is left as it was."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=directory)
         os.close(fd)
-    except OSError as exc:
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    try:
         write(tmp)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)                # mkstemp makes 0600; give the output the usual mode
         os.replace(tmp, path)
-    except OSError as exc:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        if isinstance(exc, OutputError):
-            raise
-        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        tmp = None                                   # renamed: nothing left to remove
+    except OutputError:
         raise
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write: {exc.strerror or exc}") from None
+    finally:                                         # every exit, BaseException included
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 # PNG rows filtered with libpng's Sub filter only (PNG_FILTER_SUB) instead of its adaptive choice
@@ -75,8 +98,10 @@ def write_image_spec(path, spec, pixels: np.ndarray) -> None:
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
             raise OutputError(f"{path}: cannot write: {oiio.geterror() or (out.geterror() if out else '')}")
-        ok = out.write_image(pixels)
-        out.close()
+        try:
+            ok = out.write_image(pixels)
+        finally:                                     # closed before atomic_write removes the file
+            out.close()
         if not ok:
             raise OutputError(f"{path}: cannot write: {out.geterror()}")
 
@@ -84,8 +109,9 @@ def write_image_spec(path, spec, pixels: np.ndarray) -> None:
 
 
 def write_channels(path, pixels: np.ndarray, names: list[str], *, attributes: dict | None = None,
-                   pixel_type: str = "float", compression: str = "zip") -> None:
-    """Write an (H, W, C) array with the given channel names (EXR keeps them as is)."""
+                   pixel_type: str = "float", compression: str = "zip", source=None) -> None:
+    """Write an (H, W, C) array with the given channel names (EXR keeps them as is). `source`: an
+    input's ImageSpec whose windows, pixel aspect and metadata the file keeps (carry_header)."""
     import OpenImageIO as oiio
 
     pixels = np.ascontiguousarray(pixels, dtype=np.float32)
@@ -94,6 +120,8 @@ def write_channels(path, pixels: np.ndarray, names: list[str], *, attributes: di
         raise ValueError(f"{len(names)} channel names for {c} channels")
 
     spec = oiio.ImageSpec(w, h, c, pixel_type)
+    if source is not None:
+        carry_header(spec, source)
     spec.channelnames = tuple(names)
     if "A" in names:
         spec.alpha_channel = names.index("A")

@@ -27,7 +27,7 @@ CL_STD = "-cl-std=CL1.2"
 
 
 class DeviceError(RuntimeError):
-    """No OpenCL device matches what was asked for."""
+    """No OpenCL device matches what was asked for, or the device cannot hold what was asked of it."""
 
 
 class KernelBuildError(RuntimeError):
@@ -106,8 +106,10 @@ def select_device(spec: str | int | None = None) -> DeviceInfo:
     devices = list_devices()
     if not devices:
         raise DeviceError("no OpenCL device found (is pocl-binary-distribution installed?)")
+    origin = ""                                      # where a bad value came from, for the message
     if spec is None or spec == "":
         spec = os.environ.get(ENV_DEVICE) or None
+        origin = f"{ENV_DEVICE}={spec}: " if spec is not None else ""
     if spec is None:
         for info in devices:
             if _is_pocl_cpu(info):
@@ -117,12 +119,13 @@ def select_device(spec: str | int | None = None) -> DeviceInfo:
     if text.isdigit():
         idx = int(text)
         if idx >= len(devices):
-            raise DeviceError(f"device index {idx} out of range: {len(devices)} device(s); see 'phongcl devices'")
+            raise DeviceError(f"{origin}device index {idx} out of range: {len(devices)} device(s) (0 to "
+                              f"{len(devices) - 1}); see 'phongcl devices'")
         return devices[idx]
     matches = [d for d in devices if text.lower() in d.label.lower()]
     if not matches:
         names = "; ".join(f"{d.index}: {d.label}" for d in devices)
-        raise DeviceError(f"no OpenCL device matches {text!r}; devices are {names}")
+        raise DeviceError(f"{origin}no OpenCL device matches {text!r}; devices are {names}")
     return matches[0]
 
 
@@ -183,12 +186,28 @@ class Runtime:
     def build_seconds(self) -> float:
         return sum(b.seconds for b in self.builds)
 
+    def _new_buffer(self, flags, nbytes: int, hostbuf=None) -> cl.Buffer:
+        """cl.Buffer, with a failure (a size past the device's limits, no memory left) as a DeviceError
+        that says what was asked and what the device has, instead of pyopencl's bare status code."""
+        try:
+            if hostbuf is None:
+                return cl.Buffer(self.context, flags, size=nbytes)
+            return cl.Buffer(self.context, flags, hostbuf=hostbuf)
+        except cl.Error as exc:
+            mib = 2.0 ** 20
+            raise DeviceError(
+                f"cannot create a device buffer of {nbytes / mib:.0f} MiB on {self.info.label} "
+                f"({exc}): the device allows at most "
+                f"{self.device.max_mem_alloc_size / mib:.0f} MiB per buffer (CL_DEVICE_MAX_MEM_ALLOC_SIZE) and has "
+                f"{self.device.global_mem_size / mib:.0f} MiB of global memory (a smaller image needs less)") from None
+
     def buffer(self, array: np.ndarray, *, read_only: bool = True) -> cl.Buffer:
         flags = (cl.mem_flags.READ_ONLY if read_only else cl.mem_flags.READ_WRITE) | cl.mem_flags.COPY_HOST_PTR
-        return cl.Buffer(self.context, flags, hostbuf=np.ascontiguousarray(array))
+        array = np.ascontiguousarray(array)
+        return self._new_buffer(flags, array.nbytes, hostbuf=array)
 
     def empty(self, nbytes: int) -> cl.Buffer:
-        return cl.Buffer(self.context, cl.mem_flags.READ_WRITE, size=max(int(nbytes), 4))
+        return self._new_buffer(cl.mem_flags.READ_WRITE, max(int(nbytes), 4))
 
     @property
     def shares_host_memory(self) -> bool:
@@ -204,7 +223,7 @@ class Runtime:
         if not array.flags.c_contiguous:
             raise ValueError("Runtime.wrap needs a C-contiguous array")
         flags = (cl.mem_flags.READ_WRITE if writable else cl.mem_flags.READ_ONLY) | cl.mem_flags.USE_HOST_PTR
-        return cl.Buffer(self.context, flags, hostbuf=array)
+        return self._new_buffer(flags, array.nbytes, hostbuf=array)
 
     def sync(self, buf: cl.Buffer, array: np.ndarray) -> None:
         """Make what the device wrote into a `wrap`ped buffer visible in its array (a map and unmap:

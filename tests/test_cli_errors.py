@@ -1,0 +1,292 @@
+"""The command line's refusals: options that cannot apply, out-of-range values, requests too large for
+the device or the memory, interrupts. Each is one message naming what was wrong, exit status 2 (130
+for Ctrl-C, 143 for SIGTERM), no traceback and no file left behind."""
+import json
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from gbuffer_files import vector, write_exr
+
+from phongcl import cli, gbuffer, reference, runtime
+from phongcl.scene import load_scene
+
+PROCEDURAL = "format = 'phongcl/1'\n[gbuffer]\nprocedural = 'spheres'\nwidth = 16\nheight = 9\n" \
+             "[[lights]]\ntype = 'point'\nposition = [0, 2, -3]\nintensity = 3\n"
+
+
+@pytest.fixture
+def scene(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(PROCEDURAL)
+    return path
+
+
+def run(argv):
+    """cli.main's status; argparse's refusals (SystemExit) count as their status too."""
+    try:
+        return cli.main([str(a) for a in argv])
+    except SystemExit as exc:
+        return exc.code
+
+
+def only_files(tmp_path, *names):
+    """Nothing but `names` in tmp_path: no output, no temporary .NAME.XXXX file."""
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
+
+
+@pytest.fixture
+def no_shading(monkeypatch):
+    """Fail the test if a G-buffer is loaded or ray-cast: the refusal must come first."""
+    def must_not_run(*args, **kwargs):
+        raise AssertionError("the G-buffer was made before the options were checked")
+    monkeypatch.setattr(gbuffer, "load_gbuffer", must_not_run)
+    monkeypatch.setattr(gbuffer, "procedural", must_not_run)
+
+
+def srgb_iec(linear):
+    """IEC 61966-2-1's sRGB encoding, written out here as the tests' own oracle."""
+    x = np.asarray(linear, np.float64)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.abs(x) ** (1 / 2.4) - 0.055)
+
+
+def read(path):
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)        # the stored values, not premultiplied on reading
+    inp = oiio.ImageInput.open(str(path), config)
+    spec = inp.spec()
+    pixels = np.asarray(inp.read_image(0, 0, 0, spec.nchannels, "float"))
+    inp.close()
+    return pixels, list(spec.channelnames), spec
+
+
+# --- --space: options that cannot apply, coverage, header ----------------------------------------
+
+@pytest.mark.parametrize("output, options, named", [
+    ("x.exr", ["--aovs"], "--aovs"), ("x.exr", ["--per-light"], "--per-light"),
+    ("x.png", ["--tonemap", "reinhard"], "--tonemap"), ("x.exr", ["--aovs", "--tonemap", "none"], "--aovs, --tonemap"),
+    ("x.png", ["--half"], "--half"), ("x.tif", ["--compression", "piz"], "--compression"),
+    ("x.exr", ["--bits", "16"], "--bits")])
+def test_space_refuses_options_that_cannot_apply(scene, tmp_path, capsys, no_shading, output, options, named):
+    assert run(["shade", scene, "-o", tmp_path / output, "--space", "hsv", *options]) == 2
+    err = capsys.readouterr().err
+    assert f"{output}: {named}" in err and "Traceback" not in err
+    only_files(tmp_path, "s.toml")
+
+
+def gbuffer_with_coverage(tmp_path):
+    """A view-space G-buffer file with coverage 0.5 on column 3, background on column 0, a data window
+    inside a larger display window, a pixel aspect and a studio attribute."""
+    h, w = 6, 8
+    P = np.zeros((h, w, 3)); P[..., 2] = -4.0; P[..., 0] = np.linspace(-1, 1, w)
+    N = np.zeros((h, w, 3)); N[..., 2] = 1.0
+    A = np.ones((h, w)); A[:, 3] = 0.5; A[:, 0] = 0.0; N[:, 0] = 0.0; P[:, 0] = 0.0
+    write_exr(tmp_path / "in.exr", {**vector("P", P), **vector("N", N), "A": A}, window=(3, 2, 16, 12),
+              attributes={"studio:shot": "A01", "PixelAspectRatio": 1.25})
+    path = tmp_path / "s.toml"
+    path.write_text("format = 'phongcl/1'\n[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, -1]\n"
+                    "[gbuffer]\npath = 'in.exr'\nspace = 'view'\n[[lights]]\ntype = 'point'\nposition = [0, 2, 0]\n")
+    return path, A
+
+
+def test_space_exr_keeps_coverage_windows_metadata_and_takes_half_and_compression(tmp_path, device):
+    scene_path, coverage = gbuffer_with_coverage(tmp_path)
+    out = tmp_path / "out.exr"
+    assert cli.main(["shade", str(scene_path), "-o", str(out), "--space", "srgb", "--half",
+                     "--compression", "piz"]) == 0
+    pixels, names, spec = read(out)
+    assert names == ["R", "G", "B", "A"] and spec.getattribute("phongcl:colour_space") == "srgb"
+    assert (spec.x, spec.y, spec.width, spec.height) == (3, 2, 8, 6)
+    assert (spec.full_width, spec.full_height) == (16, 12)
+    assert spec.get_float_attribute("PixelAspectRatio") == 1.25
+    assert spec.getattribute("studio:shot") == "A01"
+    assert spec.getattribute("compression") == "piz" and str(spec.format) == "half"
+    assert json.loads(spec.getattribute("phongcl:settings"))["output"]["space"] == "srgb"
+    assert spec.getattribute("phongcl:sceneText") == scene_path.read_text()
+    np.testing.assert_array_equal(pixels[..., 3], coverage)          # 0.5 stays 0.5 (half holds it exactly)
+    # straight colour: the encoded surface colour itself on the half-covered column, not alpha times it
+    straight = reference.shade(load_scene(scene_path)).astype(np.float64)
+    hit = coverage > 0
+    np.testing.assert_allclose(pixels[..., :3][hit], srgb_iec(straight[..., :3])[hit], rtol=2e-3, atol=2e-3)
+
+
+def test_space_png_alpha_is_the_coverage(tmp_path, device):
+    scene_path, coverage = gbuffer_with_coverage(tmp_path)
+    out = tmp_path / "out.png"
+    assert cli.main(["shade", str(scene_path), "-o", str(out), "--space", "srgb"]) == 0
+    pixels, _, _ = read(out)
+    np.testing.assert_allclose(pixels[..., 3], np.rint(coverage * 255) / 255, atol=1e-6)
+
+
+# --- exposure --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1e6", "65", "-64.5", "two"])
+def test_exposure_must_be_finite_and_within_64_stops(scene, tmp_path, capsys, value):
+    for argv in (["shade", scene, "-o", tmp_path / "x.png", f"--exposure={value}"],
+                 ["convert", tmp_path / "in.exr", tmp_path / "x.png", "--to", "srgb", f"--exposure={value}"]):
+        assert run(argv) == 2
+        err = capsys.readouterr().err
+        assert "--exposure" in err and "from -64 to 64" in err and "Traceback" not in err
+    only_files(tmp_path, "s.toml")
+
+
+def test_exposure_at_the_limit_is_accepted(scene, tmp_path, device):
+    out = tmp_path / "x.png"
+    assert cli.main(["shade", str(scene), "-o", str(out), "--exposure", "-64"]) == 0
+    pixels, _, _ = read(out)
+    # 2^-64 of colours below ~1e3 is below half an 8-bit code step once encoded: black where covered
+    assert np.all(pixels[..., :3] == 0) and pixels[..., 3].max() == 1
+
+
+# --- options for another format --------------------------------------------------------------
+
+@pytest.mark.parametrize("output, options, named", [
+    ("x.png", ["--half"], "--half"), ("x.jpg", ["--compression", "zip"], "--compression"),
+    ("x.tif", ["--half", "--compression", "piz"], "--half, --compression"),
+    ("x.exr", ["--tonemap", "reinhard"], "--tonemap"), ("x.exr", ["--exposure", "1"], "--exposure"),
+    ("x.exr", ["--bits", "16"], "--bits"), ("x.exr", ["--exposure", "0", "--bits", "8"], "--exposure, --bits")])
+def test_options_for_another_format_are_refused(scene, tmp_path, capsys, no_shading, output, options, named):
+    assert run(["shade", scene, "-o", tmp_path / output, *options]) == 2
+    err = capsys.readouterr().err
+    assert f"{output}: {named} appl" in err and "Traceback" not in err
+    only_files(tmp_path, "s.toml")
+
+
+def test_library_write_output_refuses_them_too(tmp_path):
+    from phongcl.compositing import Render, write_output
+    from phongcl.images import OutputError
+
+    r = Render(colour=np.full((2, 3, 3), 0.5, np.float32), alpha=np.ones((2, 3), np.float32))
+    with pytest.raises(OutputError, match=r"x\.exr: --exposure applies only to PNG"):
+        write_output(tmp_path / "x.exr", r, exposure=1.0)
+    with pytest.raises(OutputError, match=r"x\.png: --half, --compression apply only to EXR"):
+        write_output(tmp_path / "x.png", r, half=True, compression="piz")
+    only_files(tmp_path)
+
+
+def test_convert_refuses_bits_for_a_float_output(tmp_path, capsys):
+    write_exr(tmp_path / "in.exr", {"R": np.ones((2, 3)), "G": np.ones((2, 3)), "B": np.ones((2, 3))})
+    assert run(["convert", tmp_path / "in.exr", tmp_path / "x.exr", "--to", "hsv", "--bits", "16"]) == 2
+    assert "x.exr: --bits applies only to" in capsys.readouterr().err
+    only_files(tmp_path, "in.exr")
+
+
+# --- too large, bad values, wrong files ---------------------------------------------------------
+
+def test_a_buffer_past_the_device_limit_is_a_device_error(device):
+    limit = device.device.max_mem_alloc_size
+    with pytest.raises(runtime.DeviceError) as info:
+        device.empty(limit + (1 << 20))           # OpenCL: CL_INVALID_BUFFER_SIZE above the limit
+    message = str(info.value)
+    assert f"{(limit + (1 << 20)) / 2**20:.0f} MiB" in message and f"{limit / 2**20:.0f} MiB" in message
+    assert "CL_DEVICE_MAX_MEM_ALLOC_SIZE" in message and "global memory" in message
+
+
+def test_size_too_large_for_the_device_is_a_clean_error(scene, tmp_path, capsys, device):
+    """A procedural G-buffer whose 24 bytes per pixel pass the device's largest buffer: a DeviceError
+    (or, where the host cannot even reserve the array, the out-of-memory message), never a traceback."""
+    w = 65536
+    h = device.device.max_mem_alloc_size // (24 * w) + 1
+    if h > cli.MAX_SIDE:
+        pytest.skip("this device takes buffers larger than the largest --size")
+    assert run(["shade", scene, "-o", tmp_path / "x.png", "--size", f"{w}x{h}"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert "CL_DEVICE_MAX_MEM_ALLOC_SIZE" in err or "not enough memory" in err
+    only_files(tmp_path, "s.toml")
+
+
+def test_size_is_capped_per_side(scene, tmp_path, capsys, no_shading):
+    assert run(["shade", scene, "-o", tmp_path / "x.png", "--size", "100000000x100000000"]) == 2
+    err = capsys.readouterr().err
+    assert "argument --size: expected WIDTHxHEIGHT" in err and "1 to 65536" in err
+    assert "--size: --size" not in err
+
+
+def test_memory_error_is_reported_not_raised(tmp_path, capsys, monkeypatch):
+    def no_memory(*args, **kwargs):
+        raise MemoryError("Unable to allocate 96.0 GiB for an array with shape (6, 65536, 65536)")
+    monkeypatch.setattr(gbuffer, "procedural", no_memory)
+    assert cli.main(["gbuffer", "spheres", "-o", str(tmp_path / "g.exr")]) == 2
+    err = capsys.readouterr().err
+    assert "phongcl: error: not enough memory for gbuffer: Unable to allocate 96.0 GiB" in err
+    only_files(tmp_path)
+
+
+def test_gbuffer_seed_must_not_be_negative(tmp_path, capsys, no_shading):
+    assert run(["gbuffer", "spheres", "-o", tmp_path / "g.exr", "--seed", "-1"]) == 2
+    assert "argument --seed: expected a whole number >= 0, got '-1'" in capsys.readouterr().err
+    only_files(tmp_path)
+
+
+@pytest.mark.parametrize("name, got", [("g1", "no extension"), ("x.toml", ".toml"), ("g.png", ".png")])
+def test_gbuffer_output_must_be_exr_before_ray_casting(tmp_path, capsys, no_shading, name, got):
+    assert run(["gbuffer", "spheres", "-o", tmp_path / name]) == 2
+    err = capsys.readouterr().err
+    assert f"{name}: -o: a G-buffer is written as OpenEXR: expected a .exr file, got {got}" in err
+    only_files(tmp_path)
+
+
+def test_device_from_the_environment_is_named(monkeypatch, capsys):
+    n = len(runtime.list_devices())
+    monkeypatch.setenv("PHONGCL_DEVICE", str(n + 98))
+    with pytest.raises(runtime.DeviceError, match=rf"^PHONGCL_DEVICE={n + 98}: device index {n + 98} out of range"):
+        runtime.select_device()
+    assert cli.main(["devices"]) == 2
+    assert f"PHONGCL_DEVICE={n + 98}" in capsys.readouterr().err
+    monkeypatch.setenv("PHONGCL_DEVICE", "no-such-device-xyz")
+    with pytest.raises(runtime.DeviceError, match="^PHONGCL_DEVICE=no-such-device-xyz: no OpenCL device matches"):
+        runtime.select_device()
+    with pytest.raises(runtime.DeviceError, match=f"^device index {n + 98} out of range"):   # not from the variable
+        runtime.select_device(str(n + 98))
+
+
+# --- interrupts -----------------------------------------------------------------------------------
+
+# A child `phongcl shade` that signals itself once the output is written to its temporary file,
+# just before the rename (images.atomic_write calls os.replace).
+SIGNAL_BEFORE_RENAME = """
+import os, signal, sys
+from phongcl import cli
+real_replace = os.replace
+def replace(src, dst):
+    os.kill(os.getpid(), getattr(signal, sys.argv[1]))
+    return real_replace(src, dst)
+os.replace = replace
+sys.exit(cli.main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("signame, status, said", [("SIGINT", 130, "phongcl: interrupted"),
+                                                     ("SIGTERM", 143, "phongcl: terminated")])
+def test_a_signal_during_the_write_leaves_no_file(scene, tmp_path, signame, status, said):
+    done = subprocess.run([sys.executable, "-c", SIGNAL_BEFORE_RENAME, signame, "shade", str(scene), "-o",
+                           str(tmp_path / "x.png")], capture_output=True, text=True, timeout=300)
+    assert done.returncode == status, done.stderr
+    assert said in done.stderr and "Traceback" not in done.stderr
+    only_files(tmp_path, "s.toml")
+
+
+def test_main_puts_the_callers_sigterm_handler_back(scene, tmp_path, device):
+    before = signal.getsignal(signal.SIGTERM)
+    assert cli.main(["shade", str(scene), "-o", str(tmp_path / "x.exr")]) == 0
+    assert signal.getsignal(signal.SIGTERM) == before
+
+
+# --- help texts -----------------------------------------------------------------------------------
+
+def test_help_texts(capsys):
+    assert run(["shade", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for fragment in (".jpg", ".tif", "straight alpha", "named by the light's `name`", "light<k>_<type>",
+                     "from -64 to 64"):
+        assert fragment in text, fragment
+    assert run(["gbuffer", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for fragment in ("which procedural scene", "G-buffer file to write (.exr", "default 640x360", "(default 7)",
+                     "device index or name"):
+        assert fragment in text, fragment
+    assert f"each side 1 to {cli.MAX_SIDE}" in text
