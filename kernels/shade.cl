@@ -8,7 +8,7 @@
  * Build-time options (-D), chosen by the host (host/phongcl/shading.py):
  *   SPECULAR_PHONG   use the reflection vector; otherwise Blinn's halfway vector
  *   VIEWER_INFINITE  V = params->view_dir everywhere; otherwise V = normalize(eye - P)
- *   POW_IMPL         POW_POW | POW_POWR | POW_NATIVE | POW_EXP2 (default) | POW_SCHLICK
+ *   POW_IMPL         POW_POW | POW_POWR | POW_NATIVE | POW_EXP2 (default) | POW_SCHLICK | POW_SQUARING (pow.h)
  *   HAS_ALBEDO       planes 6..8 hold kd per pixel (replacing the material's kd)
  *   HAS_SPECULAR     planes 9..11 hold ks per pixel (replacing the material's ks)
  *   HAS_MATID        `matid` holds a material index per pixel (otherwise material 0)
