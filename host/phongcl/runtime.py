@@ -26,6 +26,17 @@ ENV_DEVICE = "PHONGCL_DEVICE"
 CL_STD = "-cl-std=CL1.2"
 
 
+def compile_options(defines: dict | None = None, options: tuple[str, ...] = ()) -> list[str]:
+    """The OpenCL compiler options of a program: -cl-std, the extra options, then -D defines (a None
+    value: defined without one), sorted. OpenCL C 1.2 everywhere, so a kernel that builds here
+    builds on any 1.2+ implementation (PoCL would otherwise accept 2.0/3.0 features that older GPU
+    drivers reject)."""
+    opts = list(options) if any(o.startswith("-cl-std=") for o in options) else [CL_STD, *options]
+    for key, value in sorted((defines or {}).items()):
+        opts.append(f"-D{key}" if value is None else f"-D{key}={value}")
+    return opts
+
+
 class DeviceError(RuntimeError):
     """No OpenCL device matches what was asked for, or the device cannot hold what was asked of it."""
 
@@ -152,11 +163,7 @@ class Runtime:
 
     def program(self, source_name: str, defines: dict | None = None, options: tuple[str, ...] = ()) -> cl.Program:
         """Build (or fetch) kernels/SOURCE_NAME with -D defines and extra options."""
-        # OpenCL C 1.2 everywhere, so a kernel that builds here builds on any 1.2+ implementation
-        # (PoCL would otherwise accept 2.0/3.0 features that older GPU drivers reject).
-        opts = list(options) if any(o.startswith("-cl-std=") for o in options) else [CL_STD, *options]
-        for key, value in sorted((defines or {}).items()):
-            opts.append(f"-D{key}" if value is None else f"-D{key}={value}")
+        opts = compile_options(defines, options)
         source = load_source(source_name)
         key = hashlib.sha256((source + "\0" + "\0".join(opts)).encode()).hexdigest()
         prog = self._programs.get(key)
