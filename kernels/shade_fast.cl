@@ -102,8 +102,8 @@ FAST_INLINE void load_xyz(__global const float *src, int stride, int p0, int cou
  * through size_t as gather16 is; prefetches never fault, so a pack past the band's end is harmless):
  * the lines that the work-item PREFETCH_AHEAD packs on will read (P, N, matid, albedo, specular) and
  * write (out, for writing). Why: the pack's first loads and its stores stalled on memory (perf: ~10%
- * of the kernel's samples on them), which the hardware prefetcher did not hide; 1080p Blinn 1.00x,
- * Phong 1.02-1.05x, 4K 1.02-1.07x (alternating rounds, bench/RESULTS.md). Elsewhere, nothing. */
+ * of the kernel's samples on them), which the hardware prefetcher did not hide; 1080p Blinn 1.01x,
+ * Phong 1.06x, 4K 1.04x / 1.08x (alternating rounds; bench/RESULTS.md, tenth session). Elsewhere, nothing. */
 #define PREFETCH_AHEAD 4
 #if FAST_MATH != FAST_MATH_PORTABLE
 #define PREFETCH_LINE(ptr, write) __builtin_prefetch((const void *)(size_t)(ptr), write, 3)

@@ -158,3 +158,18 @@ def test_material_ids_beyond_int32(tmp_path, capsys):
         warnings.simplefilter("error")
         rc, out = run(tmp_path, scene_file(tmp_path, "g.exr"))
     expect_error(capsys, rc, out, "matid has values 0..")
+
+
+def test_one_channel_pass_with_a_trailing_axis_is_the_same_pass(tmp_path, capsys):
+    """alpha stored (H, W, 1) reads as (H, W): the image equals the one from an (H, W) alpha."""
+    import OpenImageIO as oiio
+
+    P, N = passes()
+    outs = []
+    for name, alpha in (("flat", np.ones((H, W))), ("axis", np.ones((H, W, 1)))):
+        np.savez(tmp_path / f"{name}.npz", P=P, N=N, alpha=alpha)
+        scene = scene_file(tmp_path, f"{name}.npz")
+        rc, out = run(tmp_path, scene, output=f"{name}.exr")
+        assert rc == 0, capsys.readouterr().err
+        outs.append(oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT))
+    np.testing.assert_array_equal(outs[0], outs[1])

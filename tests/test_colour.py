@@ -346,15 +346,20 @@ def _read(path):
 
 
 def test_exr_round_trip_through_cli(tmp_path, rng):
+    """The linear EXR holds img premultiplied (OpenEXR's convention); the HSV EXR holds the HSV of
+    the straight colour, and converting back premultiplies again."""
     from phongcl.cli import main
     img = rgba_image(rng, 6, 30)
+    img[..., 3] = np.maximum(img[..., 3], 0.05)               # no 0/0: every pixel's colour is known
+    straight = img.copy()
+    img[..., :3] *= img[..., 3:4]
     src, hsv_file, back = tmp_path / "in.exr", tmp_path / "hsv.exr", tmp_path / "back.exr"
     _write(src, img, ["R", "G", "B", "A"])
     assert main(["convert", str(src), str(hsv_file), "--to", "hsv"]) == 0
     data, names, spec = _read(hsv_file)
     assert sorted(names) == ["A", "H", "S", "V"] and spec.getattribute("phongcl:colour_space") == "hsv"
     hsv = data[..., [names.index(c) for c in "HSVA"]]
-    assert_close(hsv, reference.convert(img, "rgb", "hsv"), "hsv")
+    assert_close(hsv, reference.convert(straight, "rgb", "hsv"), "hsv")
     assert main(["convert", str(hsv_file), str(back), "--to", "rgb"]) == 0      # source found from the file
     data, names, _ = _read(back)
     assert_close(data[..., [names.index(c) for c in "RGBA"]], img, "rgb")
@@ -383,7 +388,8 @@ def test_png_round_trip_through_cli(tmp_path, rng):
     assert main(["convert", str(png), str(back), "--to", "rgb"]) == 0          # an 8-bit file is sRGB
     out, names, _ = _read(back)
     decoded = reference.srgb_decode(data[..., :3] / 255.0)
-    assert_close(out[..., [names.index(c) for c in "RGB"]], decoded, "rgb")
+    png_alpha = data[..., 3:] / 255.0                          # straight in the PNG, premultiplied in an EXR
+    assert_close(out[..., [names.index(c) for c in "RGB"]], decoded * png_alpha, "rgb")
     # HSV in a PNG: H stored as H / 360, read back in degrees
     hsv_png, hsv_back = tmp_path / "hsv.png", tmp_path / "hsv_back.exr"
     assert main(["convert", str(src), str(hsv_png), "--to", "hsv"]) == 0
@@ -392,7 +398,7 @@ def test_png_round_trip_through_cli(tmp_path, rng):
     assert np.all(hue_distance(code[..., 0] * 360.0, reference.rgb_to_hsv(img[..., :3].astype(np.float64))[..., 0])
                   <= 0.5 * 360.0 / 255 + 1e-3)
     out, names, _ = _read(hsv_back)
-    rgb = out[..., [names.index(c) for c in "RGB"]]
+    rgb = out[..., [names.index(c) for c in "RGB"]] / (_read(hsv_png)[0][..., 3:] / 255.0)   # straight again
     assert_close(rgb, reference.hsv_to_rgb(code * [360.0, 1.0, 1.0]), "rgb")
     assert np.abs(rgb - img[..., :3]).max() <= (0.5 * 6 + 1) / 255     # half an 8-bit step of H (x6), S and V
 
@@ -484,6 +490,46 @@ def test_convert_exr_to_png_and_tiff_unpremultiplies(tmp_path):
     over_black, straight_code = np.rint(iec(0.5 * straight) * 255), np.rint(iec(straight) * 255)
     got = data[0, 1, :3].astype(np.int64)                       # JPEG's chroma loss: near, not exact
     assert np.abs(got - over_black).max() < np.abs(got - straight_code).min()
+
+
+def test_convert_alpha_rule_between_exrs(tmp_path):
+    """A linear rgb EXR is premultiplied, other spaces straight: to HSV the half-covered pixel is the
+    surface's own HSV (closed form of (0.8, 0.4, 0.2): H 20, S 0.75, V 0.8), and back to an rgb EXR
+    the premultiplied input again."""
+    from phongcl.cli import main
+    _premultiplied_exr(tmp_path / "in.exr")
+    assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "hsv.exr"), "--to", "hsv"]) == 0
+    data, names, _ = _read(tmp_path / "hsv.exr")
+    np.testing.assert_allclose(data[0, 1, [names.index(c) for c in "HSV"]], [20.0, 0.75, 0.8], rtol=1e-5)
+    assert main(["convert", str(tmp_path / "hsv.exr"), str(tmp_path / "back.exr"), "--to", "rgb"]) == 0
+    back, _, _ = _read(tmp_path / "back.exr")
+    original, _, _ = _read(tmp_path / "in.exr")
+    np.testing.assert_allclose(back, original, atol=1e-6)
+
+
+def test_convert_takes_the_background_a_phongcl_exr_was_composited_over(tmp_path):
+    """A non-black [shading].background is in the beauty (alpha C + (1 - alpha) bg, phongcl.compositing);
+    converting to a straight-alpha file recovers C, not C + bg (1 - alpha) / alpha."""
+    import json
+
+    import OpenImageIO as oiio
+
+    from phongcl.cli import main
+    straight, bg = np.array([0.8, 0.4, 0.2]), np.array([0.2, 0.1, 0.05])
+    alpha = np.array([[1.0, 0.5, 0.0]])
+    beauty = alpha[..., None] * straight + (1 - alpha[..., None]) * bg
+    spec = oiio.ImageSpec(3, 1, 4, "float")
+    spec.channelnames = ("R", "G", "B", "A")
+    spec.alpha_channel = 3
+    spec.attribute("phongcl:settings", json.dumps({"shading": {"background": list(bg)}}))
+    out = oiio.ImageOutput.create(str(tmp_path / "in.exr"))
+    assert out.open(str(tmp_path / "in.exr"), spec)
+    assert out.write_image(np.concatenate([beauty, alpha[..., None]], axis=-1).astype(np.float32))
+    out.close()
+    assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.tif"), "--to", "rgb"]) == 0
+    data, _, _ = _read(tmp_path / "o.tif")
+    np.testing.assert_allclose(data[0, 1, :3], straight, rtol=1e-5)    # the half-covered pixel
+    np.testing.assert_allclose(data[0, 2, :3], bg, rtol=1e-6)          # background: as it was
 
 
 def test_convert_exr_to_exr_keeps_the_windows(tmp_path):

@@ -45,7 +45,12 @@ BAD = [
     ("[gbuffer]", "[[materials]]\nshininess = 1e39\n[gbuffer]", "materials[0].shininess", "float32"),
     ("direction = [0, -1, 0]", "direction = [1e-200, 0, 0]", "lights[1].direction", "non-zero"),
     ("width = 16", 'width = 16\nspace = "view"', "gbuffer.space", "applies only to a G-buffer file"),
-    ('type = "point"\n', 'type = "point"\nname = "light1_spot"\n', "lights[1]", "a name no other light has"),
+    ('type = "point"\n', 'type = "point"\nname = "light1_spot"\n', "lights[0].name",
+     "the default name of lights[1]"),
+    ('type = "point"\n', 'type = "point"\nname = "diffuse"\n', "lights[0].name", "the AOV layers'"),
+    ('type = "point"\n', 'type = "point"\nintensity = 1' + "0" * 400 + "\n", "lights[0].intensity", "float32"),
+    ("width = 16", "width = 70000", "gbuffer.width", "<= 65536"),
+    ("width = 16\nheight = 12", "width = 60000\nheight = 60000", "gbuffer.width", "pixels"),
 ]
 
 

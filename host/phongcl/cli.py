@@ -17,13 +17,12 @@ from .gbuffer import GBufferError
 from .ies import IESError
 from .images import OutputError
 from .runtime import DeviceError, KernelBuildError
-from .scene import GBufferSpec, SceneError
+from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, GBufferSpec, SceneError
 
 USER_ERRORS = (SceneError, GBufferError, OutputError, DeviceError, KernelBuildError, ColourError, IESError)
 
 
-#: the largest --size side: OpenEXR's practical limit, and 32-bit pixel indices stay far from overflow
-MAX_SIDE = 65536
+MAX_SIDE = MAX_IMAGE_SIDE           # --size: as a scene's gbuffer.width/height (scene.py says why)
 GBUFFER_SIZE = (GBufferSpec.width, GBufferSpec.height)   # `phongcl gbuffer`'s default --size: the model's
 
 
@@ -31,11 +30,12 @@ GBUFFER_SIZE = (GBufferSpec.width, GBufferSpec.height)   # `phongcl gbuffer`'s d
 def parse_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
-        if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE):
+        if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE and w * h <= MAX_IMAGE_PIXELS):
             raise ValueError
         return w, h
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (e.g. 1920x1080), each from 1 to {MAX_SIDE}, "
+                                         f"at most {MAX_IMAGE_PIXELS} pixels, "
                                          f"got {text!r}") from None
 
 

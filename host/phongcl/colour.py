@@ -331,12 +331,13 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
                  exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS) -> tuple[str, str]:
     """Read an image, convert it on the device, write it (see write_space_image). Returns (src, dst).
 
-    An EXR output keeps an EXR input's data and display windows, pixel aspect and metadata. A linear
-    rgb EXR with alpha is premultiplied (OpenEXR's convention); PNG and TIFF hold straight alpha, so
-    its colour is un-premultiplied first (compositing.unpremultiply), as `phongcl shade -o x.png`
-    writes the straight colour; a JPEG has no alpha and gets the premultiplied colour: the image
-    composited over black."""
-    from .compositing import unpremultiply
+    An EXR output keeps an EXR input's data and display windows, pixel aspect and metadata. Alpha:
+    a linear rgb EXR holds premultiplied colour (OpenEXR's convention; a phongcl EXR with a non-black
+    [shading].background, the colour composited over it: its phongcl:settings say which); every
+    other file, and every other space (`phongcl shade --space`), straight colour. So converting out
+    of a linear rgb EXR un-premultiplies (compositing.unpremultiply), into one premultiplies, and a
+    JPEG (no alpha) keeps the composited colour, as `phongcl shade -o x.jpg` writes it."""
+    from .compositing import file_background, unpremultiply
 
     dst = check_space(dst)
     pixels, src, spec = read_space_image(input_path, src, with_spec=True)
@@ -345,13 +346,16 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     if dst == "rgb" and out_suffix in CODE_FORMATS:
         dst = "srgb"          # a display file holds code values: encode on the device, not after
     has_alpha = pixels.shape[-1] == len(CHANNELS[src]) + 1
-    straight = has_alpha and src == "rgb" and in_suffix == ".exr" and out_suffix not in (".exr", ".jpg", ".jpeg")
-    if straight:
-        unpremultiply(pixels)
+    premultiplied_in = has_alpha and src == "rgb" and in_suffix == ".exr"
+    premultiplied_out = has_alpha and dst == "rgb" and out_suffix == ".exr"
+    if premultiplied_in and not premultiplied_out and out_suffix not in (".jpg", ".jpeg"):
+        unpremultiply(pixels, file_background(spec))
     out = convert(pixels, src, dst, device=device, **options)
+    if premultiplied_out and not premultiplied_in:
+        out[..., :3] *= out[..., 3:4]
     attrs = {"phongcl:source": str(input_path)}
-    if straight:
-        attrs["oiio:UnassociatedAlpha"] = 1
+    if has_alpha and out_suffix in (".png", ".tif", ".tiff"):
+        attrs["oiio:UnassociatedAlpha"] = 1           # straight: OIIO must not un-premultiply it again
     write_space_image(output_path, out, dst, bits=bits, attributes=attrs,
                       source=spec if in_suffix == ".exr" and out_suffix == ".exr" else None, **options)
     return src, dst

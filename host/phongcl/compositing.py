@@ -223,13 +223,26 @@ def output_attributes(scene: Scene | None, gbuffer, settings: dict, *, passes=()
     return attrs
 
 
-def unpremultiply(rgba: np.ndarray) -> np.ndarray:
-    """Straight colour of a premultiplied (..., 4) float32 image (EXR's convention), in place:
-    rgb / alpha where alpha > 0; pixels of alpha <= 0 keep their colour (0 on a clean background,
-    and nothing to divide by)."""
+def unpremultiply(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Straight colour of a (..., 4) float32 beauty, in place: (rgb - (1 - alpha) background) / alpha
+    where alpha > 0 (the inverse of Render.rgba; with a black background, plain un-premultiplying,
+    EXR's convention); pixels of alpha <= 0 keep their colour (the background, nothing to divide)."""
     alpha = rgba[..., 3:4]
+    if any(background):
+        rgba[..., :3] -= (1.0 - alpha) * np.asarray(background, np.float32)
+        rgba[..., :3][alpha[..., 0] <= 0] += np.asarray(background, np.float32)    # alpha 0: back to as it was
     np.divide(rgba[..., :3], alpha, out=rgba[..., :3], where=alpha > 0)
     return rgba
+
+
+def file_background(spec) -> tuple:
+    """The [shading].background that a phongcl EXR's beauty was composited over (its phongcl:settings,
+    scene_attributes), else black: what unpremultiply needs to recover the straight colour."""
+    text = spec.get_string_attribute("phongcl:settings", "") if spec is not None else ""
+    try:
+        return tuple(float(v) for v in json.loads(text)["shading"]["background"]) if text else (0.0, 0.0, 0.0)
+    except (ValueError, KeyError, TypeError):
+        return (0.0, 0.0, 0.0)
 
 
 def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = None, gbuffer=None,

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Camera, GBufferSpec, Material
+from .scene import MAX_IMAGE_PIXELS, Camera, GBufferSpec, Material
 
 INT32_FLOAT_LIMIT = np.float32(2**31 - 128)   # the largest float32 below 2^31
 
@@ -90,6 +90,11 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     if np.ndim(normal) != 3 or np.shape(normal)[2] != 3:
         raise GBufferError(f"{source}: pass normal has shape {np.shape(normal)}, expected (height, width, 3)")
     h, w = np.shape(normal)[:2]
+    if h * w > MAX_IMAGE_PIXELS:
+        raise GBufferError(f"{source}: {w}x{h} is {h * w} pixels: expected at most {MAX_IMAGE_PIXELS} (the kernels "
+                           "index elements with 32-bit integers)")
+    # a one-channel pass stored as (H, W, 1) is the same pass
+    alpha, depth, matid = (a[..., 0] if a is not None and np.shape(a) == (h, w, 1) else a for a in (alpha, depth, matid))
     for name, arr, tail in (("position", position, (3,)), ("normal", normal, (3,)), ("albedo", albedo, (3,)),
                             ("specular", specular, (3,)), ("matid", matid, ()), ("alpha", alpha, ()),
                             ("depth", depth, ())):

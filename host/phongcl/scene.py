@@ -32,6 +32,13 @@ FORMAT = "phongcl/1"
 UNBOUNDED = 1e30  # "no limit" for ranges and flaps: finite, so fast-math builds stay valid
 LIGHT_NAME = re.compile(r"[A-Za-z0-9_-]+")  # a light's name labels an EXR layer
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # every number goes to the device as a float32
+# The layers `phongcl shade --aovs` writes beside the per-light ones (phongcl.compositing): no light
+# may be named like one.
+AOV_LAYERS = ("ambient", "emission", "diffuse", "specular", "fog", "background")
+# Image size limits: a side as OpenEXR tools handle it, and pixels few enough that the kernels'
+# 32-bit element indices (3 floats per pixel of an interleaved pass) cannot overflow.
+MAX_IMAGE_SIDE = 65536
+MAX_IMAGE_PIXELS = (2**31 - 1) // 4
 MIN_VECTOR_LENGTH = 1e-30   # a direction shorter than this is taken as zero (its square underflows soon after)
 
 
@@ -116,8 +123,8 @@ class GBufferSpec:
     space: str = _field("world", "choice", "space of the P and N passes", choices=("world", "view"))
     depth: str = _field("planar", "choice", "meaning of a depth pass: distance along the camera axis, or along the ray",
                         choices=("planar", "radial"))
-    width: int = _field(640, "int", "procedural: width in pixels", gt=0)
-    height: int = _field(360, "int", "procedural: height in pixels", gt=0)
+    width: int = _field(640, "int", "procedural: width in pixels", gt=0, le=MAX_IMAGE_SIDE)
+    height: int = _field(360, "int", "procedural: height in pixels", gt=0, le=MAX_IMAGE_SIDE)
     seed: int = _field(7, "int", "procedural: random seed of the layout", ge=0)
     layer: str | None = _field(None, "str", "Blender view layer to read when the file has several")
     channels: "ChannelMap" = _field(None, "table", "explicit pass -> channel names; overrides the detected layout",
@@ -297,10 +304,12 @@ class _Reader:
         raise SceneError(f"{self.source}: {where}: no such key{hint}; known keys are " + ", ".join(sorted(names)))
 
     def number(self, where, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(where, "a finite number", value)
-        if abs(value) > FLOAT32_MAX:
+        if abs(value) > FLOAT32_MAX:                 # before isfinite: a huge TOML integer overflows float
             self.fail(where, f"a number a float32 holds (|x| <= {FLOAT32_MAX:.4g})", value)
+        if not math.isfinite(value):
+            self.fail(where, "a finite number", value)
         return float(value)
 
     def vector(self, where, value, n, what):
@@ -418,6 +427,8 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             r.fail("camera.up", "a vector not parallel to the viewing direction", list(camera.up))
 
     gbuffer = r.table("gbuffer", GBufferSpec, data.get("gbuffer", {}))
+    if gbuffer.width * gbuffer.height > MAX_IMAGE_PIXELS:
+        r.fail("gbuffer.width", f"width x height <= {MAX_IMAGE_PIXELS} pixels", f"{gbuffer.width}x{gbuffer.height}")
     if (gbuffer.path is None) == (gbuffer.procedural is None):
         r.fail("gbuffer", "exactly one of gbuffer.path or gbuffer.procedural")
     if gbuffer.path is not None:
@@ -459,10 +470,17 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         if light.name is not None:
             if not LIGHT_NAME.fullmatch(light.name):
                 r.fail(f"{where}.name", "letters, digits, '_' and '-' only (it names an EXR layer)", light.name)
-        taken = {light_name(k, l) for k, l in enumerate(lights)}     # explicit names and the defaults
+            if light.name in AOV_LAYERS:
+                r.fail(f"{where}.name", "a name other than the AOV layers' (" + ", ".join(AOV_LAYERS) + ")",
+                       light.name)
+        taken = {light_name(k, l): k for k, l in enumerate(lights)}  # explicit names and the defaults
         if light_name(i, light) in taken:
-            r.fail(f"{where}.name" if light.name else where,
-                   "a name no other light has (default names are light<k>_<type>)", light_name(i, light))
+            k = taken[light_name(i, light)]
+            if light.name:
+                r.fail(f"{where}.name", "a name no other light has", light.name)
+            # this light's default name is an earlier light's explicit one: that name must change
+            r.fail(f"lights[{k}].name", f"a name other than {light_name(i, light)!r}, the default name of "
+                   f"lights[{i}] (light<k>_<type>)", lights[k].name)
         light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items() if k not in raw})
         limit = light.cutoff if kind == "spot" else light.cone
         if kind in ("spot", "warn") and light.softness > limit:
