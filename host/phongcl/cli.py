@@ -96,9 +96,9 @@ def cmd_shade(args) -> int:
                                       ("--compression", args.compression), ("--exposure", args.exposure),
                                       ("--tonemap", args.tonemap), ("--bits", args.bits))
              if value is not None and value is not False]      # identity: --exposure 0 is given too
-    exposure = 0.0 if args.exposure is None else args.exposure
-    tonemap, bits = args.tonemap or "none", args.bits or 8
-    compression = args.compression or "zip"
+    from .compositing import output_setting
+    exposure, tonemap, bits, compression = (output_setting(f"--{name}", getattr(args, name))
+                                            for name in ("exposure", "tonemap", "bits", "compression"))
     space = getattr(args, "space", None)
     if space in (None, "rgb"):                       # fail before shading if the output cannot be written
         from .compositing import check_output
@@ -200,10 +200,12 @@ def cmd_gbuffer(args) -> int:
 
 def cmd_convert(args) -> int:
     from .colour import check_space_output, convert_file
+    from .compositing import output_setting
 
     _refuse_overwrite(Path(args.output), [Path(args.input)])
-    check_space_output(Path(args.output), args.to, args.bits or 8, options=["--bits"] if args.bits else [])
-    src, dst = convert_file(args.input, args.output, args.to, args.from_, device=args.device, bits=args.bits or 8,
+    bits = output_setting("--bits", args.bits)
+    check_space_output(Path(args.output), args.to, bits, options=["--bits"] if args.bits else [])
+    src, dst = convert_file(args.input, args.output, args.to, args.from_, device=args.device, bits=bits,
                             exposure=args.exposure, gamma=args.gamma, log_stops=tuple(args.log_stops))
     print(f"wrote {args.output} ({src} -> {dst})")
     return 0

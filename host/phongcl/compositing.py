@@ -50,6 +50,13 @@ TONEMAPS = ("none", "reinhard")
 #: the command line's output options and the formats each applies to: "exr", or "display" (PNG, JPEG, TIFF)
 FORMAT_OPTIONS = {"--aovs": "exr", "--per-light": "exr", "--half": "exr", "--compression": "exr",
                   "--exposure": "display", "--tonemap": "display", "--bits": "display"}
+#: the output settings' defaults, by option: write_output's (and the CLI's, for an option not given)
+OUTPUT_DEFAULTS = {"--exposure": 0.0, "--tonemap": "none", "--bits": 8, "--half": False, "--compression": "zip"}
+
+
+def output_setting(option: str, value):
+    """`value` of an output option, or its default where it is None (not given)."""
+    return OUTPUT_DEFAULTS[option] if value is None else value
 
 
 @dataclass
@@ -367,17 +374,19 @@ def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str =
     write_image_spec(path, spec, data)
 
 
-def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=None, exposure: float = 0.0,
-                 tonemap: str = "none", bits: int = 8, half: bool = False, compression: str = "zip",
-                 consume: bool = False, device=None) -> None:
+def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=None, exposure: float | None = None,
+                 tonemap: str | None = None, bits: int | None = None, half: bool | None = None,
+                 compression: str | None = None, consume: bool = False, device=None) -> None:
     """Write `result` to `path` by its suffix: .exr (linear, layers) or a display format (its sRGB
     encoding on `device`, default: phongcl's default device).
     consume=True lets an EXR's beauty be composited in the Render's own frame (Render.take_beauty),
-    which spends `result`: for a caller that writes it once and drops it (the CLI)."""
+    which spends `result`: for a caller that writes it once and drops it (the CLI).
+    exposure, tonemap, bits, half, compression: None is OUTPUT_DEFAULTS'; a setting that differs
+    from it where the format does not use it is refused (check_output)."""
     path = Path(path)
-    changed = [name for name, value, default in (("--exposure", exposure, 0.0), ("--tonemap", tonemap, "none"),
-                                                 ("--bits", bits, 8), ("--half", half, False),
-                                                 ("--compression", compression, "zip")) if value != default]
+    given = {"--exposure": exposure, "--tonemap": tonemap, "--bits": bits, "--half": half, "--compression": compression}
+    changed = [name for name, value in given.items() if output_setting(name, value) != OUTPUT_DEFAULTS[name]]
+    exposure, tonemap, bits, half, compression = (output_setting(name, value) for name, value in given.items())
     check_output(path, bits=bits, layers=bool(result.passes or result.lights), options=changed)
     settings = {"exposure": exposure, "tonemap": tonemap, "bits": bits, "half": half, "compression": compression,
                 "layers": list(result.passes) + list(result.lights)}
