@@ -235,8 +235,9 @@ def test_device_from_the_environment_is_named(monkeypatch, capsys):
     monkeypatch.setenv("PHONGCL_DEVICE", str(n + 98))
     with pytest.raises(runtime.DeviceError, match=rf"^PHONGCL_DEVICE={n + 98}: device index {n + 98} out of range"):
         runtime.select_device()
-    assert cli.main(["devices"]) == 2
-    assert f"PHONGCL_DEVICE={n + 98}" in capsys.readouterr().err
+    assert cli.main(["devices"]) == 0                # the list is what helps to pick a good value
+    out, err = capsys.readouterr()
+    assert f"PHONGCL_DEVICE={n + 98}" in err and "warning" in err and " 0: " in out
     monkeypatch.setenv("PHONGCL_DEVICE", "no-such-device-xyz")
     with pytest.raises(runtime.DeviceError, match="^PHONGCL_DEVICE=no-such-device-xyz: no OpenCL device matches"):
         runtime.select_device()
@@ -290,3 +291,73 @@ def test_help_texts(capsys):
                      "device index or name"):
         assert fragment in text, fragment
     assert f"each side 1 to {cli.MAX_SIDE}" in text
+
+
+# --- phongcl bench: its inputs are checked before the run -------------------------------------
+
+@pytest.mark.parametrize("make,argv,said", [
+    (lambda t: (t / "afile").write_text("x"), ["--report", "{t}/afile"], "--report: expected a folder, found a file"),
+    (lambda t: (t / "adir").mkdir(), ["--json", "{t}/adir"], "--json: expected a file name, found a folder"),
+    (lambda t: (t / "c.json").write_text("[]"), ["--compare", "{t}/c.json"], "--compare: not a pytest-benchmark JSON"),
+    (lambda t: (t / "c.json").write_text('{"benchmarks": 5}'), ["--compare", "{t}/c.json"], "not a pytest-benchmark"),
+    (lambda t: (t / "r").mkdir() or (t / "r" / "benchmark.json").write_text('{"benchmarks": []}'),
+     ["--report", "{t}/r", "--compare", "{t}/r/benchmark.json"], "--compare names the file this run writes"),
+    (lambda t: (t / "c.json").write_text('{"benchmarks": []}'), ["--json", "{t}/c.json", "--compare", "{t}/c.json"],
+     "--compare names the file this run writes (--json)"),
+    (lambda t: None, ["--full", "--preset", "tiny"], "--full is --preset full: not with --preset tiny"),
+    (lambda t: None, ["--device", "no-such-device-xyz"], "no OpenCL device matches 'no-such-device-xyz'"),
+])
+def test_bench_inputs_are_checked_before_the_run(tmp_path, capsys, make, argv, said):
+    make(tmp_path)
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    argv = [a.replace("{t}", str(tmp_path)) for a in argv]
+    assert run(["bench", "--preset", "tiny", "--no-progress", *argv]) == 2
+    err = capsys.readouterr().err
+    assert said in err and "Traceback" not in err, err
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before   # inputs untouched
+
+
+def test_bench_keyword_that_matches_nothing(tmp_path, capsys):
+    assert run(["bench", "--preset", "tiny", "--no-progress", "--report", tmp_path / "r", "-k", "zzz_nothing"]) == 2
+    assert "-k 'zzz_nothing': no benchmark case of preset 'tiny' matches" in capsys.readouterr().err
+
+
+def test_compare_matches_cases_not_only_names():
+    """Presets reuse test names for other sizes: a 48x32 case is no comparison for a 1080p one."""
+    from phongcl.benchmark.report import Run, compare_rows
+
+    def run_of(width):
+        return Run(machine={}, commit={}, datetime="", records=[
+            {"name": "test_shade[blinn]", "case": {"width": width}, "kernel_median_s": 0.01, "wall_median_s": 0.01}])
+    assert len(compare_rows(run_of(48), run_of(48))) == 1
+    assert compare_rows(run_of(48), run_of(1920)) == []
+
+
+# --- the other commands ---------------------------------------------------------------------
+
+def test_version_and_python_m(capsys):
+    from phongcl import __version__
+    assert run(["--version"]) == 0 and capsys.readouterr().out.strip() == f"phongcl {__version__}"
+    done = subprocess.run([sys.executable, "-m", "phongcl", "--version"], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == f"phongcl {__version__}"
+    assert run([]) == 2 and "required: COMMAND" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("output,said", [("polar.txt", "-o: expected a .png, .svg, .pdf file, got .txt"),
+                                         ("polar", "got no extension"),
+                                         ("afile/p.png", "afile is a file, not a folder")])
+def test_light_plot_output_is_checked(tmp_path, capsys, output, said):
+    from pathlib import Path
+    (tmp_path / "afile").write_text("x")
+    ies = Path(__file__).resolve().parents[1] / "scenes" / "ies" / "narrow_spot.ies"
+    assert run(["light", "plot", ies, "-o", tmp_path / output]) == 2
+    assert said in capsys.readouterr().err
+
+
+def test_inspect_refuses_a_folder_and_a_layer_of_an_npz(tmp_path, capsys):
+    assert run(["inspect", tmp_path]) == 2 and "is a folder" in capsys.readouterr().err
+    P = np.zeros((2, 3, 3)); P[..., 2] = -1
+    N = np.zeros((2, 3, 3)); N[..., 2] = 1
+    np.savez(tmp_path / "g.npz", P=P, N=N)
+    assert run(["inspect", tmp_path / "g.npz", "--layer", "Main"]) == 2
+    assert "--layer Main: an .npz G-buffer has no layers" in capsys.readouterr().err

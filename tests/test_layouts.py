@@ -62,7 +62,7 @@ def test_blender_several_view_layers_need_layer(tmp_path):
         read_gbuffer(path, VIEW, CAM)
     gb = read_gbuffer(path, GBufferSpec(path="x", space="view", layer="Back"), CAM)
     check_passes(gb, b)
-    with pytest.raises(GBufferError, match="gbuffer.layer: no view layer 'Side'"):
+    with pytest.raises(GBufferError, match="no view layer 'Side'"):
         read_gbuffer(path, GBufferSpec(path="x", space="view", layer="Side"), CAM)
 
 

@@ -71,7 +71,11 @@ def cmd_devices(args) -> int:
     if not devices:
         print("no OpenCL devices found")
         return 1
-    default = select_device().index
+    try:
+        default = select_device().index
+    except DeviceError as exc:                       # a bad PHONGCL_DEVICE: still list what there is to choose from
+        print(f"phongcl: warning: {exc}", file=sys.stderr)
+        default = None
     for d in devices:
         mark = "*" if d.index == default else " "
         print(f"{mark}{d.index}: {d.platform} | {d.name} | {d.version} | {d.device_type} | "
@@ -228,8 +232,12 @@ def cmd_light_plot(args) -> int:
 def cmd_bench(args) -> int:
     from .benchmark.runner import BenchError, run_bench
 
+    if args.full and args.preset not in (None, "full"):
+        print(f"phongcl: error: --full is --preset full: not with --preset {args.preset}", file=sys.stderr)
+        return 2
+    preset = "full" if args.full else (args.preset or "quick")
     try:
-        return run_bench(preset="full" if args.full else args.preset, rounds=args.rounds, json_path=args.json,
+        return run_bench(preset=preset, rounds=args.rounds, json_path=args.json,
                          compare=args.compare, report_dir=args.report, device=args.device, keyword=args.keyword,
                          progress=not args.no_progress, disable=args.benchmark_disable, warm_cache=args.warm_cache,
                          verbose=args.verbose)
@@ -239,8 +247,11 @@ def cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     p = argparse.ArgumentParser(prog="phongcl", description="Deferred Phong / Blinn-Phong shading on OpenCL.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p.add_argument("--version", action="version", version=f"phongcl {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
     d = sub.add_parser("devices", help="list OpenCL platforms and devices")
     d.set_defaults(func=cmd_devices)
@@ -312,20 +323,20 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=cmd_gbuffer)
 
     light = sub.add_parser("light", help="inspect IES LM-63 photometric files (goniometric lights)")
-    light_sub = light.add_subparsers(dest="light_command", required=True)
+    light_sub = light.add_subparsers(dest="light_command", metavar="info|plot", required=True)
     li = light_sub.add_parser("info", help="header, symmetry, angle ranges, peak, beam (50%%) and field (10%%) angles")
     li.add_argument("file", help="IES LM-63 file (type C)")
     li.set_defaults(func=cmd_light_info)
     lp = light_sub.add_parser("plot", help="polar candela diagram of the C0-C180 and C90-C270 planes")
     lp.add_argument("file", help="IES LM-63 file (type C)")
-    lp.add_argument("-o", "--output", required=True, help="image to write (.png, .svg or .pdf)")
+    lp.add_argument("-o", "--output", required=True, help="image to write: .png, .svg or .pdf")
     lp.set_defaults(func=cmd_light_plot)
 
     b = sub.add_parser("bench", help="benchmark the shading and colour kernels against peers and device limits")
     b.add_argument("--full", action="store_true",
                    help="a larger subset of the matrix (hours on a 2-core CPU; phongcl.benchmark.matrix); "
                         "same as --preset full")
-    b.add_argument("--preset", default="quick", choices=("tiny", "quick", "results", "full"),
+    b.add_argument("--preset", choices=("tiny", "quick", "results", "full"),
                    help="which cases: quick (default, < 3 min on 2 cores), results (bench/RESULTS.md, ~10 min), "
                         "full, tiny (seconds, for tests)")
     b.add_argument("--rounds", type=int, default=5, help="timed rounds per case after one warm-up (default 5)")

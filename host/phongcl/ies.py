@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from .images import atomic_write
+from .images import OutputError, atomic_write
 
 VERSIONS = {"IES:LM-63-2019": "LM-63-2019", "IESNA:LM-63-2002": "LM-63-2002", "IESNA:LM-63-1995": "LM-63-1995",
             "IESNA91": "LM-63-1991"}
@@ -599,14 +599,22 @@ def info_text(path: str | Path) -> str:
     return "\n".join(lines)
 
 
+PLOT_FORMATS = (".png", ".svg", ".pdf")       # `phongcl light plot -o`
+
+
 def plot_polar(path: str | Path, output: str | Path) -> Path:
     """`phongcl light plot`: the polar candela diagram, nadir (gamma 0) down, the C0-C180 plane
     solid (C0 to the right) and the C90-C270 plane dashed (C90 to the right). Written atomically;
     the format follows the output's extension (png, svg, pdf)."""
-    ies = read_ies(path)
     output = Path(output)
     if output.resolve() == Path(path).resolve():
         raise IESError(f"{output}: refusing to overwrite the input file")
+    if output.suffix.lower() not in PLOT_FORMATS:      # before the work, not as matplotlib's own list
+        raise IESError(f"{output}: -o: expected a {', '.join(PLOT_FORMATS)} file, got "
+                       f"{output.suffix or 'no extension'}")
+    if output.parent.exists() and not output.parent.is_dir():
+        raise IESError(f"{output}: cannot write: {output.parent} is a file, not a folder")
+    ies = read_ies(path)
     try:
         import matplotlib
     except ImportError:
@@ -628,9 +636,11 @@ def plot_polar(path: str | Path, output: str | Path) -> Path:
     ax.legend(loc="upper right", bbox_to_anchor=(1.12, 1.1))
     fig.text(0.97, 0.03, "C0 / C90 side", ha="right", fontsize=9)
     fig.text(0.03, 0.03, "C180 / C270 side", ha="left", fontsize=9)
-    fmt = output.suffix.lstrip(".").lower() or "png"
+    fmt = output.suffix.lstrip(".").lower()
     try:
         atomic_write(output, lambda tmp: fig.savefig(tmp, format=fmt, dpi=110))
+    except OutputError as exc:                       # it names the path already
+        raise IESError(str(exc)) from None
     except (OSError, ValueError) as exc:
         raise IESError(f"{output}: cannot write the plot: {exc}") from None
     finally:

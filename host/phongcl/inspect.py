@@ -26,9 +26,13 @@ def _range(values: np.ndarray) -> str:
 def inspect_file(path: str | Path, spec: GBufferSpec | None = None, camera: Camera | None = None) -> str:
     """The report as text (raises GBufferError like read_gbuffer on a bad file)."""
     path = Path(path)
+    if path.is_dir():
+        raise GBufferError(f"{path}: is a folder: expected a G-buffer file (.exr or .npz) or a scene (.toml)")
     if not path.is_file():
         raise GBufferError(f"{path}: G-buffer file not found")
     spec = spec or GBufferSpec(path=str(path))
+    if spec.layer is not None and path.suffix.lower() == ".npz":     # an .npz has no layers to choose from
+        raise GBufferError(f"{path}: --layer {spec.layer}: an .npz G-buffer has no layers")
     passes, info = read_passes(path, spec)
     layout, image = info["layout"], info["image"]
     lines = [f"file: {path}"]

@@ -281,7 +281,7 @@ def detect(names, *, layer: str | None = None, channels=None, source="<file>") -
             raise GBufferError(f"{source}: several view layers ({', '.join(layers)}): choose one with "
                          f"layer = \"...\" in [gbuffer]")
         if layer is not None and layer not in layers:
-            raise GBufferError(f"{source}: gbuffer.layer: no view layer {layer!r}; the file has {', '.join(layers)}")
+            raise GBufferError(f"{source}: gbuffer.layer (inspect --layer): no view layer {layer!r}; the file has {', '.join(layers)}")
         chosen = layer or layers[0]
         passes = {}
         for what, (blender_pass, comps) in BLENDER.items():
@@ -293,7 +293,7 @@ def detect(names, *, layer: str | None = None, channels=None, source="<file>") -
         prefix = f"{layer}."
         inner = {n[len(prefix):] for n in names if n.startswith(prefix)}
         if not inner:
-            raise GBufferError(f"{source}: gbuffer.layer: no channels under {prefix!r} in the file")
+            raise GBufferError(f"{source}: gbuffer.layer (inspect --layer): no channels under {prefix!r} in the file")
         kind, passes = _detect_generic(inner)
         layout = Layout(kind, {w: tuple(prefix + c for c in chs) for w, chs in passes.items()}, layer=layer)
     else:

@@ -133,7 +133,8 @@ def select_device(spec: str | int | None = None) -> DeviceInfo:
             raise DeviceError(f"{origin}device index {idx} out of range: {len(devices)} device(s) (0 to "
                               f"{len(devices) - 1}); see 'phongcl devices'")
         return devices[idx]
-    matches = [d for d in devices if text.lower() in d.label.lower()]
+    # the label ("platform: device") or the device version, which names the implementation ("PoCL")
+    matches = [d for d in devices if text.lower() in d.label.lower() or text.lower() in d.version.lower()]
     if not matches:
         names = "; ".join(f"{d.index}: {d.label}" for d in devices)
         raise DeviceError(f"{origin}no OpenCL device matches {text!r}; devices are {names}")

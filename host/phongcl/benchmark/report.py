@@ -48,7 +48,11 @@ class Run:
 
 
 def load(path: str | Path) -> Run:
+    """A pytest-benchmark JSON file (--benchmark-json) as a Run; ValueError if it is not one."""
     data = json.loads(Path(path).read_text())
+    if not isinstance(data, dict) or not isinstance(data.get("benchmarks", []), list) or \
+            not all(isinstance(b, dict) for b in data.get("benchmarks", [])):
+        raise ValueError("expected an object with a list 'benchmarks' of objects (pytest-benchmark's --benchmark-json)")
     records = []
     for bench in data.get("benchmarks", []):
         rec = dict(bench.get("extra_info") or {})
@@ -573,11 +577,17 @@ def key_time(rec) -> float | None:
     return rec.get("wall_median_s")
 
 
+def _same_case_key(rec) -> tuple:
+    """What must agree for two runs' records to be the same case: the test name and, where the
+    record has one, its Case (sizes, lights, model...: presets reuse test names for other sizes)."""
+    return rec["name"], json.dumps(rec.get("case"), sort_keys=True, default=str)
+
+
 def compare_rows(new: Run, old: Run) -> list[tuple[str, float, float, float]]:
-    old_by = {r["name"]: r for r in old.records}
+    old_by = {_same_case_key(r): r for r in old.records}
     rows = []
     for rec in new.records:
-        prev = old_by.get(rec["name"])
+        prev = old_by.get(_same_case_key(rec))
         if prev is None:
             continue
         a, b = key_time(prev), key_time(rec)

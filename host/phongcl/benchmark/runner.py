@@ -47,6 +47,35 @@ def pytest_args(*, preset: str, rounds: int, json_path: Path | None, device=None
     return args
 
 
+def _run_pytest(pytest, args: list[str]) -> int:
+    """pytest.main, with Ctrl-C and SIGTERM as the CLI has them: pytest turns a KeyboardInterrupt into
+    its INTERRUPTED status and would take SIGTERM's SystemExit for one failing test, so during the
+    run SIGTERM interrupts like Ctrl-C, and an interrupted run is raised again afterwards (exit
+    130, or 143 for SIGTERM) instead of going on to a report."""
+    import signal
+    import threading
+
+    terminated = []
+
+    def on_sigterm(signum, frame):
+        terminated.append(signum)
+        raise KeyboardInterrupt
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, on_sigterm) if main_thread else None
+    try:
+        status = pytest.main(args)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
+    if status == pytest.ExitCode.INTERRUPTED:
+        if terminated:
+            print("phongcl: terminated", file=sys.stderr)
+            raise SystemExit(128 + terminated[0])
+        raise KeyboardInterrupt
+    return status
+
+
 def run_bench(*, preset: str = "quick", rounds: int = 5, json_path: str | None = None, compare: str | None = None,
               report_dir: str | None = "phongcl-bench-report", device=None, keyword: str | None = None,
               progress: bool = True, disable: bool = False, warm_cache: bool = False, verbose: bool = False) -> int:
@@ -71,20 +100,49 @@ def run_bench(*, preset: str = "quick", rounds: int = 5, json_path: str | None =
             raise BenchError(f"{compare}: --compare file not found (expected a JSON file from 'phongcl bench --json')")
         try:
             old = report.load(path)
-        except (ValueError, KeyError) as exc:
-            raise BenchError(f"{compare}: not a pytest-benchmark JSON file: {exc}") from None
-    if not warm_cache:
-        os.environ.setdefault("POCL_KERNEL_CACHE", "0")
-        os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
+        except (ValueError, KeyError, AttributeError, TypeError) as exc:
+            raise BenchError(f"{compare}: --compare: not a pytest-benchmark JSON file: {exc}") from None
+    from ..runtime import select_device
+
+    select_device(device)        # a bad --device / PHONGCL_DEVICE: one DeviceError now, not one per case
 
     out_dir = Path(report_dir) if report_dir else None
     if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
+        if out_dir.exists() and not out_dir.is_dir():
+            raise BenchError(f"{out_dir}: --report: expected a folder, found a file")
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BenchError(f"{out_dir}: --report: cannot create the folder: {exc.strerror or exc}") from None
+        if not os.access(out_dir, os.W_OK):
+            raise BenchError(f"{out_dir}: --report: the folder is not writable")
+    if json_path:
+        target = Path(json_path)
+        if target.is_dir():
+            raise BenchError(f"{target}: --json: expected a file name, found a folder")
+        try:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BenchError(f"{target}: --json: cannot create its folder: {exc.strerror or exc}") from None
     raw = out_dir / "benchmark.json" if out_dir is not None else (Path(json_path) if json_path else None)
+    if compare:                  # this run's files replace what they name: never a file being compared against
+        for what, written in (("--report's benchmark.json", raw), ("--json", Path(json_path) if json_path else None)):
+            if written is not None and written.resolve() == Path(compare).resolve():
+                raise BenchError(f"{compare}: --compare names the file this run writes ({what}): copy it "
+                                 "elsewhere first, or write this run somewhere else")
+    if not warm_cache:
+        os.environ.setdefault("POCL_KERNEL_CACHE", "0")
+        os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
     if raw is not None and raw.exists():
         raw.unlink()             # never report a previous run's file as this one's
-    status = pytest.main(pytest_args(preset=preset, rounds=rounds, json_path=raw, device=device, keyword=keyword,
-                                     progress=progress, disable=disable, verbose=verbose))
+    status = _run_pytest(pytest, pytest_args(preset=preset, rounds=rounds, json_path=raw, device=device,
+                                             keyword=keyword, progress=progress, disable=disable, verbose=verbose))
+    if status == pytest.ExitCode.NO_TESTS_COLLECTED:
+        raise BenchError(f"-k {keyword!r}: no benchmark case of preset {preset!r} matches" if keyword
+                         else f"preset {preset!r}: no benchmark case to run")
+    if status == pytest.ExitCode.USAGE_ERROR:
+        raise BenchError(f"-k {keyword!r}: not a valid pytest -k expression (names, and, or, not, parentheses)"
+                         if keyword else "pytest refused its arguments (see above)")
     if disable or raw is None or not raw.is_file():
         return int(status)
     if json_path and Path(json_path).resolve() != raw.resolve():
