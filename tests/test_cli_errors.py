@@ -306,6 +306,7 @@ def test_help_texts(capsys):
      "--compare names the file this run writes (--json)"),
     (lambda t: None, ["--full", "--preset", "tiny"], "--full is --preset full: not with --preset tiny"),
     (lambda t: None, ["--device", "no-such-device-xyz"], "no OpenCL device matches 'no-such-device-xyz'"),
+    (lambda t: None, ["--json", "{t}/x.json", "--benchmark-disable"], "--json with --benchmark-disable"),
 ])
 def test_bench_inputs_are_checked_before_the_run(tmp_path, capsys, make, argv, said):
     make(tmp_path)
@@ -361,3 +362,17 @@ def test_inspect_refuses_a_folder_and_a_layer_of_an_npz(tmp_path, capsys):
     np.savez(tmp_path / "g.npz", P=P, N=N)
     assert run(["inspect", tmp_path / "g.npz", "--layer", "Main"]) == 2
     assert "--layer Main: an .npz G-buffer has no layers" in capsys.readouterr().err
+
+
+def test_bench_report_drops_an_earlier_runs_plots_and_says_what_was_not_measured(tmp_path):
+    """A plot this run has no data for is removed from a reused report folder (it would pass for
+    this run's), and the terminal summary says "not measured" rather than "nan"."""
+    from phongcl.benchmark import report
+    (tmp_path / "run.json").write_text('{"benchmarks": []}')
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "throughput_vs_resolution.png").write_bytes(b"an earlier run's")
+    report.write_report(tmp_path / "run.json", out)
+    assert not (out / "throughput_vs_resolution.png").exists() and (out / "summary.md").is_file()
+    text = report.terminal_summary(report.load(tmp_path / "run.json"))
+    assert "FMA peak not measured, copy not measured" in text and "nan" not in text

@@ -506,8 +506,21 @@ def test_beam_field_angles_and_flux_of_cos_power(tmp_path, a):
 def test_isotropic_flux_and_no_beam(tmp_path):
     ies.write_ies(tmp_path / "i.ies", np.arange(0, 181, 5.0), [0.0], np.full((1, 37), 2.0))
     s = ies.summary(ies.read_ies(tmp_path / "i.ies"))
-    assert s["flux_lm"] == pytest.approx(4 * math.pi * 2.0, rel=1e-3)
+    assert s["flux_lm"] == pytest.approx(4 * math.pi * 2.0, rel=1e-12)      # exact for a constant
     assert s["beam"]["C0-C180"] is None
+
+
+@pytest.mark.parametrize("vertical,candela,flux", [
+    ([0.0, 90.0, 180.0], [1.0, 1.0, 1.0], 4 * math.pi),                  # 1 cd everywhere, at 90-degree steps
+    # I = 100 gamma / (pi / 2) on [0, 90]: 2 pi * 100 (2 / pi) [sin g - g cos g] from 0 to pi/2 = 400 lm
+    ([0.0, 90.0], [0.0, 100.0], 400.0),
+    ([0.0, 45.0, 90.0], [0.0, 50.0, 100.0], 400.0),
+])
+def test_flux_is_that_of_the_interpolated_table(tmp_path, vertical, candela, flux):
+    """Closed forms for coarse tables, where the trapezoid rule on the table's angles is far off
+    (pi^2 instead of 4 pi for the first)."""
+    ies.write_ies(tmp_path / "t.ies", np.array(vertical), [0.0], np.array([candela]))
+    assert ies.summary(ies.read_ies(tmp_path / "t.ies"))["flux_lm"] == pytest.approx(flux, rel=1e-12)
 
 
 def test_cli_light_info_and_plot(tmp_path, capsys):

@@ -88,10 +88,19 @@ class Photometry:
         return np.where((gamma >= v[0]) & (gamma <= v[-1]), value, 0.0)
 
     def flux(self) -> float:
-        """Luminous flux, lm: the integral of I over the sphere, I(gamma, C) sin(gamma) dgamma dC,
-        by the trapezoid rule on the table's own angles."""
-        g = np.radians(self.vertical)
-        over_gamma = np.trapezoid(self.candela * np.sin(g)[None, :], g, axis=1)
+        """Luminous flux, lm: the integral of I(gamma, C) sin(gamma) dgamma dC over the sphere, exact
+        for the bilinear interpolant that candela_at (and the kernels) give. Per C row, I is linear in
+        gamma on each interval [g0, g1], I = p + q gamma, whose integral against sin(gamma) is
+        p (cos g0 - cos g1) + q [sin(gamma) - gamma cos(gamma)] from g0 to g1; between rows I is
+        linear in C, so the trapezoid rule over C is exact. (The trapezoid rule on the table's own
+        angles instead is coarse for coarse tables: pi^2 instead of 4 pi for 1 cd at 0, 90, 180.)"""
+        g = np.radians(np.asarray(self.vertical, np.float64))
+        g0, g1 = g[:-1], g[1:]
+        i0, i1 = self.candela[:, :-1], self.candela[:, 1:]
+        q = (i1 - i0) / (g1 - g0)
+        p = i0 - q * g0
+        antiderivative = lambda x: np.sin(x) - x * np.cos(x)                       # noqa: E731, of x sin(x)
+        over_gamma = (p * (np.cos(g0) - np.cos(g1)) + q * (antiderivative(g1) - antiderivative(g0))).sum(axis=1)
         return float(np.trapezoid(over_gamma, np.radians(self.horizontal)))
 
     def device_table(self) -> np.ndarray:
@@ -592,7 +601,7 @@ def info_text(path: str | Path) -> str:
         f"symmetry:           {SYMMETRIES[s['symmetry']]}",
         f"even grid:          {s['even_grid']}",
         f"peak:               {s['peak_cd']:.6g} cd at gamma {s['peak_at'][0]:g}, C {s['peak_at'][1]:g} deg",
-        f"flux:               {s['flux_lm']:.6g} lm (integral of the candela table)",
+        f"flux:               {s['flux_lm']:.6g} lm (integral of the interpolated candela table)",
         "beam angle (50%):   " + ", ".join(f"{n} {fmt(s['beam'][n])}" for _, n in PLANES),
         "field angle (10%):  " + ", ".join(f"{n} {fmt(s['field'][n])}" for _, n in PLANES),
     ]

@@ -73,6 +73,11 @@ def _fmt_ms(s) -> str:
     return "n/a" if s is None or not math.isfinite(s) else f"{s * 1e3:.2f}"
 
 
+def _fmt_rate(x, unit: str, decimals: int) -> str:
+    """x per second in units of 1e9 (GFLOP/s, GB/s), or "not measured" (a -k run without the limits)."""
+    return "not measured" if x is None or not math.isfinite(x) else f"{x / 1e9:.{decimals}f} {unit}"
+
+
 def _fmt_g(x, digits=3) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{x / 1e9:.{digits}g}"
 
@@ -608,7 +613,7 @@ def compare_md(new: Run, old: Run) -> str:
 
 def terminal_summary(run: Run, compare: "Run | None" = None) -> str:
     lines = [f"device: {run.info.get('device')} | {run.info.get('platform_version')}",
-             f"FMA peak {run.limit('fma_flops') / 1e9:.1f} GFLOP/s, copy {run.limit('copy_bytes') / 1e9:.2f} GB/s",
+             f"FMA peak {_fmt_rate(run.limit('fma_flops'), 'GFLOP/s', 1)}, copy {_fmt_rate(run.limit('copy_bytes'), 'GB/s', 2)}",
              "", "Is H cheaper than R?  (R/H: Phong's kernel time over Blinn's)"]
     for engine, kind, viewer, answer, rows in answers(run):
         lines.append(f"  {engine:6s} {kind:11s} {viewer:8s} {answer}   ({'; '.join(_ratio_text(r) for r in rows)})")
@@ -869,6 +874,8 @@ def write_report(json_path: str | Path, out_dir: str | Path, *, compare_path: st
         if fn(tmp):
             tmp.replace(out / name)
             plots.append(name)
+        elif (out / name).exists():
+            (out / name).unlink()    # an earlier run's plot of what this run did not measure: not this run's
     summary = out / "summary.md"
     tmp = out / "summary.md.tmp"
     tmp.write_text(summary_md(run, plots, old))

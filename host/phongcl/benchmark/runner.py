@@ -102,6 +102,8 @@ def run_bench(*, preset: str = "quick", rounds: int = 5, json_path: str | None =
             old = report.load(path)
         except (ValueError, KeyError, AttributeError, TypeError) as exc:
             raise BenchError(f"{compare}: --compare: not a pytest-benchmark JSON file: {exc}") from None
+    if disable and json_path:
+        raise BenchError("--json with --benchmark-disable: a run without timings writes no JSON")
     from ..runtime import select_device
 
     select_device(device)        # a bad --device / PHONGCL_DEVICE: one DeviceError now, not one per case
