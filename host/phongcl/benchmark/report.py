@@ -691,6 +691,10 @@ def plot_time_vs_lights(run: Run, path: Path) -> bool:
     return True
 
 
+# one colour per light kind in every plot
+KIND_COLOURS = dict(zip(LIGHT_KINDS, ("tab:orange", "tab:blue", "tab:green", "tab:red")))
+
+
 def plot_rh_ratio(run: Run, path: Path) -> bool:
     plt = _plt()
     pairs = [(replace(c, engine=engine_of(h)), ratio(r, h)) for c, r, h in rh_pairs(run)
@@ -705,9 +709,9 @@ def plot_rh_ratio(run: Run, path: Path) -> bool:
                               and (c.width, c.height) == size and c.engine == engine)
                 label = f"{kind}, {engine}, {size[0]}x{size[1]}"
                 if len(data) > 1:
-                    ax.plot(*zip(*data), "o-" if engine == "fast" else "s--", label=label)
+                    ax.plot(*zip(*data), "o-" if engine == "fast" else "s--", color=KIND_COLOURS[kind], label=label)
                 elif data:
-                    ax.plot(*zip(*data), "x", label=label)
+                    ax.plot(*zip(*data), "x", color=KIND_COLOURS[kind], label=label)
         paired = [r for r in run.of("rh_pair") if r["case"]["viewer"] == viewer]
         for k, rec in enumerate(paired):
             c = _case(rec)
@@ -768,13 +772,12 @@ def plot_roofline(run: Run, path: Path) -> bool:
     fig, ax = plt.subplots(figsize=(8, 5.5))
     xs = np.logspace(-2, 4, 200)
     ax.plot(xs, np.minimum(peak, bw * xs) / 1e9, "k-", lw=1.5, label=f"roof: {peak / 1e9:.0f} GFLOP/s, {bw / 1e9:.1f} GB/s")
-    colours = dict(zip(LIGHT_KINDS, ("tab:orange", "tab:blue", "tab:green", "tab:red")))
     for rec in recs:
         c = _case(rec)
         x = flops_mod.arithmetic_intensity(rec["flops_per_pixel_light"], c.lights)
-        ax.scatter(x, rec["gflops"], s=18 if engine_of(rec) == "fast" else 10, c=colours[c.kind],
+        ax.scatter(x, rec["gflops"], s=18 if engine_of(rec) == "fast" else 10, c=KIND_COLOURS[c.kind],
                    marker="o" if c.specular == "phong" else "^", alpha=0.8 if engine_of(rec) == "fast" else 0.4)
-    for kind, col in colours.items():
+    for kind, col in KIND_COLOURS.items():
         ax.scatter([], [], c=col, label=kind)
     ax.scatter([], [], c="grey", marker="o", label="R (phong)")
     ax.scatter([], [], c="grey", marker="^", label="H (blinn)")
