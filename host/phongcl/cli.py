@@ -15,7 +15,7 @@ from .colour_reference import SPACES as COLOUR_SPACES
 from .compositing import EXR_COMPRESSIONS, TONEMAPS
 from .gbuffer import GBufferError
 from .ies import IESError
-from .images import OutputError
+from .images import OutputError, output_folder
 from .runtime import DeviceError, KernelBuildError
 from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, GBufferSpec, SceneError
 
@@ -192,9 +192,7 @@ def cmd_gbuffer(args) -> int:
     if output.suffix.lower() != ".exr":
         raise OutputError(f"{output}: -o: a G-buffer is written as OpenEXR: expected a .exr file, "
                           f"got {output.suffix or 'no extension'}")
-    directory = output.parent if str(output.parent) else Path(".")
-    if not directory.is_dir():
-        raise OutputError(f"{output}: cannot write: folder {directory} does not exist")
+    output_folder(output)
     w, h = args.size
     gb = procedural(args.name, w, h, seed=args.seed, device=args.device)
     write_gbuffer_exr(gb, args.output)

@@ -259,14 +259,12 @@ def check_space_output(path, space: str, bits: int = 8, options=()) -> str:
     """Fail before any work if an image in `space` cannot be written to `path` (format, bits, a
     signed space in an integer file, a missing folder, one of `options`, the names of the
     SPACE_FORMAT_OPTIONS given, that does not apply to the format); returns the checked space name."""
-    from .images import OutputError
+    from .images import OutputError, output_folder
 
     space = check_space(space)
     path = Path(path)
     suffix = path.suffix.lower()
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    output_folder(path)
     if suffix not in FLOAT_FORMATS and suffix not in CODE_FORMATS:
         raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .tif, .png or .jpg")
     for name in options:

@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .colour_reference import LUMA_709
-from .images import DISPLAY_FORMATS, OutputError, carry_header, write_image_spec
+from .images import DISPLAY_FORMATS, OutputError, carry_header, output_folder, write_image_spec
 from .scene import Fog, Scene, light_name
 
 EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
@@ -186,9 +186,7 @@ def check_output(path, *, bits: int = 8, layers: bool = False, options=()) -> No
         raise OutputError(f"{path}: --bits: expected 8 or 16, got {bits}")
     if bits == 16 and suffix in (".jpg", ".jpeg"):
         raise OutputError(f"{path}: --bits 16: JPEG is 8-bit only; use .png or .tif")
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    directory = output_folder(path)
     if not os.access(directory, os.W_OK):
         raise OutputError(f"{path}: cannot write: folder {directory} is not writable")
     if path.exists() and (path.is_dir() or not os.access(path, os.W_OK)):
@@ -235,10 +233,11 @@ def unpremultiply(rgba: np.ndarray, background=(0.0, 0.0, 0.0)) -> np.ndarray:
     where alpha > 0 (the inverse of Render.rgba; with a black background, plain un-premultiplying,
     EXR's convention); pixels of alpha <= 0 keep their colour (the background, nothing to divide)."""
     alpha = rgba[..., 3:4]
+    covered = alpha > 0
     if any(background):
-        rgba[..., :3] -= (1.0 - alpha) * np.asarray(background, np.float32)
-        rgba[..., :3][alpha[..., 0] <= 0] += np.asarray(background, np.float32)    # alpha 0: back to as it was
-    np.divide(rgba[..., :3], alpha, out=rgba[..., :3], where=alpha > 0)
+        np.subtract(rgba[..., :3], (1.0 - alpha) * np.asarray(background, np.float32), out=rgba[..., :3],
+                    where=covered)
+    np.divide(rgba[..., :3], alpha, out=rgba[..., :3], where=covered)
     return rgba
 
 

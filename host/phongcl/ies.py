@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from .images import OutputError, atomic_write
+from .images import OutputError, atomic_write, output_folder
 
 VERSIONS = {"IES:LM-63-2019": "LM-63-2019", "IESNA:LM-63-2002": "LM-63-2002", "IESNA:LM-63-1995": "LM-63-1995",
             "IESNA91": "LM-63-1991"}
@@ -621,8 +621,7 @@ def plot_polar(path: str | Path, output: str | Path) -> Path:
     if output.suffix.lower() not in PLOT_FORMATS:      # before the work, not as matplotlib's own list
         raise IESError(f"{output}: -o: expected a {', '.join(PLOT_FORMATS)} file, got "
                        f"{output.suffix or 'no extension'}")
-    if output.parent.exists() and not output.parent.is_dir():
-        raise IESError(f"{output}: cannot write: {output.parent} is a file, not a folder")
+    output_folder(output)
     ies = read_ies(path)
     try:
         import matplotlib

@@ -52,14 +52,23 @@ def carry_header(spec, source) -> None:
             spec.attribute(attr.name, attr.type, attr.value)
 
 
+def output_folder(path) -> Path:
+    """The folder an output file goes in, checked before any work: it must exist and be a folder."""
+    path = Path(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    if directory.exists() and not directory.is_dir():
+        raise OutputError(f"{path}: cannot write: {directory} is a file, not a folder")
+    if not directory.is_dir():
+        raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    return directory
+
+
 def atomic_write(path, write) -> None:
     """Call write(tmp) on a temporary file beside `path`, then rename it into place with the usual
     file mode; on any failure, Ctrl-C or SIGTERM included (the CLI turns SIGTERM into SystemExit),
     the temporary file is removed and `path` is left as it was."""
     path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise OutputError(f"{path}: cannot write: folder {directory} does not exist")
+    directory = output_folder(path)
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=directory)

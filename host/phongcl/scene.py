@@ -459,6 +459,7 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         r.fail("lights", "an array of tables ([[lights]])", raw_lights)
     lights = []
     photometries: dict = {}                          # resolved IES path -> Photometry, shared by its lights
+    taken: dict = {}                                 # label (explicit name or default) -> index of its light
     for i, raw in enumerate(raw_lights):
         where = f"lights[{i}]"
         if not isinstance(raw, dict):
@@ -473,13 +474,13 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             if light.name in AOV_LAYERS:
                 r.fail(f"{where}.name", "a name other than the AOV layers' (" + ", ".join(AOV_LAYERS) + ")",
                        light.name)
-        taken = {light_name(k, l): k for k, l in enumerate(lights)}  # explicit names and the defaults
-        if light_name(i, light) in taken:
-            k = taken[light_name(i, light)]
+        label = light_name(i, light)
+        if label in taken:
+            k = taken[label]
             if light.name:
                 r.fail(f"{where}.name", "a name no other light has", light.name)
             # this light's default name is an earlier light's explicit one: that name must change
-            r.fail(f"lights[{k}].name", f"a name other than {light_name(i, light)!r}, the default name of "
+            r.fail(f"lights[{k}].name", f"a name other than {label!r}, the default name of "
                    f"lights[{i}] (light<k>_<type>)", lights[k].name)
         light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items() if k not in raw})
         limit = light.cutoff if kind == "spot" else light.cone
@@ -490,6 +491,7 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         if kind in ("warn", "goniometric"):
             if np.linalg.norm(np.cross(light.up, light.direction)) < 1e-6 * np.linalg.norm(light.up) * np.linalg.norm(light.direction):
                 r.fail(f"{where}.up", "a vector not parallel to direction", list(light.up))
+        taken[label] = i
         lights.append(light)
     src = Path(source) if source != "<scene>" else None
     return Scene(camera=camera, gbuffer=gbuffer, shading=shading, fog=fog, materials=materials,
