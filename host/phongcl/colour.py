@@ -19,6 +19,7 @@ import pyopencl as cl
 from . import colour_reference as reference
 from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACES, ColourError, check_options,
                                check_space)
+from .compositing import OUTPUT_DEFAULTS, check_compression, file_background, unpremultiply
 from .images import read_image
 from .runtime import Runtime, get_runtime
 
@@ -295,7 +296,8 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     from .images import write_channels
 
     path = Path(path)
-    options = [name for name, given in (("--half", half), ("--compression", compression != "zip")) if given]
+    options = [name for name, given in (("--half", half),
+                                        ("--compression", compression != OUTPUT_DEFAULTS["--compression"])) if given]
     space = check_space_output(path, space, bits, options=options)
     suffix = path.suffix.lower()
     pixels = np.asarray(pixels, np.float32)
@@ -303,7 +305,6 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     attrs = {**_attributes(space, exposure, gamma, log_stops), **(attributes or {})}
     if suffix in FLOAT_FORMATS:
         if suffix == ".exr":
-            from .compositing import check_compression
             check_compression(path, compression)
             write_channels(path, pixels, names, attributes=attrs, pixel_type="half" if half else "float",
                            compression=compression, source=source)
@@ -335,7 +336,6 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     other file, and every other space (`phongcl shade --space`), straight colour. So converting out
     of a linear rgb EXR un-premultiplies (compositing.unpremultiply), into one premultiplies, and a
     JPEG (no alpha) keeps the composited colour, as `phongcl shade -o x.jpg` writes it."""
-    from .compositing import file_background, unpremultiply
 
     dst = check_space(dst)
     pixels, src, spec = read_space_image(input_path, src, with_spec=True)
