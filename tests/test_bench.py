@@ -148,7 +148,7 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     data = json.loads(json_path.read_text())
     kinds = {b["extra_info"].get("kind") for b in data["benchmarks"]}
     assert {"shading", "rh_pair", "peer", "limit", "pow", "targets", "cull", "gonio", "memory", "e2e", "colour",
-            "devices"} <= kinds
+            "devices", "output"} <= kinds
     by_kind = {}
     for b in data["benchmarks"]:
         by_kind.setdefault(b["extra_info"].get("kind"), []).append(b["extra_info"])
@@ -162,6 +162,9 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     gonio = by_kind["gonio"][0]
     assert set(gonio["variant_kernel_median_s"]) == {"fast kernel", "readable kernel",
                                                      "fast kernel, the same lights as point lights"}
+    output = by_kind["output"][0]
+    assert set(output["variant_kernel_median_s"]) == {"new output", "given output"}
+    assert output["time_over_new_median"]["new output"] == 1.0
     devices = {(row["index"], row["engine"]) for rec in by_kind["devices"] for row in rec["rows"]}
     default = [row for rec in by_kind["devices"] for row in rec["rows"] if row["default"]]
     assert {engine for _, engine in devices} == {"fast", "simple"} and default
@@ -169,7 +172,7 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "Is H (Blinn) cheaper than R (Phong)?" in summary
     for section in ("## Speed targets", "## Devices", "## Many lights: tiled culling", "## Goniometric (IES) lights",
-                    "## Peak memory", "## End to end"):
+                    "## Output: a new image", "## Peak memory", "## End to end"):
         assert section in summary and "(not measured)" not in summary.split(section, 1)[1].split("\n## ", 1)[0]
     for png in ("time_vs_lights.png", "rh_ratio.png", "roofline.png", "cos_ns.png", "highlight_phong_vs_blinn.png"):
         assert (tmp_path / "report" / png).stat().st_size > 1000

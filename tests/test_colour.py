@@ -312,6 +312,30 @@ def test_converter_on_preallocated_buffers(image, device):
     assert_close(out, reference.convert(image.reshape(n, 4), "rgb", "yiq"), "yiq")
 
 
+@pytest.mark.parametrize("zero_copy", [None, False], ids=["in place", "copies"])
+def test_convert_into_a_given_output(image, convert, zero_copy):
+    """convert(out=...): the result lands in the caller's array (returned as is), also one that is
+    only float-aligned, and is the reference's; an out that is the input, or of the wrong shape or
+    type, is refused before anything runs."""
+    backing = np.full(image.size + 1, np.nan, np.float32)
+    out = backing[1:].reshape(image.shape)
+    for dst in ("hsv", "yiq"):
+        assert convert(image, "rgb", dst, out=out, zero_copy=zero_copy) is out
+        assert_close(out, reference.convert(image, "rgb", dst), dst)
+    assert np.isnan(backing[0])
+    grey = np.empty(image.shape[:-1] + (2,), np.float32)                # Y and alpha
+    assert convert(image, "rgb", "y", out=grey, zero_copy=zero_copy) is grey
+    assert_close(grey, reference.convert(image, "rgb", "y"), "y")
+    before = image.copy()
+    with pytest.raises(ValueError, match="shares memory with the input image"):
+        convert(image, "rgb", "cmy", out=image)
+    with pytest.raises(ValueError, match=r"shape \(\d+, \d+, 2\)"):
+        convert(image, "rgb", "y", out=out)
+    with pytest.raises(ValueError, match="float64"):
+        convert(image, "rgb", "hsv", out=np.empty(image.shape))
+    np.testing.assert_array_equal(image, before)
+
+
 def _spheres_scene():
     from phongcl import load_scene
     return load_scene(ts.SCENES / "spheres.toml")

@@ -19,7 +19,7 @@ import pytest
 import testscenes as ts
 from conftest import assert_close
 from struct_probe import check_struct
-from phongcl import fast, reference
+from phongcl import colour_reference, fast, reference
 from phongcl.benchmark.workload import light_dicts
 from phongcl.gbuffer import finalize, procedural
 from phongcl.runtime import load_source
@@ -522,6 +522,59 @@ def test_both_engines_match_reference(device, specular, viewer):
     expected = reference.shade(scene, gb)
     for engine in ("simple", "fast"):
         assert_close(shade_any(scene, gb, device=device, engine=engine), expected, atol=ATOL, rtol_above_one=RTOL)
+
+
+@pytest.mark.parametrize("engine, path", [("simple", "in place"), ("fast", "in place"), ("fast", "band copies")])
+def test_shading_into_a_given_output(device, engine, path):
+    """shade(out=...): the image lands in the caller's array (returned as is), filled anew each time,
+    also when the array is only float-aligned (a view one float into a larger one), in bands or
+    copies, and converted to a colour space; the float64 reference decides what it must hold."""
+    scene = ts.scene(LIGHTS, fog=ts.FOGS["exp"])
+    gb = ts.synthetic_gbuffer(29, 21, matid=True, seed=12)
+    expected = reference.shade(scene, gb)
+    backing = np.full(21 * 29 * 4 + 1, np.nan, np.float32)
+    out = backing[1:].reshape(21, 29, 4)
+    options = {"engine": engine}
+    for _ in range(2):                            # the second round finds -1 there
+        if path == "band copies":
+            got = fast.shade(scene, gb, device, ShadeStats(), out=out, band_pixels=16 * 29, zero_copy=False)
+        else:
+            got = shade_any(scene, gb, device=device, out=out, **options)
+        assert got is out
+        assert_close(out, expected, atol=ATOL, rtol_above_one=RTOL)
+        out[:] = -1.0
+    assert np.isnan(backing[0])                   # nothing written before the array
+    hsv = np.empty((21, 29, 4), np.float32)
+    assert shade_any(scene, gb, device=device, space="hsv", out=hsv, **options) is hsv
+    want = colour_reference.rgb_to_hsv(expected[..., :3])     # S and V (H is undefined where S = 0)
+    assert_close(hsv[..., 1:], np.concatenate([want[..., 1:], expected[..., 3:]], axis=-1), atol=1e-3,
+                 rtol_above_one=1e-3)
+
+
+def test_a_given_output_that_does_not_fit_is_refused(device):
+    scene = ts.scene(LIGHTS)
+    gb = ts.synthetic_gbuffer(16, 8, seed=13)
+    memory = np.zeros(2 * 8 * 16 * 4, np.float32)
+    position = memory[8:8 + 8 * 16 * 3].reshape(8, 16, 3)     # the G-buffer's P inside the would-be output
+    position[:] = gb.position
+    overlapping = replace(gb, position=position)
+    for out, message in [
+            (np.empty((8, 16, 3), np.float32), r"shape \(8, 16, 4\).*got a float32 array of shape \(8, 16, 3\)"),
+            (np.empty((8, 16, 4)), "float64 array"),
+            (np.empty((16, 8, 4), np.float32).transpose(1, 0, 2), "non-contiguous"),
+            (np.empty((8, 16, 4), np.float32)[::-1], "non-contiguous")]:
+        with pytest.raises(ValueError, match=message):
+            shade_any(scene, gb, device=device, out=out)
+    frozen = np.empty((8, 16, 4), np.float32)
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="read-only"):
+        shade_any(scene, gb, device=device, out=frozen)
+    with pytest.raises(TypeError, match="NumPy array"):
+        shade_any(scene, gb, device=device, out=[[0.0]])
+    for engine in ("simple", "fast"):
+        with pytest.raises(ValueError, match="position pass"):
+            shade_any(scene, overlapping, device=device, engine=engine, out=memory[:8 * 16 * 4].reshape(8, 16, 4))
+    np.testing.assert_array_equal(overlapping.position, gb.position)     # the input is untouched
 
 
 def test_engine_choice(device):

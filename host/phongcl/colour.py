@@ -21,7 +21,7 @@ from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACE
                                check_space)
 from .compositing import OUTPUT_DEFAULTS, check_compression, file_background, unpremultiply
 from .images import read_image
-from .runtime import Runtime, get_runtime
+from .runtime import Runtime, get_runtime, output_array
 
 __all__ = ["CHANNELS", "MAX_EXPOSURE_STOPS", "SPACES", "ColourError", "Converter", "check_exposure", "convert",
            "convert_buffer", "convert_file", "out_channels", "output_defines", "read_space_image", "reference",
@@ -169,12 +169,15 @@ def convert_buffer(src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, src: s
 
 
 def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, gamma: float = DEFAULT_GAMMA,
-            log_stops=DEFAULT_LOG_STOPS, kernel: str = "fast", zero_copy: bool | None = None) -> np.ndarray:
+            log_stops=DEFAULT_LOG_STOPS, kernel: str = "fast", zero_copy: bool | None = None,
+            out: np.ndarray | None = None) -> np.ndarray:
     """Convert an (..., C) float image from space `src` to `dst` on the device; returns float32
     (..., channels of dst [+ alpha]). C is the channel count of src, or one more for alpha.
     kernel: "fast" (colour_fast.cl) or "simple" (the readable colour.cl), see KERNELS.
     zero_copy: None = where the device shares host memory (Runtime.wrap: the kernel reads the image
-    and writes the result array in place); False copies in and out of device buffers (tests)."""
+    and writes the result array in place); False copies in and out of device buffers (tests).
+    out: a writable C-contiguous float32 array of the result's shape to convert into (returned), as
+    OpenCV's dst: for converting frame after frame (runtime.output_array)."""
     src, dst = check_space(src), check_space(dst)
     image = np.asarray(image, dtype=np.float32)
     colour, alpha = reference.split_alpha(image, src)          # validates the channel count
@@ -182,7 +185,7 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
                      log_stops=log_stops, kernel=kernel)
     rt = conv.runtime
     n = int(np.prod(image.shape[:-1], dtype=np.int64))
-    out = np.empty(image.shape[:-1] + (conv.out_channels,), np.float32)
+    out = output_array(out, image.shape[:-1] + (conv.out_channels,), {"the input image": image})
     if n == 0:
         return out
     pixels = np.ascontiguousarray(image.reshape(n, conv.in_channels))

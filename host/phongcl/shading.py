@@ -17,6 +17,7 @@ import pyopencl as cl
 from . import structs
 from .gbuffer import GBuffer, GBufferError, load_gbuffer
 from .runtime import Runtime, event_seconds, get_runtime
+from .runtime import output_array as runtime_output_array
 from .scene import Material, Scene, SceneError
 
 POW_DEFINES = {"pow": "POW_POW", "powr": "POW_POWR", "native_powr": "POW_NATIVE", "exp2": "POW_EXP2",
@@ -180,6 +181,16 @@ def aov_passes(planes: np.ndarray) -> dict:
     return {name: np.moveaxis(planes[3 * k:3 * k + 3], 0, -1) for k, name in enumerate(AOV_PASSES)}
 
 
+GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
+
+
+def output_array(out, shape: tuple, gbuffer: GBuffer) -> np.ndarray:
+    """The array a shade writes its image into: a new one, or the caller's `out` (runtime.output_array),
+    which must not share memory with a G-buffer pass."""
+    return runtime_output_array(out, shape, {f"the G-buffer's {name} pass": getattr(gbuffer, name)
+                                             for name in GBUFFER_ARRAYS})
+
+
 def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict:
     """-D options of kernels/shade.cl."""
     defines = {"POW_IMPL": POW_DEFINES[scene.shading.pow], **model_defines(scene, gbuffer)}
@@ -202,13 +213,16 @@ def gbuffer_planes(gbuffer: GBuffer) -> np.ndarray:
 
 def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: ShadeStats | None = None,
           aovs: bool = False, size: tuple[int, int] | None = None, space: str | None = None,
-          colour_options: dict | None = None, engine: str | None = None):
+          colour_options: dict | None = None, engine: str | None = None, out: np.ndarray | None = None):
     """Shade a G-buffer on an OpenCL device. Returns (H, W, 4) float32 linear RGBA (alpha 1 on
     surfaces, 0 on background); with aovs=True also a dict of (H, W, 3) passes. With `space`
     (a phongcl.colour space, options in colour_options) the shading kernel converts each pixel before
     its final store (kernels/colour_output.h, no extra pass): (H, W, channels of the space + alpha).
     `engine` overrides [shading] engine: the fast
-    path (phongcl.fast) where it supports the scene, else this readable kernel."""
+    path (phongcl.fast) where it supports the scene, else this readable kernel.
+    `out`: a writable C-contiguous float32 array of the returned image's shape to shade into (it is
+    returned; the AOV passes are new arrays): for shading a G-buffer again and again, whose fresh
+    image would otherwise cost the OS's zeroing of its pages each time (see output_array)."""
     rt: Runtime = get_runtime(device)
     stats = stats if stats is not None else ShadeStats()
     if gbuffer is None:
@@ -221,7 +235,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
         if why_not is None:
             stats.engine = "fast"
             return fast.shade_to_space(scene, gbuffer, rt, stats, space=space, colour_options=colour_options,
-                                       aovs=aovs)
+                                       aovs=aovs, out=out)
         stats.fallback = why_not
         if engine == "fast":
             raise SceneError(f"{scene.source or 'scene'}: [shading] engine = 'fast' cannot shade {why_not}; "
@@ -244,6 +258,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
 
     h, w = gbuffer.shape
     n = h * w
+    out = output_array(out, (h, w, out_channels), gbuffer)
     t0 = time.perf_counter()
     planes = gbuffer_planes(gbuffer)
     bufs = [rt.buffer(params), rt.buffer(lights), rt.buffer(pack_materials(materials)),
@@ -258,7 +273,6 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     stats.kernel += event_seconds(event)
 
     t0 = time.perf_counter()
-    out = np.empty((h, w, out_channels), np.float32)
     cl.enqueue_copy(rt.queue, out, out_buf)
     passes = None
     if aovs:

@@ -152,6 +152,12 @@ def memory_sizes(preset: str) -> list[tuple[int, int]]:
     return {"tiny": [(48, 32)], "quick": [(1920, 1080)]}.get(preset, [(1920, 1080), (3840, 2160), (7680, 4320)])
 
 
+def output_sizes(preset: str) -> list[tuple[int, int]]:
+    """Image sizes of the output case (the headline lights, a new image per call against the same
+    array given again through `out=`): where the image outgrows the cache, its fresh pages cost."""
+    return {"tiny": [(48, 32)], "quick": [(1920, 1080)]}.get(preset, [(1920, 1080), (3840, 2160)])
+
+
 def e2e_engines(preset: str) -> tuple[str, ...]:
     """Engines whose `phongcl shade` end-to-end split is measured (the readable one takes ~8 s per
     1080p run of the many-lights case, so only in the results and full presets)."""

@@ -429,16 +429,32 @@ def cull_md(run: Run) -> str:
                   rows) if rows else "(not measured)"
 
 
-def gonio_md(run: Run) -> str:
-    """Goniometric lights: both kernels and the same lights as point lights, same rounds."""
+def _variants_md(recs, ratio_key: str, label, header: list, rate_decimals: int) -> str:
+    """One row per variant of each record of an alternating-rounds case (variant_kernel_median_s,
+    and the median per-round time ratio under ratio_key); label(case) names the case's column."""
     rows = []
-    for rec in sorted(run.of("gonio"), key=lambda r: r["case"]["specular"]):
+    for rec in recs:
         case = _case(rec)
         for name, med in rec["variant_kernel_median_s"].items():
-            rows.append((case.specular, f"{case.lights} @ {case.width}x{case.height}", name, _fmt_ms(med),
-                         f"{case.pixel_lights / med / 1e9:.3f}", f"{rec['time_over_fast_median'][name]:.2f}"))
-    return _table(["model", "goniometric lights", "variant", "kernel ms (median)", "G pixel-lights/s",
-                   "time / the fast kernel's (median of per-round ratios)"], rows) if rows else "(not measured)"
+            rows.append((case.specular, label(case), name, _fmt_ms(med),
+                         f"{case.pixel_lights / med / 1e9:.{rate_decimals}f}", f"{rec[ratio_key][name]:.2f}"))
+    return _table(header, rows) if rows else "(not measured)"
+
+
+def gonio_md(run: Run) -> str:
+    """Goniometric lights: both kernels and the same lights as point lights, same rounds."""
+    return _variants_md(sorted(run.of("gonio"), key=lambda r: r["case"]["specular"]), "time_over_fast_median",
+                        lambda c: f"{c.lights} @ {c.width}x{c.height}",
+                        ["model", "goniometric lights", "variant", "kernel ms (median)", "G pixel-lights/s",
+                         "time / the fast kernel's (median of per-round ratios)"], 3)
+
+
+def output_md(run: Run) -> str:
+    """A new image per call against the same array given again (out=), same rounds."""
+    recs = sorted(run.of("output"), key=lambda r: (r["case"]["width"] * r["case"]["height"], r["case"]["specular"]))
+    return _variants_md(recs, "time_over_new_median", lambda c: f"{c.width}x{c.height}",
+                        ["model", "size (16 point lights)", "image written into", "kernel ms (median)",
+                         "G pixel-lights/s", "time / a new output's (median of per-round ratios)"], 2)
 
 
 def memory_md(run: Run) -> str:
@@ -557,6 +573,8 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
               "## Devices (headline case on every OpenCL device of the run, alternating rounds)", "", devices_md(run), "",
               "## Many lights: tiled culling (fast kernel)", "", cull_md(run), "",
               "## Goniometric (IES) lights (alternating rounds)", "", gonio_md(run), "",
+              "## Output: a new image per call, or the same array given again (`out=`, alternating rounds)", "",
+              output_md(run), "",
               "## Peak memory (one process per size)", "", memory_md(run), "",
               "## End to end: `phongcl shade` to EXR, warm program cache (the command's --verbose split)", "",
               e2e_md(run), "",

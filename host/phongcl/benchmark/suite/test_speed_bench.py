@@ -14,6 +14,9 @@
   runtime is added through the ICD loader, e.g. OCL_ICD_VENDORS), the fast and the readable kernel,
   all in alternating rounds with each device's FMA peak, so device-to-device ratios are per-round
   (with one device: its two kernels);
+- output: the headline lights at matrix.output_sizes, the fast kernel writing a new image per call
+  (what one `phongcl shade` does) and the same array given again (`shade(out=...)`, relighting),
+  in alternating rounds: the difference is the OS zeroing the new image's pages on first write;
 - memory: peak resident memory of shading the case at each matrix.memory_sizes size, one process
   each (phongcl.benchmark.peak_memory);
 - end to end: `phongcl shade SCENE.toml -o out.exr --verbose` on the case with its G-buffer read
@@ -33,7 +36,7 @@ import numpy as np
 import pytest
 
 from phongcl.benchmark.matrix import (PRESETS, TARGET_ROUNDS_FACTOR, e2e_engines, goniometric_case,
-                                     many_lights_case, memory_sizes)
+                                     many_lights_case, memory_sizes, output_sizes)
 from phongcl.benchmark.workload import GBUFFER_SEED, make_gbuffer, make_scene, rows_step, scene_toml, subsample
 
 
@@ -264,6 +267,36 @@ def test_devices(benchmark, specular, rounds, preset):
             "vs_default_median": statistics.median(b / t for t, b in zip(times, base)) if base else None})
     benchmark.extra_info.update(kind="devices", case=case.as_dict(), case_id=case.id, flops_per_pixel_light=fpl,
                                 rows=rows)
+
+
+OUTPUT_VARIANTS = ("new output", "given output")
+ALL_OUTPUT_SIZES = sorted({s for p in PRESETS for s in output_sizes(p)}, key=lambda s: s[0] * s[1])
+
+
+@pytest.mark.parametrize("size", ALL_OUTPUT_SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+def test_output(benchmark, specular, size, rounds, device, preset):
+    """16 point lights (the headline case's) at `size`: phongcl.shade into a new image each call
+    against into the same array each call (out=), alternating, TARGET_ROUNDS_FACTOR x the rounds."""
+    from phongcl.benchmark.workload import Case
+    from phongcl.shading import shade
+
+    if size not in output_sizes(preset):
+        pytest.skip(f"{size[0]}x{size[1]} is not in the {preset} preset")
+    benchmark.group = "output"
+    case = Case(specular=specular, width=size[0], height=size[1])
+    gbuffer = make_gbuffer(case.width, case.height, device=device)
+    scene = make_scene(case, gbuffer)
+    given = shade(scene, gbuffer, device=device)            # builds; its pages are now faulted in
+    _assert_matches_reference(given, scene, gbuffer, rows_step(gbuffer, case.lights, budget=5e5), "given output")
+    outs = {OUTPUT_VARIANTS[0]: None, OUTPUT_VARIANTS[1]: given}
+    stats = _variant_rounds(benchmark, outs, lambda out, st: shade(scene, gbuffer, device=device, stats=st, out=out),
+                            rounds * TARGET_ROUNDS_FACTOR)
+    times = {name: [st.kernel for st in runs] for name, runs in stats.items()}
+    medians, over_new = _medians_against(times, OUTPUT_VARIANTS[0])
+    benchmark.extra_info.update(kind="output", case=case.as_dict(), case_id=case.id, kernel_s=times,
+                                variant_kernel_median_s=medians, time_over_new_median=over_new,
+                                engine_used=stats[OUTPUT_VARIANTS[0]][0].engine)
 
 
 ALL_MEMORY_SIZES = sorted({s for p in PRESETS for s in memory_sizes(p)}, key=lambda s: s[0] * s[1])
