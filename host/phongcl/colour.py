@@ -137,8 +137,8 @@ class Converter:
         self.in_channels = len(CHANNELS[self.src]) + self.alpha
         self.out_channels = len(CHANNELS[self.dst]) + self.alpha
         source, name, options, self.pixels_per_item = KERNELS[kernel]
-        self.program = self.runtime.program(source, kernel_defines(self.src, self.dst, self.alpha), options)
-        self.kernel = cl.Kernel(self.program, name)
+        # the runtime's cached kernel (one made anew cost ~1 ms a conversion); every call sets all its args
+        self.kernel = self.runtime.kernel(source, name, kernel_defines(self.src, self.dst, self.alpha), options)
         self.kernel.set_scalar_arg_dtypes([None, None, np.int32] + [np.float32] * 9)
         x0, slope = reference.log_toe((low, high))
         span = high - low

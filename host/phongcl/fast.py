@@ -228,8 +228,12 @@ def should_cull(scene: Scene) -> bool:
     return len(local) >= 2 and any(l.range < UNBOUNDED / 2 for l in local)
 
 
-def program(rt: Runtime, scene: Scene, gbuffer: GBuffer, culled: bool, defines: dict | None = None) -> cl.Program:
-    return rt.program("shade_fast.cl", {**build_defines(scene, gbuffer, culled), **(defines or {})}, BUILD_OPTIONS)
+def kernel(rt: Runtime, name: str, scene: Scene, gbuffer: GBuffer, culled: bool,
+           defines: dict | None = None) -> cl.Kernel:
+    """Kernel `name` of shade_fast.cl built for the scene (the runtime's cache: a cl.Kernel made anew
+    each call cost ~1 ms of pyopencl's argument-handler set-up)."""
+    return rt.kernel("shade_fast.cl", name, {**build_defines(scene, gbuffer, culled), **(defines or {})},
+                     BUILD_OPTIONS)
 
 
 # --- running ----------------------------------------------------------------------------------
@@ -288,11 +292,10 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     if counts[4]:
         defines = {"GONIOMETRIC": None, **(defines or {})}     # the goniometric loop (shade_fast.cl)
     builds_before = rt.build_seconds
-    prog = program(rt, scene, gbuffer, culled, defines)
+    shade_kernel = kernel(rt, "shade_fast", scene, gbuffer, culled, defines)
+    cull_kernel = kernel(rt, "cull_tiles", scene, gbuffer, culled, defines) if culled else None
+    bounds_kernel = kernel(rt, "pack_bounds", scene, gbuffer, culled, defines) if culled else None
     stats.build += rt.build_seconds - builds_before
-    shade_kernel = cl.Kernel(prog, "shade_fast")
-    cull_kernel = cl.Kernel(prog, "cull_tiles") if culled else None
-    bounds_kernel = cl.Kernel(prog, "pack_bounds") if culled else None
 
     h, w = gbuffer.shape
     band_rows = max(FAST_TILE, (int(band_pixels or DEFAULT_BAND_PIXELS) // w) // FAST_TILE * FAST_TILE)

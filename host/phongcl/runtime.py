@@ -53,20 +53,45 @@ def kernel_dir() -> Path:
 _INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]*"([^"]+)"[ \t]*$', re.MULTILINE)
 
 
-def load_source(name: str, _seen: frozenset = frozenset()) -> str:
+_SOURCES: dict[Path, tuple[tuple, str]] = {}    # kernels/NAME -> ((file, its text) read, expanded text)
+
+
+def load_source(name: str) -> str:
     """Source of kernels/NAME with every `#include "x.h"` inlined (recursively, once per chain).
 
     Inlining here, rather than passing -I to the compiler, makes the program text the whole
-    truth: the caches key on it, so an edited header always triggers a rebuild.
+    truth: the caches key on it, so an edited header always triggers a rebuild. The expansion is
+    kept and reused while every file it was made of still reads the same (reading them: ~0.1 ms;
+    expanding them again: ~0.7 ms of every shade call). Contents, not modification times, decide:
+    a file rewritten within the clock's tick keeps its mtime.
     """
     path = kernel_dir() / name
-    if name in _seen:
+    cached = _SOURCES.get(path)
+    if cached is not None and _unchanged(cached[0]):
+        return cached[1]
+    files: list[tuple[Path, str]] = []
+    text = _expand(name, frozenset(), files)
+    _SOURCES[path] = (tuple(files), text)
+    return text
+
+
+def _unchanged(files: tuple) -> bool:
+    try:
+        return all(p.read_text() == text for p, text in files)
+    except OSError:                        # a file gone: expand again, which names it
+        return False
+
+
+def _expand(name: str, seen: frozenset, files: list) -> str:
+    path = kernel_dir() / name
+    if name in seen:
         raise KernelBuildError(f"{path}: circular #include of {name}")
     text = path.read_text()
+    files.append((path, text))
 
     def expand(match: re.Match) -> str:
         inner = match.group(1)
-        return f"/* ---- begin {inner} ---- */\n{load_source(inner, _seen | {name})}\n/* ---- end {inner} ---- */"
+        return f"/* ---- begin {inner} ---- */\n{_expand(inner, seen | {name}, files)}\n/* ---- end {inner} ---- */"
 
     return _INCLUDE.sub(expand, text)
 

@@ -56,6 +56,10 @@ def scene_materials(scene: Scene, gbuffer: GBuffer) -> tuple:
     """The material table in force: the scene's, else the G-buffer's own (procedural), else one default."""
     materials = scene.materials or gbuffer.materials or (Material(),)
     if gbuffer.matid is not None and gbuffer.matid.size:
+        # The whole pass in range settles it without the surface mask (its temporaries cost ~4 ms a
+        # call at 1080p, as much as the rest of a relighting call's host work); else look closer.
+        if 0 <= int(gbuffer.matid.min()) and int(gbuffer.matid.max()) < len(materials):
+            return materials
         hit_ids = gbuffer.matid[gbuffer.hit]
         top = int(hit_ids.max()) if hit_ids.size else 0
         low = int(hit_ids.min()) if hit_ids.size else 0
