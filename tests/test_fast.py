@@ -551,6 +551,38 @@ def test_shading_into_a_given_output(device, engine, path):
                  rtol_above_one=1e-3)
 
 
+def test_threads_shading_at_once_on_one_runtime(device):
+    """Threads share the runtime's programs but not its kernel objects (whose arguments are state):
+    scenes with different lights (and kernels built differently: culled or not), both engines and
+    a colour conversion, shaded from four threads at once, each match their own reference."""
+    import sys
+    from concurrent.futures import ThreadPoolExecutor
+
+    from phongcl import colour
+    gb = ts.synthetic_gbuffer(37, 29, matid=True, seed=14)
+    scenes = [ts.scene(LIGHTS), ts.scene(LIGHTS[:3], specular="phong"),
+              fast.threshold_ranges(ts.scene(LIGHTS, light_threshold=0.05))]
+    expected = [reference.shade(sc, gb) for sc in scenes]
+    jobs = [(k % len(scenes), engine) for k in range(30) for engine in ("fast", "simple")]
+
+    def one(job):
+        index, engine = job
+        image = shade_any(scenes[index], gb, device=device, engine=engine)
+        return image, colour.convert(image, "rgb", "hsv", device=device)
+
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)                 # switch threads often, so a shared kernel would be caught
+    try:
+        with ThreadPoolExecutor(4) as pool:
+            results = list(pool.map(one, jobs))
+    finally:
+        sys.setswitchinterval(switch)
+    for (index, _), (image, hsv) in zip(jobs, results):
+        assert_close(image, expected[index], atol=ATOL, rtol_above_one=RTOL)
+        want = colour_reference.rgb_to_hsv(expected[index][..., :3])
+        np.testing.assert_allclose(hsv[..., 2], want[..., 2], atol=1e-3)   # V (H, S are tested elsewhere)
+
+
 def test_a_given_output_that_does_not_fit_is_refused(device):
     scene = ts.scene(LIGHTS)
     gb = ts.synthetic_gbuffer(16, 8, seed=13)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import threading
 import time
 from dataclasses import dataclass, field
 from importlib import resources
@@ -185,7 +186,7 @@ class Runtime:
         # launch of a kernel whose Program had been garbage-collected.
         self._programs: dict[str, cl.Program] = {}
         self.builds: list[BuildRecord] = []
-        self._kernels: dict[int, dict[str, cl.Kernel]] = {}
+        self._kernels: dict[tuple[int, int], dict[str, cl.Kernel]] = {}
 
     def program(self, source_name: str, defines: dict | None = None, options: tuple[str, ...] = ()) -> cl.Program:
         """Build (or fetch) kernels/SOURCE_NAME with -D defines and extra options."""
@@ -210,7 +211,10 @@ class Runtime:
                options: tuple[str, ...] = ()) -> cl.Kernel:
         """A kernel of a cached program, itself cached (retrieving a kernel anew costs a clone)."""
         prog = self.program(source_name, defines, options)
-        kernels = self._kernels.setdefault(id(prog), {})
+        # One kernel object per thread: a kernel's arguments are state (clSetKernelArg is the one
+        # OpenCL call that is not thread-safe on a shared object), so threads shading at once on one
+        # runtime must not set each other's.
+        kernels = self._kernels.setdefault((id(prog), threading.get_ident()), {})
         if kernel_name not in kernels:
             kernels[kernel_name] = cl.Kernel(prog, kernel_name)
         return kernels[kernel_name]
