@@ -110,6 +110,16 @@ def test_matid_beyond_materials_is_reported(tmp_path, device):
     gb = finalize(np.zeros((1, 2, 3)) - [0, 0, 3], np.ones((1, 2, 3)), space="world", matid=np.array([[0, 4]]))
     with pytest.raises(GBufferError, match="matid has values 0..4"):
         phongcl.shade(sc, gb, device=device)
+    negative = finalize(np.zeros((1, 2, 3)) - [0, 0, 3], np.ones((1, 2, 3)), space="world", matid=np.array([[-1, 0]]))
+    with pytest.raises(GBufferError, match=r"matid has values -1..0"):
+        phongcl.shade(sc, negative, device=device)
+    # out-of-range ids on background pixels only (normal 0, alpha 0) are no error: nothing shades them
+    normals = np.array([[[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]])
+    ids = np.array([[0, -7, 9]], np.int32)
+    background = finalize(np.zeros((1, 3, 3)) - [0, 0, 3], normals, space="world", matid=ids, alpha=np.array([[1.0, 0, 0]]))
+    for engine in ("fast", "simple"):
+        image = phongcl.shade(sc, background, device=device, engine=engine)
+        assert image[0, 0, 3] == 1 and not image[0, 1:, 3].any()
 
 
 def test_scene_defaults_live_in_the_model():

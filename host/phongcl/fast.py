@@ -74,6 +74,11 @@ def integer_exponent(exponent: float) -> float:
     return exponent if exponent == int(exponent) and 1 <= exponent <= POW_INT_MAX else 0.0
 
 
+def integer_exponents(exponents: np.ndarray) -> np.ndarray:
+    """integer_exponent of each."""
+    return np.where((exponents == np.floor(exponents)) & (exponents >= 1) & (exponents <= POW_INT_MAX), exponents, 0.0)
+
+
 # --- scene-level rules ------------------------------------------------------------------------
 
 def threshold_range(light, threshold: float) -> float:
@@ -166,26 +171,28 @@ def pack(scene: Scene, gbuffer: GBuffer):
 
     n = sum(counts)
     lights = np.zeros(max(n, 1), fast_light_dtype)
-    for k in range(n):
-        rec, out = records[k], lights[k]
-        is_dir = k < counts[0]
-        out["position"][:3] = rec["position"][:3]
-        out["position"][3] = min(float(rec["position"][3]) ** 2, 1e30)
-        out["color"][:3] = rec["color"][:3]
-        out["attenuation"][:3] = rec["attenuation"][:3]
-        out["direction"][:3] = -rec["direction"][:3] if is_dir else rec["direction"][:3]
-        out["halfway"][:3] = rec["halfway"][:3]
-        cos_outer, cos_inner, exponent, flap_softness = (float(v) for v in rec["cone"])
-        width = cos_inner - cos_outer
-        out["cone"] = (cos_outer, 1.0 / width if width > 0 else 0.0, exponent, integer_exponent(exponent))
-        if k >= sum(counts[:4]):                          # goniometric: frame y = C0; the table is elsewhere
-            out["halfway"][:3] = rec["frame_y"][:3]
-            out["cone"] = 0.0
-        elif k >= sum(counts[:3]):                        # Warn: frame y (x = y cross z in the kernel), flap box
-            out["halfway"][:3] = rec["frame_y"][:3]
-            out["flap_min"][:3] = np.clip(rec["flap_min"][:3], -FLAP_LIMIT, FLAP_LIMIT)
-            out["flap_max"][:3] = np.clip(rec["flap_max"][:3], -FLAP_LIMIT, FLAP_LIMIT)
-            out["flap_min"][3] = min(1.0 / flap_softness, FLAP_LIMIT) if flap_softness > 0 else 0.0
+    rec = records[:n]                                 # in kernel order: directional, point, spot, Warn, goniometric
+    first_warn, first_gonio = sum(counts[:3]), sum(counts[:4])
+    lights["position"][:n, :3] = rec["position"][:, :3]
+    lights["position"][:n, 3] = np.minimum(rec["position"][:, 3].astype(np.float64) ** 2, 1e30)   # range^2
+    lights["color"][:n, :3] = rec["color"][:, :3]
+    lights["attenuation"][:n, :3] = rec["attenuation"][:, :3]
+    sign = np.where(np.arange(n) < counts[0], -1.0, 1.0)[:, None]  # directional: toward the light
+    lights["direction"][:n, :3] = sign * rec["direction"][:, :3]
+    lights["halfway"][:n, :3] = rec["halfway"][:, :3]
+    cos_outer, cos_inner, exponent = (rec["cone"][:, i].astype(np.float64) for i in range(3))
+    width = cos_inner - cos_outer
+    lights["cone"][:n] = np.stack([cos_outer, np.divide(1.0, width, out=np.zeros_like(width), where=width > 0),
+                                   exponent, integer_exponents(exponent)], axis=-1)
+    lights["halfway"][first_warn:n, :3] = rec["frame_y"][first_warn:, :3]     # Warn, goniometric: frame y
+    lights["cone"][first_gonio:n] = 0.0                                       # goniometric: the table is elsewhere
+    warn = slice(first_warn, first_gonio)                                     # Warn: the flap box
+    lights["flap_min"][warn, :3] = np.clip(rec["flap_min"][warn, :3], -FLAP_LIMIT, FLAP_LIMIT)
+    lights["flap_max"][warn, :3] = np.clip(rec["flap_max"][warn, :3], -FLAP_LIMIT, FLAP_LIMIT)
+    flap_softness = rec["cone"][warn, 3].astype(np.float64)
+    lights["flap_min"][warn, 3] = np.where(flap_softness > 0, np.minimum(
+        np.divide(1.0, flap_softness, out=np.full_like(flap_softness, FLAP_LIMIT), where=flap_softness > 0),
+        FLAP_LIMIT), 0.0)
 
     phong = scene.shading.specular == "phong"
     ambient = np.asarray(scene.shading.ambient, np.float64)

@@ -57,8 +57,11 @@ def scene_materials(scene: Scene, gbuffer: GBuffer) -> tuple:
     materials = scene.materials or gbuffer.materials or (Material(),)
     if gbuffer.matid is not None and gbuffer.matid.size:
         # The whole pass in range settles it without the surface mask (its temporaries cost ~4 ms a
-        # call at 1080p, as much as the rest of a relighting call's host work); else look closer.
-        if 0 <= int(gbuffer.matid.min()) and int(gbuffer.matid.max()) < len(materials):
+        # call at 1080p, as much as the rest of a relighting call's host work); one pass over the
+        # ids read as unsigned (a negative one is then above any count); else look closer.
+        ids = gbuffer.matid
+        top_unsigned = int(ids.view(np.uint32).max()) if ids.dtype == np.int32 else None
+        if top_unsigned is not None and top_unsigned < len(materials):
             return materials
         hit_ids = gbuffer.matid[gbuffer.hit]
         top = int(hit_ids.max()) if hit_ids.size else 0
@@ -102,43 +105,53 @@ def lights_in_kernel_order(scene: Scene) -> list:
     return sorted(scene.lights, key=lambda l: structs.LIGHT_KINDS.index(l.type))
 
 
+def _unit_rows(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
 def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tuple[np.ndarray, list[int]]:
-    """Lights in the shading space, sorted by kind; returns the array and the count of each kind."""
-    rot = to_space[:3, :3]
+    """Lights in the shading space, sorted by kind; returns the array and the count of each kind.
+    Column by column over all lights (a per-light loop cost ~20 us a light: 5 ms of a 256-light call)."""
+    rot, shift = to_space[:3, :3], to_space[:3, 3]
     ordered = lights_in_kernel_order(scene)
-    _, table_offsets = goniometric_tables(scene)
-    out = np.zeros(max(len(ordered), 1), structs.light_dtype)
-    for k, light in enumerate(ordered):
-        rec = out[k]
-        pos = to_space[:3, :3] @ np.asarray(light.position, np.float64) + to_space[:3, 3]
-        axis = _unit(rot @ np.asarray(light.direction, np.float64))
-        rec["position"] = (*pos, light.range)
-        rec["direction"][:3] = axis
-        rec["color"][:3] = np.asarray(light.color) * light.intensity
-        rec["attenuation"][:3] = (1.0, 0.0, 0.0) if light.type == "directional" else light.attenuation
-        if light.type == "directional":
-            # L = -V (a light shining straight at an infinite viewer): H is undefined, taken as 0
-            # (no highlight), as in the reference and OpenCL's normalize(0)
-            l_plus_v = -axis + view_dir
-            rec["halfway"][:3] = _unit(l_plus_v) if np.linalg.norm(l_plus_v) > 0 else 0.0
-            rec["position"][3] = 1e30
-        half_angle = light.cutoff if light.type == "spot" else light.cone
-        outer = math.radians(half_angle)
-        inner = math.radians(half_angle - light.softness)
-        rec["cone"] = (math.cos(outer), math.cos(inner), light.exponent, light.flap_softness)
-        if light.type in ("warn", "goniometric"):         # goniometric: frame_y = C0, frame_x = C90
-            up = rot @ np.asarray(light.up, np.float64)
-            fy = _unit(up - np.dot(up, axis) * axis)
-            fx = np.cross(fy, axis)                      # x = y cross z: right-handed (x, y, z = axis)
-            rec["frame_x"][:3] = fx
-            rec["frame_y"][:3] = fy
-            rec["flap_min"][:3] = (light.flaps.x[0], light.flaps.y[0], light.flaps.z[0])
-            rec["flap_max"][:3] = (light.flaps.x[1], light.flaps.y[1], light.flaps.z[1])
-        if light.type == "goniometric":
-            ph = light.photometry
-            rec["table_offset"] = table_offsets[id(ph)]
-            rec["table_n_vertical"], rec["table_n_horizontal"] = len(ph.vertical), len(ph.horizontal)
+    n = len(ordered)
+    out = np.zeros(max(n, 1), structs.light_dtype)
     counts = [sum(1 for l in ordered if l.type == kind) for kind in structs.LIGHT_KINDS]
+    if not n:
+        return out, counts
+    column = lambda get: np.array([get(l) for l in ordered], np.float64)  # noqa: E731
+    kinds = np.array([l.type for l in ordered])
+    directional = kinds == "directional"
+    axis = _unit_rows(column(lambda l: l.direction) @ rot.T)
+    out["position"][:n, :3] = column(lambda l: l.position) @ rot.T + shift
+    out["position"][:n, 3] = np.where(directional, 1e30, column(lambda l: l.range))
+    out["direction"][:n, :3] = axis
+    out["color"][:n, :3] = column(lambda l: l.color) * column(lambda l: l.intensity)[:, None]
+    out["attenuation"][:n, :3] = np.where(directional[:, None], (1.0, 0.0, 0.0), column(lambda l: l.attenuation))
+    # L = -V (a light shining straight at an infinite viewer): H is undefined, taken as 0 (no
+    # highlight), as in the reference and OpenCL's normalize(0)
+    l_plus_v = view_dir - axis
+    length = np.linalg.norm(l_plus_v, axis=-1, keepdims=True)
+    halfway = np.divide(l_plus_v, length, out=np.zeros_like(l_plus_v), where=length > 0)
+    out["halfway"][:n, :3] = np.where(directional[:, None], halfway, 0.0)
+    half_angle = [l.cutoff if l.type == "spot" else l.cone for l in ordered]
+    out["cone"][:n] = [(math.cos(math.radians(a)), math.cos(math.radians(a - l.softness)), l.exponent, l.flap_softness)
+                       for a, l in zip(half_angle, ordered)]
+    framed = np.flatnonzero((kinds == "warn") | (kinds == "goniometric"))   # goniometric: y = C0, x = C90
+    if framed.size:
+        up = column(lambda l: l.up)[framed] @ rot.T
+        z = axis[framed]
+        fy = _unit_rows(up - np.sum(up * z, axis=-1, keepdims=True) * z)
+        out["frame_x"][framed, :3] = np.cross(fy, z)          # x = y cross z: right-handed (x, y, z = axis)
+        out["frame_y"][framed, :3] = fy
+        flaps = [ordered[k].flaps for k in framed]
+        out["flap_min"][framed, :3] = [(f.x[0], f.y[0], f.z[0]) for f in flaps]
+        out["flap_max"][framed, :3] = [(f.x[1], f.y[1], f.z[1]) for f in flaps]
+    _, table_offsets = goniometric_tables(scene)
+    for k in np.flatnonzero(kinds == "goniometric"):
+        ph = ordered[k].photometry
+        out["table_offset"][k] = table_offsets[id(ph)]
+        out["table_n_vertical"][k], out["table_n_horizontal"][k] = len(ph.vertical), len(ph.horizontal)
     return out, counts
 
 
