@@ -69,14 +69,14 @@ FAST_STRUCTS = {"FastLight": fast_light_dtype, "FastGoniometric": fast_goniometr
                 "FastMaterial": fast_material_dtype, "FastParams": fast_params_dtype}
 
 
-def integer_exponent(exponent: float) -> float:
-    """`exponent` where repeated squaring can take it (an integer in 1..POW_INT_MAX: pow_int_fast), else 0."""
-    return exponent if exponent == int(exponent) and 1 <= exponent <= POW_INT_MAX else 0.0
-
-
 def integer_exponents(exponents: np.ndarray) -> np.ndarray:
-    """integer_exponent of each."""
+    """Each exponent where repeated squaring can take it (an integer in 1..POW_INT_MAX: pow_int_fast), else 0."""
+    exponents = np.asarray(exponents, np.float64)
     return np.where((exponents == np.floor(exponents)) & (exponents >= 1) & (exponents <= POW_INT_MAX), exponents, 0.0)
+
+
+def integer_exponent(exponent: float) -> float:
+    return float(integer_exponents(exponent))
 
 
 # --- scene-level rules ------------------------------------------------------------------------
