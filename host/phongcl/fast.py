@@ -235,12 +235,14 @@ def should_cull(scene: Scene) -> bool:
     return len(local) >= 2 and any(l.range < UNBOUNDED / 2 for l in local)
 
 
-def kernel(rt: Runtime, name: str, scene: Scene, gbuffer: GBuffer, culled: bool,
-           defines: dict | None = None) -> cl.Kernel:
-    """Kernel `name` of shade_fast.cl built for the scene (the runtime's cache: a cl.Kernel made anew
-    each call cost ~1 ms of pyopencl's argument-handler set-up)."""
-    return rt.kernel("shade_fast.cl", name, {**build_defines(scene, gbuffer, culled), **(defines or {})},
-                     BUILD_OPTIONS)
+def kernels(rt: Runtime, scene: Scene, gbuffer: GBuffer, culled: bool, defines: dict | None = None) -> tuple:
+    """(shade_fast, cull_tiles, pack_bounds) of shade_fast.cl built for the scene; the last two None
+    unless culled. The runtime's cached kernels: a cl.Kernel made anew each call cost ~1 ms of
+    pyopencl's argument-handler set-up."""
+    names = ("shade_fast", "cull_tiles", "pack_bounds") if culled else ("shade_fast",)
+    found = rt.kernels("shade_fast.cl", names, {**build_defines(scene, gbuffer, culled), **(defines or {})},
+                       BUILD_OPTIONS)
+    return found if culled else (found[0], None, None)
 
 
 # --- running ----------------------------------------------------------------------------------
@@ -299,9 +301,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     if counts[4]:
         defines = {"GONIOMETRIC": None, **(defines or {})}     # the goniometric loop (shade_fast.cl)
     builds_before = rt.build_seconds
-    shade_kernel = kernel(rt, "shade_fast", scene, gbuffer, culled, defines)
-    cull_kernel = kernel(rt, "cull_tiles", scene, gbuffer, culled, defines) if culled else None
-    bounds_kernel = kernel(rt, "pack_bounds", scene, gbuffer, culled, defines) if culled else None
+    shade_kernel, cull_kernel, bounds_kernel = kernels(rt, scene, gbuffer, culled, defines)
     stats.build += rt.build_seconds - builds_before
 
     h, w = gbuffer.shape

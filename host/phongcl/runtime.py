@@ -210,14 +210,20 @@ class Runtime:
     def kernel(self, source_name: str, kernel_name: str, defines: dict | None = None,
                options: tuple[str, ...] = ()) -> cl.Kernel:
         """A kernel of a cached program, itself cached (retrieving a kernel anew costs a clone)."""
+        return self.kernels(source_name, (kernel_name,), defines, options)[0]
+
+    def kernels(self, source_name: str, kernel_names: tuple[str, ...], defines: dict | None = None,
+                options: tuple[str, ...] = ()) -> tuple[cl.Kernel, ...]:
+        """Several kernels of one cached program (one program lookup), each cached as `kernel`'s."""
         prog = self.program(source_name, defines, options)
         # One kernel object per thread: a kernel's arguments are state (clSetKernelArg is the one
         # OpenCL call that is not thread-safe on a shared object), so threads shading at once on one
         # runtime must not set each other's.
-        kernels = self._kernels.setdefault((id(prog), threading.get_ident()), {})
-        if kernel_name not in kernels:
-            kernels[kernel_name] = cl.Kernel(prog, kernel_name)
-        return kernels[kernel_name]
+        cached = self._kernels.setdefault((id(prog), threading.get_ident()), {})
+        for name in kernel_names:
+            if name not in cached:
+                cached[name] = cl.Kernel(prog, name)
+        return tuple(cached[name] for name in kernel_names)
 
     @property
     def build_seconds(self) -> float:
