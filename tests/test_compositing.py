@@ -57,6 +57,35 @@ def test_aovs_add_up_to_the_beauty(tmp_path, device):
     assert np.all(r.passes["emission"][gb.matid == 1][:, [0, 2]] > 0)   # the wall glows (emission 0.05, 0, 0.02)
 
 
+def test_per_light_layers_hold_only_their_own_planes(tmp_path, device):
+    """Each light's layer is its own 3 planes, not a view that keeps the kernel's 9 AOV planes of
+    that light alive (16 lights at 1080p: 1.86 GB peak against 1.08)."""
+    scene = studio_scene(tmp_path)
+    r = render(scene, load_gbuffer(scene, device=device), per_light=True, device=device)
+    for layer in r.lights.values():
+        owner = layer if layer.base is None else layer.base
+        assert owner.nbytes == layer.nbytes
+
+
+@pytest.mark.parametrize("band_bytes", [1, 700, 1 << 20], ids=["one-row-bands", "odd-rows", "one-band"])
+def test_exr_layers_interleave_like_concatenate(monkeypatch, band_bytes):
+    """exr_layers fills its (H, W, C) array in row bands from planar and interleaved layers: the
+    channels NumPy's concatenate gives, whatever the band."""
+    from phongcl import compositing
+
+    monkeypatch.setattr(compositing, "EXR_BAND_BYTES", band_bytes)
+    rng = np.random.default_rng(3)
+    h, w = 13, 7
+    beauty = rng.random((h, w, 4), dtype=np.float32)
+    planar = np.moveaxis(rng.random((3, h, w), dtype=np.float32), 0, -1)
+    result = Render(colour=beauty[..., :3].copy(), alpha=beauty[..., 3].copy(), background=(0.0, 0.0, 0.0))
+    result.passes = {"diffuse": rng.random((h, w, 3), dtype=np.float32)}
+    result.lights = {"key": planar}
+    pixels, names = compositing.exr_layers(result)
+    assert names == ["R", "G", "B", "A", "diffuse.R", "diffuse.G", "diffuse.B", "key.R", "key.G", "key.B"]
+    np.testing.assert_array_equal(pixels, np.concatenate([result.beauty, result.passes["diffuse"], planar], axis=-1))
+
+
 def test_beauty_and_layers_match_the_numpy_reference(tmp_path, device):
     scene = studio_scene(tmp_path)
     gb = with_edge(load_gbuffer(scene, device=device))

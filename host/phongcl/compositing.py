@@ -154,11 +154,16 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
         if any(scene.shading.background):
             out.passes["background"] = (1.0 - a) * np.asarray(scene.shading.background, np.float32)
     if per_light:
+        # Every light alone into the same two scratch arrays (new ones per light cost the OS's
+        # zeroing of ~110 MB a light at 1080p, inside the kernel); each layer is its own 3 planes
+        # (a view of the scratch planes would have kept all 9 of each light's alive).
         alone = replace(scene, fog=Fog())
+        rgba_scratch = np.empty(rgba.shape, np.float32)
+        planes_scratch = np.empty((9,) + gbuffer.shape, np.float32)
         for k, light in enumerate(scene.lights):
-            _, p = shade(replace(alone, lights=(light,)), gbuffer, device=device, stats=stats, aovs=True)
-            layer = p["diffuse"]
-            layer += p["specular"]
+            _, p = shade(replace(alone, lights=(light,)), gbuffer, device=device, stats=stats, aovs=True,
+                         out=rgba_scratch, aov_out=planes_scratch)
+            layer = np.add(p["diffuse"], p["specular"])
             layer *= af
             out.lights[light_name(k, light)] = layer
     return out
@@ -275,6 +280,9 @@ def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = No
                       source=image.spec if exr and image is not None else None, half=half, compression=compression)
 
 
+EXR_BAND_BYTES = 1 << 20
+
+
 def exr_layers(result: Render, consume: bool = False) -> tuple[np.ndarray, list[str]]:
     """(H, W, C) float32 and channel names: R G B A, then <layer>.R/G/B for each pass and light.
     consume: the beauty may be composited in the Render's own frame (Render.take_beauty)."""
@@ -284,7 +292,18 @@ def exr_layers(result: Render, consume: bool = False) -> tuple[np.ndarray, list[
         names += [f"{name}.R", f"{name}.G", f"{name}.B"]
     if len(planes) == 1:                             # beauty only: already float32, no copy
         return planes[0], names
-    return np.concatenate(planes, axis=-1, dtype=np.float32), names
+    h, w = planes[0].shape[:2]
+    pixels = np.empty((h, w, len(names)), np.float32)
+    # In bands of ~1 MiB of the interleaved result, each filled from every layer while it is in the
+    # cache (the passes are planar views): np.concatenate went layer by layer over all of it, 7x
+    # slower with 16 per-light layers at 1080p (1.9 s against 0.28).
+    rows = max(1, EXR_BAND_BYTES // (w * len(names) * 4))
+    for r0 in range(0, h, rows):
+        c = 0
+        for layer in planes:
+            pixels[r0:r0 + rows, :, c:c + layer.shape[-1]] = layer[r0:r0 + rows]
+            c += layer.shape[-1]
+    return pixels, names
 
 
 def check_compression(path, compression: str) -> None:

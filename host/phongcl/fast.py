@@ -272,7 +272,7 @@ def _band(a: np.ndarray, stride: int, r0: int, r1: int) -> np.ndarray:
 def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | None = None,
           band_pixels: int | None = None, local_size: tuple[int, int] | None = LOCAL_SIZE,
           defines: dict | None = None, zero_copy: bool | None = None, out_channels: int = 4,
-          aovs: bool = False, out: np.ndarray | None = None):
+          aovs: bool = False, out: np.ndarray | None = None, aov_out: np.ndarray | None = None):
     """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade; with
     aovs=True also its passes ("ambient_emission", "diffuse" = kd D, "specular" = ks S: (H, W, 3)
     float32, linear, before fog, 0 on background), as shading.shade gives them.
@@ -283,6 +283,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     zero_copy: None = where the device shares host memory; False forces band copies (tests);
     out_channels: floats per output pixel (4 = RGBA; fewer with OUTPUT_SPACE defines, see shade_to_space).
     out: the array to shade into (shading.output_array: (H, W, out_channels) float32), else a new one.
+    aov_out: with aovs, the (9, H, W) float32 array of the AOV planes (the passes are views of it), else a new one.
 
     Memory: on a device sharing host memory the buffers wrap the G-buffer's arrays and the output
     array (nothing is copied) and only one band's tile lists and pack boxes are extra; elsewhere each
@@ -318,7 +319,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
                                (gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.specular))))
     matid, _ = _source(gbuffer.matid, np.int32)
     out = output_array(out, (h, w, out_channels), gbuffer)   # zero copy: the kernel writes into it
-    aov = np.empty((9, h, w), np.float32) if aovs else None     # planes, as shade.cl writes them
+    aov = output_array(aov_out, (9, h, w), gbuffer) if aovs else None   # planes, as shade.cl writes them
     zero_copy = rt.shares_host_memory if zero_copy is None else bool(zero_copy)
     dummy = rt.empty(16)
     lights_buf = rt.buffer(lights)

@@ -230,7 +230,8 @@ def gbuffer_planes(gbuffer: GBuffer) -> np.ndarray:
 
 def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: ShadeStats | None = None,
           aovs: bool = False, size: tuple[int, int] | None = None, space: str | None = None,
-          colour_options: dict | None = None, engine: str | None = None, out: np.ndarray | None = None):
+          colour_options: dict | None = None, engine: str | None = None, out: np.ndarray | None = None,
+          aov_out: np.ndarray | None = None):
     """Shade a G-buffer on an OpenCL device. Returns (H, W, 4) float32 linear RGBA (alpha 1 on
     surfaces, 0 on background); with aovs=True also a dict of (H, W, 3) passes. With `space`
     (a phongcl.colour space, options in colour_options) the shading kernel converts each pixel before
@@ -238,8 +239,9 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     `engine` overrides [shading] engine: the fast
     path (phongcl.fast) where it supports the scene, else this readable kernel.
     `out`: a writable C-contiguous float32 array of the returned image's shape to shade into (it is
-    returned; the AOV passes are new arrays): for shading a G-buffer again and again, whose fresh
-    image would otherwise cost the OS's zeroing of its pages each time (see output_array)."""
+    returned): for shading a G-buffer again and again, whose fresh image would otherwise cost the
+    OS's zeroing of its pages each time (see output_array). `aov_out`: with aovs, the same for the
+    (9, H, W) float32 planes the passes are views of (ambient + emission, diffuse, specular; 3 each)."""
     rt: Runtime = get_runtime(device)
     stats = stats if stats is not None else ShadeStats()
     if gbuffer is None:
@@ -252,7 +254,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
         if why_not is None:
             stats.engine = "fast"
             return fast.shade_to_space(scene, gbuffer, rt, stats, space=space, colour_options=colour_options,
-                                       aovs=aovs, out=out)
+                                       aovs=aovs, out=out, aov_out=aov_out)
         stats.fallback = why_not
         if engine == "fast":
             raise SceneError(f"{scene.source or 'scene'}: [shading] engine = 'fast' cannot shade {why_not}; "
@@ -293,7 +295,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     cl.enqueue_copy(rt.queue, out, out_buf)
     passes = None
     if aovs:
-        raw = np.empty((9, h, w), np.float32)
+        raw = output_array(aov_out, (9, h, w), gbuffer)
         cl.enqueue_copy(rt.queue, raw, extra[0])
         passes = aov_passes(raw)
     rt.queue.finish()
