@@ -225,7 +225,14 @@ def test_normals_facing_away_are_bent_or_flipped(tmp_path):
 
 # --- files -----------------------------------------------------------------------------------
 
-def test_exr_output_keeps_window_aspect_metadata_and_adds_settings(tmp_path, device):
+@pytest.mark.parametrize("band_rows", [None, 1, 4], ids=["one-band", "row-bands", "uneven-bands"])
+def test_exr_output_keeps_window_aspect_metadata_and_adds_settings(tmp_path, device, monkeypatch, band_rows):
+    """Also written in bands of scanlines (write_exr with layers): the data window's rows each once."""
+    from phongcl import compositing
+
+    if band_rows is not None:
+        monkeypatch.setattr(compositing, "EXR_MIN_BAND_ROWS", band_rows)
+        monkeypatch.setattr(compositing, "EXR_BLOCK_ROWS", {k: 0 for k in compositing.EXR_BLOCK_ROWS})
     h, w = 6, 8
     P = np.zeros((h, w, 3)); P[..., 2] = -4.0
     N = np.zeros((h, w, 3)); N[..., 2] = 1.0
@@ -255,6 +262,8 @@ def test_exr_output_keeps_window_aspect_metadata_and_adds_settings(tmp_path, dev
     rgb = pixels[..., [names.index(c) for c in "RGB"]]
     layers = sum(pixels[..., [names.index(f"{k}.{c}") for c in "RGB"]] for k in ("ambient", "emission", "diffuse", "specular"))
     np.testing.assert_allclose(layers, rgb, rtol=3e-3)                   # half precision per layer
+    np.testing.assert_allclose(pixels[..., names.index("light0_point.R")], r.lights["light0_point"][..., 0], rtol=1e-3)
+    np.testing.assert_array_equal(pixels[..., names.index("A")], r.beauty[..., 3])
 
 
 def test_display_exposure_tonemap_bits_alpha(tmp_path):

@@ -281,28 +281,47 @@ def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = No
 
 
 EXR_BAND_BYTES = 1 << 20
+# Scanlines per compressed block of each EXR compression (OpenEXR): write_exr hands OpenImageIO
+# bands of 4 blocks (at least 64 rows), so its two compression threads stay busy (1080p, 52
+# channels, ZIP: 64-row bands 4.27 s against 4.37 for the whole image at once, 16-row ones 5.13).
+EXR_MIN_BAND_ROWS = 64
+EXR_BLOCK_ROWS = {"none": 1, "rle": 1, "zips": 1, "zip": 16, "piz": 32, "pxr24": 16, "b44": 32, "b44a": 32,
+                  "dwaa": 32, "dwab": 256}
+
+
+def exr_planes(result: Render, consume: bool = False) -> tuple[list, list[str]]:
+    """The (H, W, k) arrays an EXR interleaves and their channel names: R G B A, then <layer>.R/G/B
+    for each pass and light. consume: the beauty may be composited in the Render's own frame
+    (Render.take_beauty)."""
+    arrays, names = [result.take_beauty() if consume else result.beauty], ["R", "G", "B", "A"]
+    for name, layer in list(result.passes.items()) + list(result.lights.items()):
+        arrays.append(layer)
+        names += [f"{name}.R", f"{name}.G", f"{name}.B"]
+    return arrays, names
+
+
+def interleave_rows(arrays: list, out: np.ndarray, r0: int, r1: int) -> None:
+    """Rows r0..r1 of the arrays, channel after channel, into out[:r1 - r0]: in bands of ~1 MiB of
+    out, each filled from every array while it is in the cache (the passes are planar views; going
+    array by array over a whole frame was 7x slower with 16 per-light layers at 1080p)."""
+    w = out.shape[1]
+    step = max(1, EXR_BAND_BYTES // (w * out.shape[2] * 4))
+    for a in range(r0, r1, step):
+        b = min(r1, a + step)
+        c = 0
+        for array in arrays:
+            out[a - r0:b - r0, :, c:c + array.shape[-1]] = array[a:b]
+            c += array.shape[-1]
 
 
 def exr_layers(result: Render, consume: bool = False) -> tuple[np.ndarray, list[str]]:
-    """(H, W, C) float32 and channel names: R G B A, then <layer>.R/G/B for each pass and light.
-    consume: the beauty may be composited in the Render's own frame (Render.take_beauty)."""
-    planes, names = [result.take_beauty() if consume else result.beauty], ["R", "G", "B", "A"]
-    for name, layer in list(result.passes.items()) + list(result.lights.items()):
-        planes.append(layer)
-        names += [f"{name}.R", f"{name}.G", f"{name}.B"]
-    if len(planes) == 1:                             # beauty only: already float32, no copy
-        return planes[0], names
-    h, w = planes[0].shape[:2]
+    """(H, W, C) float32 and channel names (exr_planes, interleaved)."""
+    arrays, names = exr_planes(result, consume)
+    if len(arrays) == 1:                             # beauty only: already float32, no copy
+        return arrays[0], names
+    h, w = arrays[0].shape[:2]
     pixels = np.empty((h, w, len(names)), np.float32)
-    # In bands of ~1 MiB of the interleaved result, each filled from every layer while it is in the
-    # cache (the passes are planar views): np.concatenate went layer by layer over all of it, 7x
-    # slower with 16 per-light layers at 1080p (1.9 s against 0.28).
-    rows = max(1, EXR_BAND_BYTES // (w * len(names) * 4))
-    for r0 in range(0, h, rows):
-        c = 0
-        for layer in planes:
-            pixels[r0:r0 + rows, :, c:c + layer.shape[-1]] = layer[r0:r0 + rows]
-            c += layer.shape[-1]
+    interleave_rows(arrays, pixels, 0, h)
     return pixels, names
 
 
@@ -319,8 +338,9 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
 
     path = Path(path)
     check_compression(path, compression)
-    pixels, names = exr_layers(result, consume)
-    h, w, c = pixels.shape
+    arrays, names = exr_planes(result, consume)
+    h, w = arrays[0].shape[:2]
+    c = len(names)
 
     spec = oiio.ImageSpec(w, h, c, "half" if half else "float")
     if image is not None and image.spec is not None:
@@ -330,7 +350,19 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
     spec.attribute("compression", compression)
     for key, value in (attributes or {}).items():
         spec.attribute(key, value)
-    write_image_spec(path, spec, pixels)
+    if len(arrays) == 1:
+        write_image_spec(path, spec, arrays[0])
+        return
+    # With layers, the interleaved frame is never made whole: OpenImageIO takes it band by band
+    # (with 16 light layers at 1080p it was 430 MB more at the peak, and its first touches).
+    rows = max(EXR_MIN_BAND_ROWS, 4 * EXR_BLOCK_ROWS[compression])
+    band = np.empty((min(rows, h), w, c), np.float32)
+
+    def rows_of(r0: int, r1: int) -> np.ndarray:
+        interleave_rows(arrays, band, r0, r1)
+        return band[:r1 - r0]
+
+    write_image_spec(path, spec, rows_of, band_rows=rows)
 
 
 def tonemap_reinhard(rgb: np.ndarray) -> np.ndarray:

@@ -95,9 +95,10 @@ def atomic_write(path, write) -> None:
 PNG_FILTER_SUB = 16
 
 
-def write_image_spec(path, spec, pixels: np.ndarray) -> None:
+def write_image_spec(path, spec, pixels, *, band_rows: int = 0) -> None:
     """Write `pixels` with an OpenImageIO ImageSpec through a temporary file (see atomic_write).
-    PNG files get PNG_FILTER_SUB unless the spec names a filter."""
+    PNG files get PNG_FILTER_SUB unless the spec names a filter. `pixels`: an (H, W, C) array, or a
+    function rows(r0, r1) giving those rows of it, called for bands of band_rows rows in order."""
     import OpenImageIO as oiio
 
     if Path(path).suffix.lower() == ".png" and spec.getattribute("png:filter") is None:
@@ -108,7 +109,15 @@ def write_image_spec(path, spec, pixels: np.ndarray) -> None:
         if out is None or not out.open(tmp, spec):
             raise OutputError(f"{path}: cannot write: {oiio.geterror() or (out.geterror() if out else '')}")
         try:
-            ok = out.write_image(pixels)
+            if callable(pixels):
+                ok = True
+                for r0 in range(0, spec.height, band_rows):
+                    r1 = min(spec.height, r0 + band_rows)
+                    ok = out.write_scanlines(spec.y + r0, spec.y + r1, spec.z, pixels(r0, r1))
+                    if not ok:
+                        break
+            else:
+                ok = out.write_image(pixels)
         finally:                                     # closed before atomic_write removes the file
             out.close()
         if not ok:
