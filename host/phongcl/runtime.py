@@ -1,7 +1,7 @@
 """OpenCL devices, contexts and the program cache.
 
 One `Runtime` per device: a context, an in-order queue with profiling enabled, and the programs
-built for it. Programs are built once per process and keyed by their full source text (headers
+built for it (shared by every thread; their kernel objects, whose arguments are state, per thread). Programs are built once per process and keyed by their full source text (headers
 inlined) and build options, so a changed kernel, header or option can never reuse a stale binary;
 across processes pyopencl's and PoCL's own caches key on the same text.
 
