@@ -166,6 +166,22 @@ def test_device_choice(monkeypatch):
         runtime.select_device("99")
 
 
+@pytest.mark.parametrize("given, expected", [(None, "1"), ("0", "0")], ids=["default", "kept"])
+def test_pocl_affinity_default(given, expected):
+    """Importing phongcl sets POCL_AFFINITY=1 for PoCL's threads unless the environment has a value."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "POCL_AFFINITY"}
+    if given is not None:
+        env["POCL_AFFINITY"] = given
+    done = subprocess.run([sys.executable, "-c", "import os, phongcl; print(os.environ['POCL_AFFINITY'])"],
+                          capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == expected
+
+
 def test_installed_package_finds_its_kernels():
     names = {p.name for p in runtime.kernel_dir().iterdir()}
     assert {"shade.cl", "phong_types.h", "pow.h", "gbuffer.cl"} <= names

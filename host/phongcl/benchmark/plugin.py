@@ -118,7 +118,7 @@ def pytest_benchmark_update_machine_info(config, machine_info):
         "device": rt.info.label, "device_version": dev.version.strip(), "platform_version": dev.platform.version.strip(),
         "driver_version": dev.driver_version.strip(), "compute_units": dev.max_compute_units,
         "versions": versions(),
-        "env": {k: os.environ[k] for k in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE", "PHONGCL_DEVICE",
+        "env": {k: os.environ[k] for k in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE", "POCL_AFFINITY", "PHONGCL_DEVICE",
                                            "NUMBA_NUM_THREADS", "OCL_ICD_VENDORS") if k in os.environ},
         "argv": sys.argv,
     }
