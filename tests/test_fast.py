@@ -23,7 +23,7 @@ from phongcl import colour_reference, fast, reference
 from phongcl.benchmark.workload import light_dicts
 from phongcl.gbuffer import finalize, procedural
 from phongcl.runtime import load_source
-from phongcl.scene import SceneError, parse_scene
+from phongcl.scene import UNBOUNDED, SceneError, parse_scene
 from phongcl.shading import ShadeStats
 from phongcl.shading import shade as shade_any
 
@@ -391,6 +391,32 @@ def test_256_ranged_lights_culled_equals_brute_force(device, specular):
     brute = run_fast(scene, gb, device, cull=False)
     np.testing.assert_array_equal(culled, brute)          # a culled light contributes exactly nothing
     assert fast.should_cull(scene)
+
+
+def test_cpu_work_group_shape():
+    """Whole rows of packs by the most rows (a power of two <= 16) that leave 16 groups per unit."""
+    assert fast.cpu_local_size(32, 512, 2, 4096) == (32, 16)      # 512x512: 32 groups, not PoCL's 4
+    assert fast.cpu_local_size(120, 1088, 2, 4096) == (120, 16)
+    assert fast.cpu_local_size(40, 368, 2, 4096) == (40, 8)       # 640x360: 46 groups
+    assert fast.cpu_local_size(61, 560, 2, 4096) == (61, 16)      # a prime number of packs per row
+    assert fast.cpu_local_size(300, 1088, 2, 4096) == (300, 8)    # 4800 pixels wide: the item limit
+    assert fast.cpu_local_size(1, 16, 2, 4096) == (1, 1)
+    assert fast.cpu_local_size(5000, 16, 2, 4096) is None         # a row of packs alone is too many
+
+
+@pytest.mark.parametrize("size", [(45, 70), (333, 41)])
+def test_work_group_shapes_do_not_change_the_image(device, size):
+    """The launch is padded to whole groups (work-items past a row's end or the band's last row
+    return at once): every shape gives the same image bit for bit, culled or not."""
+    w, h = size
+    ranged = ranged_scene(12, w, h)
+    unbounded = replace(ranged, lights=tuple(replace(l, range=UNBOUNDED) for l in ranged.lights))
+    assert fast.should_cull(ranged) and not fast.should_cull(unbounded)
+    for scene in (unbounded, ranged):
+        gb = procedural("spheres", w, h, scene.camera, device=device)
+        whole = run_fast(scene, gb, device, local_size=None)
+        for shape in ("auto", (3, 2), (16, 4)):
+            np.testing.assert_array_equal(run_fast(scene, gb, device, local_size=shape), whole, err_msg=str(shape))
 
 
 def test_bands_and_copies_do_not_change_the_image(device):

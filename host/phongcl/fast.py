@@ -44,7 +44,9 @@ SUPPORTED_KINDS = ("directional", "point", "spot", "warn", "goniometric")
 MAX_LIGHTS = 512          # 128 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has
 DEFAULT_BAND_PIXELS = 1 << 21   # ~2 M pixels per band: 1080p in one band, 8K in 16
 BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
-LOCAL_SIZE = None     # the driver's choice: on PoCL as fast as any shape tried, and (1, 16) was 1.5x slower
+LOCAL_SIZE = "auto"   # cpu_local_size on CPU devices, else the driver's choice (None)
+GROUPS_PER_UNIT = 16  # cpu_local_size: at least this many work-groups per compute unit where rows allow
+MAX_GROUP_ROWS = 16   # cpu_local_size: rows of packs per work-group at most (a power of two)
 SPEC_FLOOR = 2.0 ** -24         # specular terms below this are skipped (absolute error < 6e-8 * ks * I)
 POW_INT_MAX = 256               # FAST_POW_INT_MAX of kernels/fast_math.h: integer exponents up to it are squared
 
@@ -269,8 +271,25 @@ def _band(a: np.ndarray, stride: int, r0: int, r1: int) -> np.ndarray:
     return a[r0:r1]
 
 
+def cpu_local_size(packs_x: int, rows: int, compute_units: int, max_items: int) -> tuple[int, int] | None:
+    """The work-group shape for shade_fast on a CPU device: whole rows of packs (consecutive memory)
+    by a power of two <= 16 rows (which divides the launch's rows, a multiple of 16), the most rows
+    that still leave GROUPS_PER_UNIT groups per compute unit. Why: PoCL's own choice makes as few
+    groups as fit its 4096-item limit, e.g. 4 of (32 packs x 128 rows) at 512x512, which the two
+    threads could not share evenly (1.28x slower than (32, 16)); at 1080p it made 32 and was as
+    fast as any shape tried, while 2000 small groups cost 3-6%. None where a row of packs alone
+    exceeds max_items (the driver's choice)."""
+    if packs_x > max_items:
+        return None
+    rows_per_group = MAX_GROUP_ROWS
+    while rows_per_group > 1 and (packs_x * rows_per_group > max_items
+                                  or rows // rows_per_group < GROUPS_PER_UNIT * compute_units):
+        rows_per_group //= 2
+    return packs_x, rows_per_group
+
+
 def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | None = None,
-          band_pixels: int | None = None, local_size: tuple[int, int] | None = LOCAL_SIZE,
+          band_pixels: int | None = None, local_size: tuple[int, int] | str | None = LOCAL_SIZE,
           defines: dict | None = None, zero_copy: bool | None = None, out_channels: int = 4,
           aovs: bool = False, out: np.ndarray | None = None, aov_out: np.ndarray | None = None):
     """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade; with
@@ -278,7 +297,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     float32, linear, before fog, 0 on background), as shading.shade gives them.
 
     cull: None = `should_cull(scene)`; band_pixels: most pixels per band (rows are whole, a band is a
-    multiple of 16 rows unless it is the last); local_size: work-group shape (None: the driver's);
+    multiple of 16 rows unless it is the last); local_size: work-group shape (None: the driver's;
+    "auto": cpu_local_size on CPU devices, else the driver's);
     defines: extra -D options (e.g. {"FAST_MATH": "FAST_MATH_PORTABLE"} to test the portable math);
     zero_copy: None = where the device shares host memory; False forces band copies (tests);
     out_channels: floats per output pixel (4 = RGBA; fewer with OUTPUT_SPACE defines, see shade_to_space).
@@ -382,7 +402,16 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf, aov_buf,
                               np.int32(aov_plane), gonio_buf, gonio_quads_buf)
         global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
-        kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, local_size))
+        shape = local_size
+        if local_size == "auto":
+            shape = None
+            if rt.device.type & cl.device_type.CPU:
+                shape = cpu_local_size(packs_x, global_size[1], rt.device.max_compute_units,
+                                       shade_kernel.get_work_group_info(cl.kernel_work_group_info.WORK_GROUP_SIZE,
+                                                                        rt.device))
+        if shape is not None:              # whole groups: the work-items past the row's end return at once
+            global_size = (-(-packs_x // shape[0]) * shape[0], -(-global_size[1] // shape[1]) * shape[1])
+        kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, shape))
 
         if not zero_copy:
             t0 = time.perf_counter()
