@@ -632,7 +632,7 @@ def test_a_given_output_that_does_not_fit_is_refused(device):
     for engine in ("simple", "fast"):
         with pytest.raises(ValueError, match="position pass"):
             shade_any(scene, overlapping, device=device, engine=engine, out=memory[:8 * 16 * 4].reshape(8, 16, 4))
-        with pytest.raises(ValueError, match=r"shape \(9, 8, 16\)"):
+        with pytest.raises(ValueError, match=r"aov_out: .*shape \(9, 8, 16\)"):
             shade_any(scene, gb, device=device, engine=engine, aovs=True, aov_out=np.empty((3, 8, 16), np.float32))
         planes = np.full((9, 8, 16), np.nan, np.float32)
         _, passes = shade_any(scene, gb, device=device, engine=engine, aovs=True, aov_out=planes)

@@ -339,7 +339,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
                                (gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.specular))))
     matid, _ = _source(gbuffer.matid, np.int32)
     out = output_array(out, (h, w, out_channels), gbuffer)   # zero copy: the kernel writes into it
-    aov = output_array(aov_out, (9, h, w), gbuffer) if aovs else None   # planes, as shade.cl writes them
+    aov = output_array(aov_out, (9, h, w), gbuffer, "aov_out") if aovs else None   # planes, as shade.cl writes them
     zero_copy = rt.shares_host_memory if zero_copy is None else bool(zero_copy)
     dummy = rt.empty(16)
     lights_buf = rt.buffer(lights)

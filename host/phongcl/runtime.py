@@ -1,7 +1,8 @@
 """OpenCL devices, contexts and the program cache.
 
 One `Runtime` per device: a context, an in-order queue with profiling enabled, and the programs
-built for it (shared by every thread; their kernel objects, whose arguments are state, per thread). Programs are built once per process and keyed by their full source text (headers
+built for it (shared by every thread; their kernel objects, whose arguments are state, per
+thread). Programs are built once per process and keyed by their full source text (headers
 inlined) and build options, so a changed kernel, header or option can never reuse a stale binary;
 across processes pyopencl's and PoCL's own caches key on the same text.
 
@@ -301,26 +302,28 @@ def get_runtime(device: "str | int | DeviceInfo | Runtime | None" = None) -> Run
     return rt
 
 
-def output_array(out, shape: tuple, inputs: dict | None = None) -> np.ndarray:
+def output_array(out, shape: tuple, inputs: dict | None = None, name: str = "out") -> np.ndarray:
     """The float32 array a kernel's result goes into: a new one (out None), or the caller's `out`,
     checked: a writable C-contiguous float32 array of exactly `shape`, sharing no memory with any of
-    `inputs` ({what it is: array or None}), which the kernel would otherwise overwrite as it reads.
+    `inputs` ({what it is: array or None}), which the kernel would otherwise overwrite as it reads;
+    `name` is the argument's name in the messages.
     Why `out` at all: a new array's pages are zeroed by the OS at their first write, which on a CPU
     device (zero copy: the kernel writes into the array itself) happens inside the kernel; at 4K that
-    was a quarter to over a third of the 16-light shading kernel's time (bench/RESULTS.md, "Output"),
+    was a quarter to over a third of the 16-light shading kernel's time (bench/RESULTS.md, "A new
+    output's pages"),
     which a caller doing the same work again (relighting, converting frames) need not pay."""
     if out is None:
         return np.empty(shape, np.float32)
     if not isinstance(out, np.ndarray):
-        raise TypeError(f"out: expected a NumPy array, got {type(out).__name__}")
+        raise TypeError(f"{name}: expected a NumPy array, got {type(out).__name__}")
     shape = tuple(int(n) for n in shape)
     if out.shape != shape or out.dtype != np.float32 or not out.flags.c_contiguous or not out.flags.writeable:
         got = (f"{'' if out.flags.writeable else 'read-only '}{'' if out.flags.c_contiguous else 'non-contiguous '}"
                f"{out.dtype} array of shape {out.shape}")
-        raise ValueError(f"out: expected a writable C-contiguous float32 array of shape {shape}, got a {got}")
+        raise ValueError(f"{name}: expected a writable C-contiguous float32 array of shape {shape}, got a {got}")
     for what, array in (inputs or {}).items():
         if array is not None and np.may_share_memory(out, array):
-            raise ValueError(f"out: shares memory with {what}; the kernel would overwrite an input")
+            raise ValueError(f"{name}: shares memory with {what}; the kernel would overwrite an input")
     return out
 
 

@@ -201,11 +201,11 @@ def aov_passes(planes: np.ndarray) -> dict:
 GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
 
 
-def output_array(out, shape: tuple, gbuffer: GBuffer) -> np.ndarray:
-    """The array a shade writes its image into: a new one, or the caller's `out` (runtime.output_array),
-    which must not share memory with a G-buffer pass."""
-    return runtime_output_array(out, shape, {f"the G-buffer's {name} pass": getattr(gbuffer, name)
-                                             for name in GBUFFER_ARRAYS})
+def output_array(out, shape: tuple, gbuffer: GBuffer, name: str = "out") -> np.ndarray:
+    """The array a shade writes its image (or, name "aov_out", its AOV planes) into: a new one, or
+    the caller's (runtime.output_array), which must not share memory with a G-buffer pass."""
+    return runtime_output_array(out, shape, {f"the G-buffer's {k} pass": getattr(gbuffer, k) for k in GBUFFER_ARRAYS},
+                                name)
 
 
 def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict:
@@ -295,7 +295,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     cl.enqueue_copy(rt.queue, out, out_buf)
     passes = None
     if aovs:
-        raw = output_array(aov_out, (9, h, w), gbuffer)
+        raw = output_array(aov_out, (9, h, w), gbuffer, "aov_out")
         cl.enqueue_copy(rt.queue, raw, extra[0])
         passes = aov_passes(raw)
     rt.queue.finish()
