@@ -233,3 +233,11 @@ def test_targets_table_quiet_rounds_are_those_near_the_best_peak():
     assert row[5] == "52% (3 of 5 rounds)"                   # median of 0.50, 0.56, 0.52
     assert row[3].startswith("56% ")                          # every round's median share
     assert row[4] == f"{100 * sorted(rates)[2] * 56.0 / 400e9:.0f}%"   # median rate over the best peak
+
+
+def test_report_milliseconds_keep_small_cases_readable():
+    """Two decimals of ms, three significant digits below 0.1 ms (no 0.00 cells for microsecond cases)."""
+    from phongcl.benchmark.report import _fmt_ms
+
+    assert [_fmt_ms(s) for s in (0.0123, 1.0e-4, 1.2e-5, 4.6e-6, 0.0)] == ["12.30", "0.10", "0.012", "0.0046", "0.00"]
+    assert _fmt_ms(float("nan")) == _fmt_ms(None) == "n/a"

@@ -70,7 +70,12 @@ def _case(rec) -> Case:
 
 
 def _fmt_ms(s) -> str:
-    return "n/a" if s is None or not math.isfinite(s) else f"{s * 1e3:.2f}"
+    """Milliseconds with two decimals, or three significant digits below 0.1 ms (the tiny preset's
+    cases take microseconds, which two decimals showed as 0.00)."""
+    if s is None or not math.isfinite(s):
+        return "n/a"
+    ms = s * 1e3
+    return f"{ms:.2f}" if abs(ms) >= 0.1 or ms == 0 else f"{ms:.3g}"
 
 
 def _fmt_rate(x, unit: str, decimals: int) -> str:
