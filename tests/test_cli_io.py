@@ -182,6 +182,43 @@ def test_pocl_affinity_default(given, expected):
     assert done.stdout.strip() == expected
 
 
+@pytest.mark.skipif(len(__import__("os").sched_getaffinity(0)) < 2, reason="one CPU: no mask to narrow")
+def test_pocl_affinity_not_set_under_a_narrowed_cpu_mask():
+    """Under taskset (a mask short of every CPU) phongcl leaves POCL_AFFINITY alone: PoCL would pin
+    worker i to CPU i whatever the mask."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "POCL_AFFINITY"}
+    code = ("import os; os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}); import phongcl; "
+            "print(os.environ.get('POCL_AFFINITY'))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "None"
+
+
+def test_a_program_asked_for_by_threads_at_once_is_built_once(device):
+    """Runtime.program builds under a lock: threads asking for the same new program at once share one
+    build (and so one key for their kernels)."""
+    import threading
+
+    rt = runtime.Runtime(device.info)
+    barrier = threading.Barrier(4)
+    got = []
+
+    def ask():
+        barrier.wait()
+        got.append(rt.program("limits.cl", {"PHONGCL_TEST_UNIQUE": threading.get_ident() % 1}))
+
+    threads = [threading.Thread(target=ask) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(rt.builds) == 1 and len({id(p) for p in got}) == 1
+
+
 def test_installed_package_finds_its_kernels():
     names = {p.name for p in runtime.kernel_dir().iterdir()}
     assert {"shade.cl", "phong_types.h", "pow.h", "gbuffer.cl"} <= names

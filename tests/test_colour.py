@@ -336,6 +336,41 @@ def test_convert_into_a_given_output(image, convert, zero_copy):
     np.testing.assert_array_equal(image, before)
 
 
+def test_converters_made_on_one_thread_run_on_others(image, device):
+    """A Converter keeps its program, not a kernel object: converters made on one thread and run on
+    several at once (frequent thread switches) each give their own exposure's result."""
+    import sys
+    from concurrent.futures import ThreadPoolExecutor
+
+    rt = device
+    n = image.shape[0] * image.shape[1]
+    exposures = (0.0, 1.0, -1.0, 2.0)
+    convs = [colour.Converter("rgb", "srgb", alpha=True, device=rt, exposure=e) for e in exposures]
+    src = rt.buffer(image)
+    want = [reference.convert(image, "rgb", "srgb", exposure=e).reshape(n, 4) for e in exposures]
+
+    def run(k):
+        dst = rt.empty(n * 16)
+        out = np.empty((n, 4), np.float32)
+        wrong = 0
+        for _ in range(2000):
+            convs[k](src, dst, n).wait()
+            cl.enqueue_copy(rt.queue, out, dst)
+            rt.queue.finish()
+            wrong += not np.allclose(out, want[k], atol=2e-6)
+        return wrong
+
+    import pyopencl as cl
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        with ThreadPoolExecutor(4) as pool:
+            wrong = list(pool.map(run, range(4)))
+    finally:
+        sys.setswitchinterval(switch)
+    assert wrong == [0, 0, 0, 0]
+
+
 def _spheres_scene():
     from phongcl import load_scene
     return load_scene(ts.SCENES / "spheres.toml")

@@ -634,6 +634,16 @@ def test_a_given_output_that_does_not_fit_is_refused(device):
             shade_any(scene, overlapping, device=device, engine=engine, out=memory[:8 * 16 * 4].reshape(8, 16, 4))
         with pytest.raises(ValueError, match=r"aov_out: .*shape \(9, 8, 16\)"):
             shade_any(scene, gb, device=device, engine=engine, aovs=True, aov_out=np.empty((3, 8, 16), np.float32))
+        shared = np.zeros(9 * 8 * 16 + 4 * 8 * 16, np.float32)      # out inside aov_out's memory
+        with pytest.raises(ValueError, match="shares memory with aov_out"):
+            shade_any(scene, gb, device=device, engine=engine, aovs=True, out=shared[:512].reshape(8, 16, 4),
+                      aov_out=shared[:1152].reshape(9, 8, 16))
+        with pytest.raises(ValueError, match="aov_out: given without aovs=True"):
+            shade_any(scene, gb, device=device, engine=engine, aov_out=np.empty((9, 8, 16), np.float32))
+        image = np.full((8, 16, 4), -1.0, np.float32)
+        with pytest.raises(ValueError, match="aov_out: .*float64"):     # refused before any work
+            shade_any(scene, gb, device=device, engine=engine, aovs=True, out=image, aov_out=np.empty((9, 8, 16)))
+        assert (image == -1.0).all()
         planes = np.full((9, 8, 16), np.nan, np.float32)
         _, passes = shade_any(scene, gb, device=device, engine=engine, aovs=True, aov_out=planes)
         assert np.shares_memory(passes["diffuse"], planes) and not np.isnan(planes).any()

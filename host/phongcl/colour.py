@@ -137,9 +137,11 @@ class Converter:
         self.in_channels = len(CHANNELS[self.src]) + self.alpha
         self.out_channels = len(CHANNELS[self.dst]) + self.alpha
         source, name, options, self.pixels_per_item = KERNELS[kernel]
-        # the runtime's cached kernel (one made anew cost ~1 ms a conversion); every call sets all its args
-        self.kernel = self.runtime.kernel(source, name, kernel_defines(self.src, self.dst, self.alpha), options)
-        self.kernel.set_scalar_arg_dtypes([None, None, np.int32] + [np.float32] * 9)
+        # The program now; its kernel object at each call, from the runtime's per-thread cache (one
+        # made anew cost ~1 ms a conversion; one shared by threads would mix their arguments).
+        self.program, self._program_key = self.runtime.program_and_key(
+            source, kernel_defines(self.src, self.dst, self.alpha), options)
+        self._kernel_name = name
         x0, slope = reference.log_toe((low, high))
         span = high - low
         self.scalars = (2.0 ** check_exposure(exposure), gamma, 1.0 / gamma, low, span, 1.0 / span, x0, slope,
@@ -151,12 +153,16 @@ class Converter:
             return cl.enqueue_marker(queue, wait_for=wait_for)
         items = -(-int(n_pixels) // self.pixels_per_item)
         global_size = (-(-items // WORK_GROUP) * WORK_GROUP,)    # whole work-groups; the kernel checks n
-        return self.kernel(queue, global_size, (WORK_GROUP,), src_buf, dst_buf, int(n_pixels), *self.scalars,
-                           wait_for=wait_for)
+        kernel = self.runtime.thread_kernel(self.program, self._program_key, self._kernel_name, SCALAR_DTYPES)
+        return kernel(queue, global_size, (WORK_GROUP,), src_buf, dst_buf, int(n_pixels), *self.scalars,
+                      wait_for=wait_for)
 
     def nbytes(self, n_pixels: int) -> tuple[int, int]:
         """Bytes read and written for n_pixels (what a bandwidth figure divides by time)."""
         return 4 * self.in_channels * n_pixels, 4 * self.out_channels * n_pixels
+
+
+SCALAR_DTYPES = [None, None, np.int32] + [np.float32] * 9   # the colour kernels' arguments
 
 
 def convert_buffer(src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, src: str, dst: str, *,

@@ -36,7 +36,7 @@ from .gbuffer import GBuffer
 from .ies import EVEN_GRID_MAX_CELLS, EVEN_GRID_UNIT, even_grid
 from .runtime import Runtime, event_seconds
 from .scene import UNBOUNDED, Scene
-from .shading import aov_passes, model_defines, output_array
+from .shading import aov_passes, model_defines, output_arrays
 
 FAST_PACK = 16            # pixels per work-item (kernels/pack16.h), of shade_fast.cl and gbuffer.cl
 FAST_TILE = 16            # culling tile edge, pixels
@@ -302,7 +302,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     defines: extra -D options (e.g. {"FAST_MATH": "FAST_MATH_PORTABLE"} to test the portable math);
     zero_copy: None = where the device shares host memory; False forces band copies (tests);
     out_channels: floats per output pixel (4 = RGBA; fewer with OUTPUT_SPACE defines, see shade_to_space).
-    out: the array to shade into (shading.output_array: (H, W, out_channels) float32), else a new one.
+    out: the array to shade into (shading.output_arrays: (H, W, out_channels) float32), else a new one.
     aov_out: with aovs, the (9, H, W) float32 array of the AOV planes (the passes are views of it), else a new one.
 
     Memory: on a device sharing host memory the buffers wrap the G-buffer's arrays and the output
@@ -338,8 +338,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     sources = dict(zip(names, (_source(a, np.float32) for a in
                                (gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.specular))))
     matid, _ = _source(gbuffer.matid, np.int32)
-    out = output_array(out, (h, w, out_channels), gbuffer)   # zero copy: the kernel writes into it
-    aov = output_array(aov_out, (9, h, w), gbuffer, "aov_out") if aovs else None   # planes, as shade.cl writes them
+    # zero copy: the kernel writes into them; aov: the planes, as shade.cl writes them
+    out, aov = output_arrays(out, aov_out, (h, w, out_channels), gbuffer, aovs)
     zero_copy = rt.shares_host_memory if zero_copy is None else bool(zero_copy)
     dummy = rt.empty(16)
     lights_buf = rt.buffer(lights)

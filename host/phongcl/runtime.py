@@ -32,10 +32,22 @@ CL_STD = "-cl-std=CL1.2"
 # both workers of a kernel of a few ms on one core: 512x512 with 16 point lights 1.39x / 1.49x
 # faster pinned, 1080p 1.05x / 1.36x, 4K 1.01x / 1.07x, the colour kernels 1.02x / 1.04x (Phong /
 # Blinn medians of per-pair ratios, 6 alternating processes; slower in none). A value the
-# environment already has is kept (POCL_AFFINITY=0 turns it off).
+# environment already has is kept (POCL_AFFINITY=0 turns it off). Only where the process may run
+# on every CPU: PoCL pins worker i to CPU i whatever the process's mask, so under taskset or a
+# cpuset it would put workers on CPUs the user excluded.
 POCL_DEFAULTS = {"POCL_AFFINITY": "1"}
-for _name, _value in POCL_DEFAULTS.items():
-    os.environ.setdefault(_name, _value)
+
+
+def _may_use_every_cpu() -> bool:
+    try:
+        return len(os.sched_getaffinity(0)) == os.cpu_count()
+    except (AttributeError, OSError):      # no affinity masks here (not Linux): nothing to respect
+        return True
+
+
+if _may_use_every_cpu():
+    for _name, _value in POCL_DEFAULTS.items():
+        os.environ.setdefault(_name, _value)
 
 
 def compile_options(defines: dict | None = None, options: tuple[str, ...] = ()) -> list[str]:
@@ -197,44 +209,60 @@ class Runtime:
         # launch of a kernel whose Program had been garbage-collected.
         self._programs: dict[str, cl.Program] = {}
         self.builds: list[BuildRecord] = []
-        self._kernels: dict[tuple[int, int], dict[str, cl.Kernel]] = {}
+        self._kernels: dict[tuple[str, int], dict[str, cl.Kernel]] = {}
+        self._lock = threading.Lock()
 
     def program(self, source_name: str, defines: dict | None = None, options: tuple[str, ...] = ()) -> cl.Program:
         """Build (or fetch) kernels/SOURCE_NAME with -D defines and extra options."""
+        return self.program_and_key(source_name, defines, options)[0]
+
+    def program_and_key(self, source_name: str, defines: dict | None = None,
+                        options: tuple[str, ...] = ()) -> tuple[cl.Program, str]:
+        """`program`, and the key it is cached under (the hash of its source text and options)."""
         opts = compile_options(defines, options)
         source = load_source(source_name)
         key = hashlib.sha256((source + "\0" + "\0".join(opts)).encode()).hexdigest()
-        prog = self._programs.get(key)
-        if prog is not None:
-            return prog
-        t0 = time.perf_counter()
-        try:
-            prog = cl.Program(self.context, source).build(options=opts)
-        except (cl.RuntimeError, cl.LogicError) as exc:
-            raise KernelBuildError(
-                f"building kernels/{source_name} for {self.info.label} failed (options: {' '.join(opts) or 'none'}):\n{exc}"
-            ) from None
-        self.builds.append(BuildRecord(source_name, tuple(opts), time.perf_counter() - t0))
-        self._programs[key] = prog
-        return prog
+        with self._lock:                   # one build per program, also when threads ask at once
+            prog = self._programs.get(key)
+            if prog is not None:
+                return prog, key
+            t0 = time.perf_counter()
+            try:
+                prog = cl.Program(self.context, source).build(options=opts)
+            except (cl.RuntimeError, cl.LogicError) as exc:
+                raise KernelBuildError(
+                    f"building kernels/{source_name} for {self.info.label} failed (options: {' '.join(opts) or 'none'}):\n{exc}"
+                ) from None
+            self.builds.append(BuildRecord(source_name, tuple(opts), time.perf_counter() - t0))
+            self._programs[key] = prog
+        return prog, key
 
     def kernel(self, source_name: str, kernel_name: str, defines: dict | None = None,
                options: tuple[str, ...] = ()) -> cl.Kernel:
-        """A kernel of a cached program, itself cached (retrieving a kernel anew costs a clone)."""
+        """A kernel of a cached program, itself cached (retrieving a kernel anew costs a clone), for
+        the calling thread only (see thread_kernel)."""
         return self.kernels(source_name, (kernel_name,), defines, options)[0]
 
     def kernels(self, source_name: str, kernel_names: tuple[str, ...], defines: dict | None = None,
                 options: tuple[str, ...] = ()) -> tuple[cl.Kernel, ...]:
-        """Several kernels of one cached program (one program lookup), each cached as `kernel`'s."""
-        prog = self.program(source_name, defines, options)
-        # One kernel object per thread: a kernel's arguments are state (clSetKernelArg is the one
-        # OpenCL call that is not thread-safe on a shared object), so threads shading at once on one
-        # runtime must not set each other's.
-        cached = self._kernels.setdefault((id(prog), threading.get_ident()), {})
-        for name in kernel_names:
-            if name not in cached:
-                cached[name] = cl.Kernel(prog, name)
-        return tuple(cached[name] for name in kernel_names)
+        """Several kernels of one cached program (one program lookup), each as `kernel`'s."""
+        prog, key = self.program_and_key(source_name, defines, options)
+        return tuple(self.thread_kernel(prog, key, name) for name in kernel_names)
+
+    def thread_kernel(self, prog: cl.Program, key: str, name: str, scalar_dtypes=None) -> cl.Kernel:
+        """Kernel `name` of the program cached under `key`, one object per thread: a kernel's
+        arguments are state (clSetKernelArg is the one OpenCL call that is not thread-safe on a
+        shared object), so threads shading at once on one runtime must not set each other's, and a
+        caller that keeps a kernel across threads must ask again on each (colour.Converter does).
+        Keyed by the program's key, not its id(), which a later program could reuse. scalar_dtypes:
+        set on the kernel when it is made (all its callers pass the same)."""
+        cached = self._kernels.setdefault((key, threading.get_ident()), {})
+        kernel = cached.get(name)
+        if kernel is None:
+            kernel = cached[name] = cl.Kernel(prog, name)
+            if scalar_dtypes is not None:
+                kernel.set_scalar_arg_dtypes(scalar_dtypes)
+        return kernel
 
     @property
     def build_seconds(self) -> float:

@@ -16,8 +16,7 @@ import pyopencl as cl
 
 from . import structs
 from .gbuffer import GBuffer, GBufferError, load_gbuffer
-from .runtime import Runtime, event_seconds, get_runtime
-from .runtime import output_array as runtime_output_array
+from .runtime import Runtime, event_seconds, get_runtime, output_array
 from .scene import Material, Scene, SceneError
 
 POW_DEFINES = {"pow": "POW_POW", "powr": "POW_POWR", "native_powr": "POW_NATIVE", "exp2": "POW_EXP2",
@@ -201,11 +200,18 @@ def aov_passes(planes: np.ndarray) -> dict:
 GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
 
 
-def output_array(out, shape: tuple, gbuffer: GBuffer, name: str = "out") -> np.ndarray:
-    """The array a shade writes its image (or, name "aov_out", its AOV planes) into: a new one, or
-    the caller's (runtime.output_array), which must not share memory with a G-buffer pass."""
-    return runtime_output_array(out, shape, {f"the G-buffer's {k} pass": getattr(gbuffer, k) for k in GBUFFER_ARRAYS},
-                                name)
+def output_arrays(out, aov_out, shape: tuple, gbuffer: GBuffer, aovs: bool) -> tuple:
+    """The arrays a shade writes into, checked before any work (runtime.output_array): the image
+    (the caller's `out` or a new one) and, with aovs, the (9, H, W) AOV planes (`aov_out` or new);
+    neither may share memory with a G-buffer pass or with the other. aov_out without aovs is an
+    error rather than ignored."""
+    if aov_out is not None and not aovs:
+        raise ValueError("aov_out: given without aovs=True, where no AOV planes are written")
+    inputs = {f"the G-buffer's {k} pass": getattr(gbuffer, k) for k in GBUFFER_ARRAYS}
+    image = output_array(out, shape, {**inputs, "aov_out": aov_out}, "out")
+    planes = output_array(aov_out, (9,) + tuple(shape[:2]), {**inputs, "out": image}, "aov_out") \
+        if aovs else None
+    return image, planes
 
 
 def build_defines(scene: Scene, gbuffer: GBuffer, *, aovs: bool = False) -> dict:
@@ -240,7 +246,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     path (phongcl.fast) where it supports the scene, else this readable kernel.
     `out`: a writable C-contiguous float32 array of the returned image's shape to shade into (it is
     returned): for shading a G-buffer again and again, whose fresh image would otherwise cost the
-    OS's zeroing of its pages each time (see output_array). `aov_out`: with aovs, the same for the
+    OS's zeroing of its pages each time (see runtime.output_array). `aov_out`: with aovs, the same for the
     (9, H, W) float32 planes the passes are views of (ambient + emission, diffuse, specular; 3 each)."""
     rt: Runtime = get_runtime(device)
     stats = stats if stats is not None else ShadeStats()
@@ -277,7 +283,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
 
     h, w = gbuffer.shape
     n = h * w
-    out = output_array(out, (h, w, out_channels), gbuffer)
+    out, raw = output_arrays(out, aov_out, (h, w, out_channels), gbuffer, aovs)
     t0 = time.perf_counter()
     planes = gbuffer_planes(gbuffer)
     bufs = [rt.buffer(params), rt.buffer(lights), rt.buffer(pack_materials(materials)),
@@ -295,7 +301,6 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     cl.enqueue_copy(rt.queue, out, out_buf)
     passes = None
     if aovs:
-        raw = output_array(aov_out, (9, h, w), gbuffer, "aov_out")
         cl.enqueue_copy(rt.queue, raw, extra[0])
         passes = aov_passes(raw)
     rt.queue.finish()
