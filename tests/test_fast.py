@@ -298,6 +298,24 @@ def test_tiny_images(device, size):
     check(ts.scene(LIGHTS), ts.synthetic_gbuffer(w, h, seed=w * 31 + h, background_fraction=0.3), device, cull=True)
 
 
+@pytest.mark.parametrize("size", [(0, 8), (6, 0)], ids=["no-rows", "no-columns"])
+def test_empty_gbuffer_gives_empty_images(device, size):
+    """A G-buffer with no pixels shades to empty arrays of the reference's shapes (both engines, the
+    AOV passes, a colour space), where it had raised ZeroDivisionError or a 0-byte buffer error."""
+    h, w = size
+    gb = ts.synthetic_gbuffer(8, 6, matid=True)
+    empty = replace(gb, position=gb.position[:h, :w], normal=gb.normal[:h, :w], alpha=gb.alpha[:h, :w],
+                    matid=gb.matid[:h, :w])
+    scene = ts.scene(LIGHTS)
+    ref_rgba, ref_passes = reference.shade(scene, empty, aovs=True)
+    for engine in ("fast", "simple"):
+        rgba, passes = shade_any(scene, empty, device=device, engine=engine, aovs=True)
+        assert rgba.shape == ref_rgba.shape == (h, w, 4) and rgba.dtype == np.float32
+        assert {k: v.shape for k, v in passes.items()} == {k: v.shape for k, v in ref_passes.items()}
+        assert shade_any(scene, empty, device=device, engine=engine, space="hsv").shape == (h, w, 4)
+        assert shade_any(scene, empty, device=device, engine=engine, space="y").shape == (h, w, 2)
+
+
 def test_all_background(device):
     gb = ts.synthetic_gbuffer(20, 5, background_fraction=1.0)
     scene = ts.scene(LIGHTS, background=[0.25, 0.5, 0.75])

@@ -253,6 +253,13 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     if gbuffer is None:
         gbuffer = load_gbuffer(scene, size=size, device=rt)
     from . import fast
+    if 0 in gbuffer.shape:                           # nothing to shade: empty arrays, as the reference gives
+        channels = 4
+        if space is not None and space != "rgb":
+            from .colour import output_defines
+            channels = output_defines(space, **(colour_options or {}))[1]
+        image, planes = output_arrays(out, aov_out, gbuffer.shape + (channels,), gbuffer, aovs)
+        return (image, aov_passes(planes)) if aovs else image
     scene = fast.threshold_ranges(scene)             # [shading] light_threshold -> finite ranges, every engine
     engine = engine or scene.shading.engine
     if engine != "simple":
