@@ -342,6 +342,8 @@ def test_converters_made_on_one_thread_run_on_others(image, device):
     import sys
     from concurrent.futures import ThreadPoolExecutor
 
+    import pyopencl as cl
+
     rt = device
     n = image.shape[0] * image.shape[1]
     exposures = (0.0, 1.0, -1.0, 2.0)
@@ -360,7 +362,6 @@ def test_converters_made_on_one_thread_run_on_others(image, device):
             wrong += not np.allclose(out, want[k], atol=2e-6)
         return wrong
 
-    import pyopencl as cl
     switch = sys.getswitchinterval()
     sys.setswitchinterval(1e-6)
     try:

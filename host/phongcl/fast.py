@@ -36,7 +36,7 @@ from .gbuffer import GBuffer
 from .ies import EVEN_GRID_MAX_CELLS, EVEN_GRID_UNIT, even_grid
 from .runtime import Runtime, event_seconds
 from .scene import UNBOUNDED, Scene
-from .shading import aov_passes, model_defines, output_arrays
+from .shading import aov_passes, model_defines, output_arrays, output_space
 
 FAST_PACK = 16            # pixels per work-item (kernels/pack16.h), of shade_fast.cl and gbuffer.cl
 FAST_TILE = 16            # culling tile edge, pixels
@@ -160,6 +160,12 @@ def goniometric_pack(lights) -> tuple[np.ndarray, np.ndarray]:
     return records, (np.concatenate(parts) if parts else np.zeros((1, 4), np.float32))
 
 
+def _recip_where_positive(x: np.ndarray) -> np.ndarray:
+    """1/x where x > 0, else 0 (float64)."""
+    x = np.asarray(x, np.float64)
+    return np.divide(1.0, x, out=np.zeros_like(x), where=x > 0)
+
+
 def pack(scene: Scene, gbuffer: GBuffer):
     """(params, lights, materials, counts, goniometric records, goniometric tables) for shade_fast.cl;
     counts = (n_dir, n_point, n_spot, n_warn, n_gonio)."""
@@ -183,18 +189,14 @@ def pack(scene: Scene, gbuffer: GBuffer):
     lights["direction"][:n, :3] = sign * rec["direction"][:, :3]
     lights["halfway"][:n, :3] = rec["halfway"][:, :3]
     cos_outer, cos_inner, exponent = (rec["cone"][:, i].astype(np.float64) for i in range(3))
-    width = cos_inner - cos_outer
-    lights["cone"][:n] = np.stack([cos_outer, np.divide(1.0, width, out=np.zeros_like(width), where=width > 0),
-                                   exponent, integer_exponents(exponent)], axis=-1)
+    lights["cone"][:n] = np.stack([cos_outer, _recip_where_positive(cos_inner - cos_outer), exponent,
+                                   integer_exponents(exponent)], axis=-1)
     lights["halfway"][first_warn:n, :3] = rec["frame_y"][first_warn:, :3]     # Warn, goniometric: frame y
     lights["cone"][first_gonio:n] = 0.0                                       # goniometric: the table is elsewhere
     warn = slice(first_warn, first_gonio)                                     # Warn: the flap box
     lights["flap_min"][warn, :3] = np.clip(rec["flap_min"][warn, :3], -FLAP_LIMIT, FLAP_LIMIT)
     lights["flap_max"][warn, :3] = np.clip(rec["flap_max"][warn, :3], -FLAP_LIMIT, FLAP_LIMIT)
-    flap_softness = rec["cone"][warn, 3].astype(np.float64)
-    lights["flap_min"][warn, 3] = np.where(flap_softness > 0, np.minimum(
-        np.divide(1.0, flap_softness, out=np.full_like(flap_softness, FLAP_LIMIT), where=flap_softness > 0),
-        FLAP_LIMIT), 0.0)
+    lights["flap_min"][warn, 3] = np.minimum(_recip_where_positive(rec["cone"][warn, 3]), FLAP_LIMIT)
 
     phong = scene.shading.specular == "phong"
     ambient = np.asarray(scene.shading.ambient, np.float64)
@@ -372,6 +374,10 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         aov_buf = rt.empty(9 * band_rows * w * 4) if aovs else dummy
     stats.upload += time.perf_counter() - t0
 
+    # "auto" work-group shapes: (compute units, most items per group) on a CPU device, else None
+    cpu_units = ((rt.device.max_compute_units,
+                  shade_kernel.get_work_group_info(cl.kernel_work_group_info.WORK_GROUP_SIZE, rt.device))
+                 if local_size == "auto" and rt.device.type & cl.device_type.CPU else None)
     kernel_s = cull_s = 0.0
     for r0 in range(0, h, band_rows):
         r1 = min(h, r0 + band_rows)
@@ -404,11 +410,7 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
         global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
         shape = local_size
         if local_size == "auto":
-            shape = None
-            if rt.device.type & cl.device_type.CPU:
-                shape = cpu_local_size(packs_x, global_size[1], rt.device.max_compute_units,
-                                       shade_kernel.get_work_group_info(cl.kernel_work_group_info.WORK_GROUP_SIZE,
-                                                                        rt.device))
+            shape = cpu_local_size(packs_x, global_size[1], *cpu_units) if cpu_units else None
         if shape is not None:              # whole groups: the work-items past the row's end return at once
             global_size = (-(-packs_x // shape[0]) * shape[0], -(-global_size[1] // shape[1]) * shape[1])
         kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, shape))
@@ -440,8 +442,6 @@ def shade_to_space(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, space:
     at its final store (kernels/colour_output.h): no second kernel, no second pass over memory."""
     if space is None or space == "rgb":
         return shade(scene, gbuffer, rt, stats, **options)
-    from .colour import output_defines
-
-    colour_defines, channels = output_defines(space, **(colour_options or {}))
+    colour_defines, channels = output_space(space, colour_options)
     defines = {**colour_defines, **(options.pop("defines", None) or {})}
     return shade(scene, gbuffer, rt, stats, defines=defines, out_channels=channels, **options)

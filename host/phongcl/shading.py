@@ -40,8 +40,9 @@ class ShadeStats:
 
 
 def _unit(v) -> np.ndarray:
+    """v (a vector, or each row of an array of them) over its length, in float64."""
     v = np.asarray(v, dtype=np.float64)
-    return v / np.linalg.norm(v)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
 def shading_from_world(scene: Scene, space: str) -> np.ndarray:
@@ -104,10 +105,6 @@ def lights_in_kernel_order(scene: Scene) -> list:
     return sorted(scene.lights, key=lambda l: structs.LIGHT_KINDS.index(l.type))
 
 
-def _unit_rows(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
 def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tuple[np.ndarray, list[int]]:
     """Lights in the shading space, sorted by kind; returns the array and the count of each kind.
     Column by column over all lights (a per-light loop cost ~20 us a light: 5 ms of a 256-light call)."""
@@ -121,7 +118,7 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
     column = lambda get: np.array([get(l) for l in ordered], np.float64)  # noqa: E731
     kinds = np.array([l.type for l in ordered])
     directional = kinds == "directional"
-    axis = _unit_rows(column(lambda l: l.direction) @ rot.T)
+    axis = _unit(column(lambda l: l.direction) @ rot.T)
     out["position"][:n, :3] = column(lambda l: l.position) @ rot.T + shift
     out["position"][:n, 3] = np.where(directional, 1e30, column(lambda l: l.range))
     out["direction"][:n, :3] = axis
@@ -140,7 +137,7 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
     if framed.size:
         up = column(lambda l: l.up)[framed] @ rot.T
         z = axis[framed]
-        fy = _unit_rows(up - np.sum(up * z, axis=-1, keepdims=True) * z)
+        fy = _unit(up - np.sum(up * z, axis=-1, keepdims=True) * z)
         out["frame_x"][framed, :3] = np.cross(fy, z)          # x = y cross z: right-handed (x, y, z = axis)
         out["frame_y"][framed, :3] = fy
         flaps = [ordered[k].flaps for k in framed]
@@ -200,6 +197,15 @@ def aov_passes(planes: np.ndarray) -> dict:
 GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
 
 
+def output_space(space: str | None, colour_options: dict | None = None) -> tuple[dict, int]:
+    """-D options and floats per output pixel of a shade's output in `space`: colour.output_defines
+    for a colour space, none and RGBA for linear rgb (None)."""
+    if space is None or space == "rgb":
+        return {}, 4
+    from .colour import output_defines
+    return output_defines(space, **(colour_options or {}))
+
+
 def output_arrays(out, aov_out, shape: tuple, gbuffer: GBuffer, aovs: bool) -> tuple:
     """The arrays a shade writes into, checked before any work (runtime.output_array): the image
     (the caller's `out` or a new one) and, with aovs, the (9, H, W) AOV planes (`aov_out` or new);
@@ -254,11 +260,8 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
         gbuffer = load_gbuffer(scene, size=size, device=rt)
     from . import fast
     if 0 in gbuffer.shape:                           # nothing to shade: empty arrays, as the reference gives
-        channels = 4
-        if space is not None and space != "rgb":
-            from .colour import output_defines
-            channels = output_defines(space, **(colour_options or {}))[1]
-        image, planes = output_arrays(out, aov_out, gbuffer.shape + (channels,), gbuffer, aovs)
+        image, planes = output_arrays(out, aov_out, gbuffer.shape + (output_space(space, colour_options)[1],),
+                                      gbuffer, aovs)
         return (image, aov_passes(planes)) if aovs else image
     scene = fast.threshold_ranges(scene)             # [shading] light_threshold -> finite ranges, every engine
     engine = engine or scene.shading.engine
@@ -280,11 +283,8 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
 
     t0 = time.perf_counter()
     builds_before = rt.build_seconds
-    defines, out_channels = build_defines(scene, gbuffer, aovs=aovs), 4
-    if space is not None and space != "rgb":     # last stage, at the kernel's store (colour_output.h)
-        from .colour import output_defines
-        colour_defines, out_channels = output_defines(space, **(colour_options or {}))
-        defines.update(colour_defines)
+    colour_defines, out_channels = output_space(space, colour_options)   # last stage, at the kernel's store
+    defines = {**build_defines(scene, gbuffer, aovs=aovs), **colour_defines}    # (colour_output.h)
     kernel = rt.kernel("shade.cl", "shade", defines)
     stats.build += rt.build_seconds - builds_before
 
