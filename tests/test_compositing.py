@@ -67,6 +67,52 @@ def test_per_light_layers_hold_only_their_own_planes(tmp_path, device):
         assert owner.nbytes == layer.nbytes
 
 
+RANGED = [LIGHTS[0]] + [dict(light, range=r) for light, r in zip(LIGHTS[1:], (3.0, 6.0, 5.0))] + [
+    {"type": "point", "position": [1.5, 0.5, -3.0], "color": [0.3, 0.6, 1.0], "intensity": 2.0, "range": 2.5}]
+
+
+@pytest.mark.parametrize("engine", ["auto", "simple"])
+@pytest.mark.parametrize("lights", [LIGHTS, RANGED], ids=["unbounded", "ranged-culled"])
+def test_per_light_bands_are_the_whole_frame_layers(tmp_path, monkeypatch, device, engine, lights):
+    """render(light_bands=True) shades the per-light layers a band of rows at a time (the CLI's way,
+    so that one band of them exists at once): each layer is the whole-frame one bit for bit, in
+    16-row bands and in write_exr's own, and the EXR is the same file content either way."""
+    from phongcl import compositing
+
+    scene = studio_scene(tmp_path, lights=lights, shading={"engine": engine, "ambient": [0.1, 0.1, 0.12]})
+    gb = with_edge(load_gbuffer(scene, size=(37, 83), device=device))
+    eager = render(scene, gb, aovs=True, per_light=True, device=device)
+    monkeypatch.setattr(compositing, "LIGHT_BAND_BYTES", 1)          # 16-row bands, the smallest
+    lazy = render(scene, gb, aovs=True, per_light=True, device=device, light_bands=True)
+    assert list(lazy.lights) == list(eager.lights)
+    bands = next(iter(lazy.lights.values())).bands
+    assert bands.band_rows == 16
+    for name, layer in eager.lights.items():
+        np.testing.assert_array_equal(np.asarray(lazy.lights[name]), layer)
+        np.testing.assert_array_equal(lazy.lights[name][20:45], layer[20:45])      # across a band edge
+    write_output(tmp_path / "eager.exr", eager)
+    write_output(tmp_path / "lazy.exr", lazy, consume=True)
+    assert bands.band_rows == 64                      # rounded to write_exr's bands (4 ZIP blocks, >= 64 rows)
+    a, b = (oiio.ImageBuf(str(tmp_path / f)) for f in ("eager.exr", "lazy.exr"))
+    assert a.spec().channelnames == b.spec().channelnames
+    np.testing.assert_array_equal(a.get_pixels(oiio.FLOAT), b.get_pixels(oiio.FLOAT))
+
+
+def test_light_bands_hold_one_band(tmp_path, monkeypatch, device):
+    """Only one band of every light's layer exists at once, sized by LIGHT_BAND_BYTES."""
+    from phongcl import compositing
+
+    scene = studio_scene(tmp_path)
+    gb = load_gbuffer(scene, size=(40, 200), device=device)
+    monkeypatch.setattr(compositing, "LIGHT_BAND_BYTES", 4 * 40 * 3 * 4 * 50)     # 50 rows of 4 lights
+    r = render(scene, gb, per_light=True, device=device, light_bands=True)
+    bands = next(iter(r.lights.values())).bands
+    assert bands.band_rows == 48
+    for r0 in range(0, 200, 48):
+        r.lights["light1_point"][r0:min(200, r0 + 48)]
+        assert bands._layers.nbytes <= 4 * 48 * 40 * 3 * 4
+
+
 @pytest.mark.parametrize("band_bytes", [1, 700, 1 << 20], ids=["one-row-bands", "odd-rows", "one-band"])
 def test_exr_layers_interleave_like_concatenate(monkeypatch, band_bytes):
     """exr_layers fills its (H, W, C) array in row bands from planar and interleaved layers: the

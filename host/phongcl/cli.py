@@ -138,11 +138,15 @@ def cmd_shade(args) -> int:
         space_output(args.output, rgba, space, scene=scene, gbuffer=gbuffer, exposure=exposure, bits=bits,
                      half=args.half, compression=compression)
     else:                                            # coverage, AOVs, display encoding: phongcl.compositing
-        from .compositing import render, write_output
-        result = render(scene, gbuffer, aovs=args.aovs, per_light=args.per_light, device=rt, stats=stats)
+        from .compositing import light_band_seconds, render, write_output
+        # light_bands: --per-light's layers are shaded band by band as the EXR takes them (one band
+        # of them at a time); that shading is counted as shading (kernel, ..., other), not as write.
+        result = render(scene, gbuffer, aovs=args.aovs, per_light=args.per_light, device=rt, stats=stats,
+                        light_bands=True)
         t_write = time.perf_counter()
         write_output(args.output, result, scene=scene, gbuffer=gbuffer, exposure=exposure, tonemap=tonemap,
                      bits=bits, half=args.half, compression=compression, consume=True, device=rt)
+        t_write += light_band_seconds(result)
     stats.extra["write"] = time.perf_counter() - t_write
     if args.verbose:
         h, w = gbuffer.shape

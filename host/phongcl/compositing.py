@@ -117,13 +117,16 @@ def fog_factor(scene: Scene, gbuffer) -> np.ndarray:
 
 
 def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False, device=None,
-           stats=None) -> Render:
-    """Shade `gbuffer` and build the layers (see the module doc). per_light shades each light alone."""
+           stats=None, light_bands: bool = False) -> Render:
+    """Shade `gbuffer` and build the layers (see the module doc). per_light shades each light alone.
+    light_bands: the per-light layers are LightLayer objects, shaded a band of rows at a time (every
+    light) as write_exr asks for the rows, so that only one band of them exists at once; for a
+    caller that writes the Render once (the CLI). Otherwise they are (H, W, 3) arrays."""
     from .shading import scene_materials, shade
 
     want_passes = aovs or per_light
-    result = shade(scene, gbuffer, device=device, stats=stats, aovs=want_passes)
-    rgba, kernel_passes = result if want_passes else (result, None)
+    result = shade(scene, gbuffer, device=device, stats=stats, aovs=aovs)    # per_light needs no passes of it
+    rgba, kernel_passes = result if aovs else (result, None)
     alpha = np.where(rgba[..., 3] > 0, np.asarray(gbuffer.alpha, np.float32), np.float32(0))
     own_frame = rgba.dtype == np.float32 and rgba.shape[-1] == 4 and rgba.flags.c_contiguous and rgba.flags.writeable
     out = Render(colour=rgba[..., :3], alpha=alpha, background=tuple(scene.shading.background),
@@ -158,6 +161,11 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
         # zeroing of ~110 MB a light at 1080p, inside the kernel); each layer is its own 3 planes
         # (a view of the scratch planes would have kept all 9 of each light's alive).
         alone = replace(scene, fog=Fog())
+        if light_bands:
+            bands = LightBands(alone, gbuffer, af[..., 0], device=device, stats=stats)
+            for k, light in enumerate(scene.lights):
+                out.lights[light_name(k, light)] = LightLayer(bands, k)
+            return out
         rgba_scratch = np.empty(rgba.shape, np.float32)
         planes_scratch = np.empty((9,) + gbuffer.shape, np.float32)
         for k, light in enumerate(scene.lights):
@@ -168,6 +176,103 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
             out.lights[light_name(k, light)] = layer
     return out
 
+
+
+#: render(light_bands=True): the bytes of every light's layer in one band of rows (write_exr rounds
+#: the band to whole bands of its own). All layers at once: 400 MB for 16 lights at 1080p, 1.6 GB at 4K.
+LIGHT_BAND_BYTES = 64 << 20
+
+
+class LightBands:
+    """Every light's layer, alpha f (kd D_k + ks S_k), for one band of rows at a time: `rows(r0, r1)`
+    shades the band holding them (each light alone on a G-buffer of those rows, into scratch arrays
+    reused from band to band) unless it is the one shaded last. Bands start on a multiple of the fast
+    kernel's culling tile (16 rows), so each tile sees the same pixels as in the whole frame and the
+    layers are the whole-frame ones bit for bit. `band_rows` (a multiple of 16) is set from
+    LIGHT_BAND_BYTES; write_exr rounds it to its own band of rows."""
+
+    def __init__(self, alone: Scene, gbuffer, weight: np.ndarray, *, device=None, stats=None):
+        from .fast import FAST_TILE
+
+        # Passes that are not interleaved float32 (procedural ones are planar) are made so once:
+        # their bands would otherwise be copied for every light of every band.
+        interleaved = {name: np.ascontiguousarray(a, np.float32) for name in ("position", "normal", "albedo", "specular")
+                       if (a := getattr(gbuffer, name)) is not None}
+        gbuffer = replace(gbuffer, **interleaved)
+        self.alone, self.gbuffer, self.weight = alone, gbuffer, weight    # weight: (H, W) alpha f
+        self.device, self.stats = device, stats
+        self.tile = FAST_TILE
+        h, w = gbuffer.shape
+        row_bytes = max(1, len(alone.lights)) * w * 3 * 4
+        self.band_rows = max(self.tile, LIGHT_BAND_BYTES // row_bytes // self.tile * self.tile)
+        self.shape = (h, w, 3)
+        self.seconds = 0.0                           # wall time spent shading bands
+        self._r0 = self._r1 = 0
+        self._layers = None                          # (lights, rows, W, 3) float32 of rows _r0.._r1
+        self._scratch = None
+
+    def rows(self, k: int, r0: int, r1: int) -> np.ndarray:
+        """Rows r0..r1 (within one band of band_rows from r0's tile row) of light k's layer."""
+        if not (self._r0 <= r0 and r1 <= self._r1 and self._layers is not None):
+            start = r0 - r0 % self.tile
+            self._shade(start, min(self.shape[0], max(start + self.band_rows, r1)))
+        return self._layers[k, r0 - self._r0:r1 - self._r0]
+
+    def _shade(self, r0: int, r1: int) -> None:
+        import time
+
+        from .shading import shade
+
+        t0 = time.perf_counter()
+        gb, n = self.gbuffer, r1 - r0
+        band = replace(gb, position=gb.position[r0:r1], normal=gb.normal[r0:r1], alpha=gb.alpha[r0:r1],
+                       albedo=None if gb.albedo is None else gb.albedo[r0:r1],
+                       specular=None if gb.specular is None else gb.specular[r0:r1],
+                       matid=None if gb.matid is None else gb.matid[r0:r1])
+        w = self.shape[1]
+        if self._scratch is None or self._scratch[0].shape[0] != n:
+            self._scratch = (np.empty((n, w, 4), np.float32), np.empty((9, n, w), np.float32))
+        if self._layers is None or self._layers.shape[1] < n:
+            self._layers = np.empty((len(self.alone.lights), n, w, 3), np.float32)
+        layers = self._layers[:, :n]
+        weight = self.weight[r0:r1, :, None]
+        for k, light in enumerate(self.alone.lights):
+            _, p = shade(replace(self.alone, lights=(light,)), band, device=self.device, stats=self.stats,
+                         aovs=True, out=self._scratch[0], aov_out=self._scratch[1])
+            np.add(p["diffuse"], p["specular"], out=layers[k])
+            layers[k] *= weight
+        self._layers, self._r0, self._r1 = layers, r0, r1
+        self.seconds += time.perf_counter() - t0
+
+
+def light_band_seconds(result: Render) -> float:
+    """Wall time the Render's LightBands spent shading (render(light_bands=True)), so far."""
+    bands = {layer.bands for layer in result.lights.values() if isinstance(layer, LightLayer)}
+    return sum(b.seconds for b in bands)
+
+
+class LightLayer:
+    """One light's (H, W, 3) float32 layer from LightBands: rows by slicing (layer[r0:r1], a view into
+    the current band), the whole layer by np.asarray (every band shaded: for tests and inspection)."""
+
+    dtype = np.dtype(np.float32)
+
+    def __init__(self, bands: LightBands, index: int):
+        self.bands, self.index = bands, index
+        self.shape = bands.shape
+
+    def __getitem__(self, rows: slice) -> np.ndarray:
+        r0, r1, step = rows.indices(self.shape[0])
+        if step != 1:
+            raise IndexError("LightLayer takes a slice of rows with step 1")
+        return self.bands.rows(self.index, r0, max(r0, r1))
+
+    def __array__(self, dtype=None, copy=None):
+        whole = np.empty(self.shape, np.float32)
+        for r0 in range(0, self.shape[0], self.bands.band_rows):
+            r1 = min(self.shape[0], r0 + self.bands.band_rows)
+            whole[r0:r1] = self[r0:r1]
+        return whole if dtype is None else whole.astype(dtype)
 
 # --- files ----------------------------------------------------------------------------------
 
@@ -356,6 +461,9 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
     # With layers, the interleaved frame is never made whole: OpenImageIO takes it band by band
     # (with 16 light layers at 1080p it was 430 MB more at the peak, and its first touches).
     rows = max(EXR_MIN_BAND_ROWS, 4 * EXR_BLOCK_ROWS[compression])
+    light_bands = {layer.bands for layer in result.lights.values() if isinstance(layer, LightLayer)}
+    for bands in light_bands:                        # whole file bands in each band of shaded lights
+        bands.band_rows = max(rows, bands.band_rows // rows * rows)
     band = np.empty((min(rows, h), w, c), np.float32)
 
     def rows_of(r0: int, r1: int) -> np.ndarray:
