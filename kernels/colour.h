@@ -8,11 +8,19 @@
  *   YIQ_Rk, RGB_Qk   (k = 0, 1, 2) float3 rows of YIQ_FROM_RGB and of its float64 inverse
  *   LUMA             float3 luma weights (Rec. 601 or Rec. 709)
  *   SRGB_*           the sRGB constants; LOG_MID_GREY
- * No branches, selects only (the HSV hue sector too); no inf or NaN is formed for finite inputs.
+ * No branches, selects only (the HSV hue sector too); no inf or NaN is formed for finite inputs, and
+ * NaN propagates (colour_reference's rule): a NaN channel stays NaN through the per-channel encodings
+ * (and CMY, YIQ, luma by their arithmetic), and makes the whole pixel NaN through HSV either way.
  * pow() is avoided: PoCL's pow/powr were slow (see pow.h); exp2(e * log2 a) is used for a > 0.
  */
 #ifndef PHONG_COLOUR_H
 #define PHONG_COLOUR_H
+
+/* NaN tests on the bits, which no fast-math option can fold away (isnan() could be, in a shading
+ * kernel built with -cl-fast-relaxed-math that includes this file through colour_output.h) */
+#define ISNAN3(c) ((as_int3(c) & 0x7fffffff) > 0x7f800000)
+#define KEEP_NAN3(c, y) select((y), (c), ISNAN3(c))
+#define NAN_PIXEL3(c, y) (any(ISNAN3(c)) ? (float3)(as_float(0x7fc00000)) : (y))
 
 /* |x|^e for e > 0, 0 at x = 0 (the log2 argument is kept >= FLT_MIN so no -inf appears). */
 inline float3 abs_pow3(float3 x, float e)
@@ -30,7 +38,8 @@ inline float3 rgb_to_hsv(float3 c)
 {
     float v = fmax(fmax(c.x, c.y), c.z);
     float chroma = v - fmin(fmin(c.x, c.y), c.z);
-    float inv_chroma = chroma > 0.0f ? 1.0f / chroma : 0.0f;   /* greys: every hue term is 0 */
+    /* greys: every hue term is 0; a chroma below FLT_MIN counts as a grey (1/chroma would overflow) */
+    float inv_chroma = chroma >= FLT_MIN ? 1.0f / chroma : 0.0f;
     /* the hue sector of the max (R first, then G, then B on ties), as selects: all three candidates
      * are computed, which vectorises across work-items where a branch would not */
     float h_red = (c.y - c.z) * inv_chroma;
@@ -99,15 +108,15 @@ inline float3 decode_to_rgb(float3 c, float gamma, float log_low, float log_span
 #if defined(DECODE_CMY)
     c = cmy_to_rgb(c);
 #elif defined(DECODE_HSV)
-    c = hsv_to_rgb(c);
+    c = NAN_PIXEL3(c, hsv_to_rgb(c));
 #elif defined(DECODE_YIQ)
     c = yiq_to_rgb(c);
 #elif defined(DECODE_SRGB)
-    c = srgb_decode(c);
+    c = KEEP_NAN3(c, srgb_decode(c));
 #elif defined(DECODE_GAMMA)
-    c = gamma_decode(c, gamma);
+    c = KEEP_NAN3(c, gamma_decode(c, gamma));
 #elif defined(DECODE_LOG)
-    c = log_decode(c, log_low, log_span, log_x0, log_inv_slope);
+    c = KEEP_NAN3(c, log_decode(c, log_low, log_span, log_x0, log_inv_slope));
 #endif                       /* DECODE_RGB, DECODE_GREY: already linear RGB */
     return c;
 }
@@ -118,17 +127,17 @@ inline float3 encode_from_rgb(float3 c, float inv_gamma, float log_low, float lo
 #if defined(ENCODE_CMY)
     c = rgb_to_cmy(c);
 #elif defined(ENCODE_HSV)
-    c = rgb_to_hsv(c);
+    c = NAN_PIXEL3(c, rgb_to_hsv(c));
 #elif defined(ENCODE_YIQ)
     c = rgb_to_yiq(c);
 #elif defined(ENCODE_LUMA)
     c = rgb_to_luma(c);
 #elif defined(ENCODE_SRGB)
-    c = srgb_encode(c);
+    c = KEEP_NAN3(c, srgb_encode(c));
 #elif defined(ENCODE_GAMMA)
-    c = gamma_encode(c, inv_gamma);
+    c = KEEP_NAN3(c, gamma_encode(c, inv_gamma));
 #elif defined(ENCODE_LOG)
-    c = log_encode(c, log_low, log_inv_span, log_x0, log_slope);
+    c = KEEP_NAN3(c, log_encode(c, log_low, log_inv_span, log_x0, log_slope));
 #endif
     return c;
 }

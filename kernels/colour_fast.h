@@ -37,6 +37,14 @@
 #define C16_COPYSIGN(m, s) as_float16((as_int16(m) & 0x7fffffff) | (as_int16(s) & (int16)0x80000000))
 #define C16_MAX(a, b) ((a) > (b) ? (a) : (b))
 #define C16_MIN(a, b) ((a) < (b) ? (a) : (b))
+/* NaN in, NaN out (colour_reference's rule): an integer test of the bits, which no fast-math option
+ * can fold away. C16_KEEP_NAN: x where x is NaN (the per-channel encodings), else y. */
+#define C16_ISNAN(x) ((as_int16(x) & 0x7fffffff) > 0x7f800000)
+#define C16_KEEP_NAN(x, y) (C16_ISNAN(x) ? (x) : (y))
+/* every channel NaN where any channel is (HSV: each output depends on every input) */
+#define C16_NAN_PIXEL(nan, c0, c1, c2) do { const float16 q_ = as_float16((int16)0x7fc00000); \
+    *(c0) = (nan) ? q_ : *(c0); *(c1) = (nan) ? q_ : *(c1); *(c2) = (nan) ? q_ : *(c2); } while (0)
+#define C16_ANY_NAN(c0, c1, c2) (C16_ISNAN(*(c0)) | C16_ISNAN(*(c1)) | C16_ISNAN(*(c2)))
 
 /* log2 for x > 0 (x <= 0 is the caller's business: callers clamp to FLT_MIN). x = 2^e m,
  * m in [sqrt(1/2), sqrt(2)), log2 x = e + f p(f), f = m - 1 (exact). */
@@ -112,7 +120,7 @@ FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
     const float16 r = *c0, g = *c1, b = *c2;
     const float16 v = C16_MAX(C16_MAX(r, g), b);
     const float16 chroma = v - C16_MIN(C16_MIN(r, g), b);
-    const int16 coloured = chroma > 0.0f;
+    const int16 coloured = chroma >= FLT_MIN;      /* recip16's range; below: a grey (denormals count as 0) */
     /* the sector's difference and offset first, then one multiply-add with 60 degrees folded into
      * 1/C (colour.h computes each sector's h and picks one; same result within rounding, and
      * 1.09x faster RGB->HSV here, 25 interleaved rounds, two runs) */
@@ -123,7 +131,7 @@ FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
     float16 hue = diff * deg_per_chroma + offset;
     hue = hue < 0.0f ? hue + 360.0f : hue;
     hue = hue >= 360.0f ? hue - 360.0f : hue;
-    const int16 lit = v > 0.0f;
+    const int16 lit = v >= FLT_MIN;
     *c0 = hue;
     *c1 = lit ? chroma * recip16(lit ? v : 1.0f) : 0.0f;
     *c2 = v;
@@ -199,22 +207,26 @@ FAST_INLINE void decode16_rgb(float16 *c0, float16 *c1, float16 *c2, float gamma
 #if defined(DECODE_CMY)
     *c0 = 1.0f - *c0; *c1 = 1.0f - *c1; *c2 = 1.0f - *c2;
 #elif defined(DECODE_HSV)
+    const int16 nan = C16_ANY_NAN(c0, c1, c2);
     hsv_to_rgb16(c0, c1, c2);
+    C16_NAN_PIXEL(nan, c0, c1, c2);
 #elif defined(DECODE_YIQ)
     yiq_to_rgb16(c0, c1, c2);
 #elif defined(DECODE_GREY)
     *c1 = *c0; *c2 = *c0;
 #elif defined(DECODE_SRGB)
-    *c0 = srgb_decode16(*c0); *c1 = srgb_decode16(*c1); *c2 = srgb_decode16(*c2);
+    *c0 = C16_KEEP_NAN(*c0, srgb_decode16(*c0));
+    *c1 = C16_KEEP_NAN(*c1, srgb_decode16(*c1));
+    *c2 = C16_KEEP_NAN(*c2, srgb_decode16(*c2));
 #elif defined(DECODE_GAMMA)
-    *c0 = C16_COPYSIGN(abs_pow16(*c0, gamma), *c0);
-    *c1 = C16_COPYSIGN(abs_pow16(*c1, gamma), *c1);
-    *c2 = C16_COPYSIGN(abs_pow16(*c2, gamma), *c2);
+    *c0 = C16_KEEP_NAN(*c0, C16_COPYSIGN(abs_pow16(*c0, gamma), *c0));
+    *c1 = C16_KEEP_NAN(*c1, C16_COPYSIGN(abs_pow16(*c1, gamma), *c1));
+    *c2 = C16_KEEP_NAN(*c2, C16_COPYSIGN(abs_pow16(*c2, gamma), *c2));
 #elif defined(DECODE_LOG)
-    *c0 = log_decode16(*c0, log_low, log_span, log_inv_slope);
-    *c1 = log_decode16(*c1, log_low, log_span, log_inv_slope);
-    *c2 = log_decode16(*c2, log_low, log_span, log_inv_slope);
-#endif                       /* DECODE_RGB: already linear RGB */
+    *c0 = C16_KEEP_NAN(*c0, log_decode16(*c0, log_low, log_span, log_inv_slope));
+    *c1 = C16_KEEP_NAN(*c1, log_decode16(*c1, log_low, log_span, log_inv_slope));
+    *c2 = C16_KEEP_NAN(*c2, log_decode16(*c2, log_low, log_span, log_inv_slope));
+#endif                       /* DECODE_RGB: already linear RGB; CMY, YIQ, GREY: arithmetic keeps NaN */
 }
 
 /* The build's ENCODE_<SPACE>: linear RGB -> channels of the space (LUMA: into c0). */
@@ -224,22 +236,26 @@ FAST_INLINE void encode16_rgb(float16 *c0, float16 *c1, float16 *c2, float inv_g
 #if defined(ENCODE_CMY)
     *c0 = 1.0f - *c0; *c1 = 1.0f - *c1; *c2 = 1.0f - *c2;
 #elif defined(ENCODE_HSV)
+    const int16 nan = C16_ANY_NAN(c0, c1, c2);
     rgb_to_hsv16(c0, c1, c2);
+    C16_NAN_PIXEL(nan, c0, c1, c2);
 #elif defined(ENCODE_YIQ)
     rgb_to_yiq16(c0, c1, c2);
 #elif defined(ENCODE_LUMA)
     *c0 = C16_ROW(LUMA, *c0, *c1, *c2);
 #elif defined(ENCODE_SRGB)
-    *c0 = srgb_encode16(*c0); *c1 = srgb_encode16(*c1); *c2 = srgb_encode16(*c2);
+    *c0 = C16_KEEP_NAN(*c0, srgb_encode16(*c0));
+    *c1 = C16_KEEP_NAN(*c1, srgb_encode16(*c1));
+    *c2 = C16_KEEP_NAN(*c2, srgb_encode16(*c2));
 #elif defined(ENCODE_GAMMA)
-    *c0 = C16_COPYSIGN(abs_pow16(*c0, inv_gamma), *c0);
-    *c1 = C16_COPYSIGN(abs_pow16(*c1, inv_gamma), *c1);
-    *c2 = C16_COPYSIGN(abs_pow16(*c2, inv_gamma), *c2);
+    *c0 = C16_KEEP_NAN(*c0, C16_COPYSIGN(abs_pow16(*c0, inv_gamma), *c0));
+    *c1 = C16_KEEP_NAN(*c1, C16_COPYSIGN(abs_pow16(*c1, inv_gamma), *c1));
+    *c2 = C16_KEEP_NAN(*c2, C16_COPYSIGN(abs_pow16(*c2, inv_gamma), *c2));
 #elif defined(ENCODE_LOG)
-    *c0 = log_encode16(*c0, log_low, log_inv_span, log_x0, log_slope);
-    *c1 = log_encode16(*c1, log_low, log_inv_span, log_x0, log_slope);
-    *c2 = log_encode16(*c2, log_low, log_inv_span, log_x0, log_slope);
-#endif                       /* ENCODE_RGB: linear RGB as it is */
+    *c0 = C16_KEEP_NAN(*c0, log_encode16(*c0, log_low, log_inv_span, log_x0, log_slope));
+    *c1 = C16_KEEP_NAN(*c1, log_encode16(*c1, log_low, log_inv_span, log_x0, log_slope));
+    *c2 = C16_KEEP_NAN(*c2, log_encode16(*c2, log_low, log_inv_span, log_x0, log_slope));
+#endif                       /* ENCODE_RGB: linear RGB as it is; CMY, YIQ, LUMA: arithmetic keeps NaN */
 }
 
 #endif

@@ -127,3 +127,44 @@ def test_two_lights_are_the_sum_of_each(device):
     parts = [phongcl.shade(make_scene(ls, [shiny]), gb, device=device)[..., :3] for ls in ([a], [b], [a, b])]
     np.testing.assert_allclose(parts[2], parts[0] + parts[1], rtol=1e-5, atol=1e-7)
     assert np.abs(parts[0]).max() > 0.01 and np.abs(parts[1]).max() > 0.01
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+@pytest.mark.parametrize("off_degrees", [0.0, 2.0])
+def test_blinn_light_shining_straight_at_an_infinite_viewer(device, engine, off_degrees):
+    """A directional light toward an infinite viewer (L = -V): H = (L + V)/|L + V| is undefined and
+    taken as 0, no highlight, also on a view-space G-buffer, where L + V is a rounding residue
+    (~1e-17) after the change of space and was normalised into an arbitrary H (specular 0.38 here).
+    2 degrees off (toward N): H is defined, and the specular is the closed form (N.H)^ns."""
+    cam = np.array([2.0, 1.0, 4.0])
+    toward_cam = cam / np.linalg.norm(cam)                           # world: V of the infinite viewer
+    # the view basis of a camera at cam looking at the origin (+Y up): view (x, y, z) -> world
+    forward = -toward_cam
+    right = np.cross(forward, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    view_to_world = np.array([right, np.cross(right, forward), -forward])
+    N = np.array([[[0.3, -0.4, -0.9]] * 16], np.float32)            # view space: faces away from the eye
+    n_world = N[0, 0].astype(np.float64) @ view_to_world
+    n_world /= np.linalg.norm(n_world)
+    side = n_world - (n_world @ toward_cam) * toward_cam             # N's part across V
+    side /= np.linalg.norm(side)
+    tilt = math.radians(off_degrees)
+    L = math.cos(tilt) * -toward_cam + math.sin(tilt) * side        # world: toward the light
+    P = np.tile(np.array([0.0, 0.0, -4.0], np.float32), (1, 16, 1))
+    gb = finalize(P, N, space="view", alpha=np.ones((1, 16), np.float32))
+    scene = parse_scene({"camera": {"position": cam.tolist(), "look_at": [0, 0, 0]}, "gbuffer": {"procedural": "plane"},
+                         "shading": {"specular": "blinn", "viewer": "infinite", "ambient": [0, 0, 0], "engine": engine},
+                         "materials": [{"kd": [0, 0, 0], "ks": [1, 1, 1], "shininess": 4.0}],
+                         "lights": [{"type": "directional", "direction": (-L).tolist()}]})
+    rgb = phongcl.shade(scene, gb, device=device)[..., :3]
+    ref = phongcl.reference.shade(scene, gb)[..., :3]
+    if off_degrees == 0.0:
+        np.testing.assert_array_equal(rgb, 0.0)
+        np.testing.assert_array_equal(ref, 0.0)
+    else:
+        assert n_world @ L > 0                                       # lit
+        H = (L + toward_cam) / np.linalg.norm(L + toward_cam)
+        expected = (n_world @ H) ** 4.0
+        assert expected > 0.03                                       # a real highlight (N.H = 0.47)
+        np.testing.assert_allclose(rgb, expected, rtol=1e-4)
+        np.testing.assert_allclose(ref, expected, rtol=1e-6)      # its float32 result

@@ -286,6 +286,58 @@ def test_grey_round_trip(rng, space, convert):
     assert_close(convert(y, space, "rgb"), grey, "rgb")
 
 
+# ---- NaN, denormals, the log range ---------------------------------------------------------------
+
+NAN_SOURCES = {"rgb": (0.5, 0.3, 0.2), "hsv": (40.0, 0.5, 0.6), "srgb": (0.7, 0.5, 0.3), "log": (0.6, 0.5, 0.4),
+               "cmy": (0.5, 0.7, 0.8), "yiq": (0.4, 0.1, -0.05), "gamma": (0.7, 0.5, 0.3)}
+
+
+@pytest.mark.parametrize("src", sorted(NAN_SOURCES))
+@pytest.mark.parametrize("dst", SPACES_3 + GREY_SPACES)
+def test_nan_propagates(src, dst, convert):
+    """colour_reference's rule: a NaN channel stays NaN through the per-channel encodings, enters
+    every output of CMY, YIQ and luma that uses it, and makes the whole pixel NaN through HSV; the
+    other channels are the reference's. (The kernels had turned NaN into plausible values: sRGB 0.055,
+    an HSV with V = 0.2, log 0.)"""
+    if src == dst:
+        pytest.skip("the identity")
+    x = np.tile(np.asarray(NAN_SOURCES[src], np.float32), (4, 1))
+    for c in range(3):
+        x[c + 1, c] = np.nan                       # row 0 has none
+    got = convert(x, src, dst)
+    want = reference.convert(x, src, dst)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+    assert np.isnan(want[1:]).any(axis=-1).all()  # every NaN input reaches the output
+    np.testing.assert_allclose(got[~np.isnan(want)], want[~np.isnan(want)], rtol=1e-4, atol=1e-5)
+
+
+def test_denormal_inputs_give_finite_hsv(convert):
+    """Channels below FLT_MIN count as 0 (a grey, as -cl-denorms-are-zero makes them): no inf or NaN
+    hue from 1/chroma (the readable kernel had given NaN, +inf and -inf here)."""
+    x = np.array([[1e-39, 0, 0], [1e-39, 5e-40, 0], [2e-39, 0, 1e-40], [1e-38, 2e-39, 0]], np.float32)
+    hsv = convert(x, "rgb", "hsv")
+    assert np.isfinite(hsv).all()
+    assert ((hsv[:, 0] >= 0) & (hsv[:, 0] < 360)).all()
+
+
+@pytest.mark.parametrize("stops", [(-101, 8), (-8, 101), (1, 1.005), (4, 2), (float("nan"), 8)])
+def test_log_stops_out_of_range_are_refused(stops, convert):
+    """MIN and MAX within +-100 stops and at least 0.01 apart: beyond, x0 = 0.18 2^MIN or its toe
+    slope left float32's normal numbers (MIN = -124: -inf for black; -135: NaN images)."""
+    with pytest.raises(ColourError, match="log stops: expected -100 <= MIN < MAX <= 100"):
+        convert(np.zeros((4, 3), np.float32), "rgb", "log", log_stops=stops)
+
+
+@pytest.mark.parametrize("stops", [(-100, -99), (-100, 100), (99.99, 100)])
+def test_log_stops_at_the_limits_stay_finite(stops, convert):
+    x = np.array([[0, 1e-30, 0.18], [1e3, 1e30, -1], [0.5, 2.0, 1e-38]], np.float32)
+    code = convert(x, "rgb", "log", log_stops=stops)
+    assert np.isfinite(code).all()
+    back = convert(code, "log", "rgb", log_stops=stops)
+    assert np.isfinite(back).all()
+    np.testing.assert_allclose(code, reference.convert(x, "rgb", "log", log_stops=stops), rtol=1e-4, atol=1e-5)
+
+
 # ---- errors and device buffers ------------------------------------------------------------------
 
 def test_bad_input_is_refused(convert):
@@ -387,6 +439,18 @@ def test_shade_with_space(space, device):
     assert_close(converted, reference.convert(rgba, "rgb", space), space)
 
 
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_shade_with_space_rgb_applies_the_exposure(engine, device):
+    """space="rgb" with an exposure is linear RGB times 2^exposure, as every other space takes it
+    (it had been ignored there), alpha untouched."""
+    from phongcl import shade
+    scene = _spheres_scene()
+    rgba = shade(scene, size=(32, 24), device=device, engine=engine)
+    exposed = shade(scene, size=(32, 24), space="rgb", colour_options={"exposure": 1.5}, device=device, engine=engine)
+    np.testing.assert_allclose(exposed[..., :3], rgba[..., :3] * 2.0 ** 1.5, rtol=1e-6)
+    np.testing.assert_array_equal(exposed[..., 3], rgba[..., 3])
+
+
 # ---- files through `phongcl convert` ------------------------------------------------------------
 
 def _write(path, pixels, names):
@@ -427,6 +491,18 @@ def test_exr_round_trip_through_cli(tmp_path, rng):
         out = tmp_path / f"{space}.exr"
         assert main(["convert", str(src), str(out), "--to", space]) == 0
         assert set(_read(out)[1]) == set(channels) | {"A"}
+
+
+def test_cli_convert_reports_nan_pixels_and_keeps_them(tmp_path, capsys):
+    from phongcl.cli import main
+    img = np.full((2, 3, 4), 0.5, np.float32)
+    img[0, 1, 0] = img[1, 2, 2] = np.nan
+    src, out = tmp_path / "nan.exr", tmp_path / "srgb.exr"
+    _write(src, img, ["R", "G", "B", "A"])
+    assert main(["convert", str(src), str(out), "--to", "srgb"]) == 0
+    assert "nan.exr: 2 pixel(s) with NaN colour, kept as NaN" in capsys.readouterr().err
+    data, names, _ = _read(out)
+    np.testing.assert_array_equal(np.isnan(data[..., [names.index(c) for c in "RGBA"]]), np.isnan(img))
 
 
 def test_png_round_trip_through_cli(tmp_path, rng):

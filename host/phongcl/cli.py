@@ -211,8 +211,12 @@ def cmd_convert(args) -> int:
     _refuse_overwrite(Path(args.output), [Path(args.input)])
     bits = output_setting("--bits", args.bits)
     check_space_output(Path(args.output), args.to, bits, options=["--bits"] if args.bits else [])
+    report = {}
     src, dst = convert_file(args.input, args.output, args.to, args.from_, device=args.device, bits=bits,
-                            exposure=args.exposure, gamma=args.gamma, log_stops=tuple(args.log_stops))
+                            exposure=args.exposure, gamma=args.gamma, log_stops=tuple(args.log_stops), report=report)
+    if report["nan_pixels"]:
+        print(f"phongcl: warning: {args.input}: {report['nan_pixels']} pixel(s) with NaN colour, kept as NaN "
+              "(0 in an 8/16-bit file)", file=sys.stderr)
     print(f"wrote {args.output} ({src} -> {dst})")
     return 0
 
@@ -270,10 +274,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override [shading].engine: fast (tiled culling, phongcl.fast), simple (readable kernel)")
     s.add_argument("--size", type=parse_size, help=f"WxH for procedural G-buffers (each side 1 to {MAX_SIDE})")
     s.add_argument("--device", help="device index or name (see 'phongcl devices'); default PHONGCL_DEVICE or PoCL CPU")
-    s.add_argument("-v", "--verbose", action="store_true", help="report build, upload, kernel, download times")
+    s.add_argument("-v", "--verbose", action="store_true",
+                   help="report the device, the engine and the time split: scene, device set-up, read, build, "
+                        "upload, kernel, download, write, other, total")
     s.add_argument("--space", "--output-space", dest="space", type=str.lower, choices=COLOUR_SPACES,
                    help="convert the shaded image to this colour space on the device, as the last stage; alpha is "
-                        "the coverage, straight (not premultiplied); not with --aovs, --per-light, --tonemap")
+                        "the coverage, straight (not premultiplied); not with --aovs, --per-light, --tonemap. "
+                        "rgb: the default output (linear; the same as no --space)")
     s.add_argument("--aovs", action="store_true",
                    help="EXR: also write layers ambient, emission, diffuse, specular (+ fog, background) that add up to RGB")
     s.add_argument("--per-light", action="store_true",

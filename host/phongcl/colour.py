@@ -336,8 +336,11 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
 
 
 def convert_file(input_path, output_path, dst: str, src: str | None = None, *, device=None, bits: int = 8,
-                 exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS) -> tuple[str, str]:
-    """Read an image, convert it on the device, write it (see write_space_image). Returns (src, dst).
+                 exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS,
+                 report: dict | None = None) -> tuple[str, str]:
+    """Read an image, convert it on the device, write it (see write_space_image). Returns (src, dst);
+    `report` (a dict) gets "nan_pixels": the input's pixels with a NaN colour channel (they stay NaN,
+    colour_reference's rule; an 8/16-bit file stores them as 0).
 
     An EXR output keeps an EXR input's data and display windows, pixel aspect and metadata. Alpha:
     a linear rgb EXR holds premultiplied colour (OpenEXR's convention; a phongcl EXR with a non-black
@@ -353,6 +356,8 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     if dst == "rgb" and out_suffix in CODE_FORMATS:
         dst = "srgb"          # a display file holds code values: encode on the device, not after
     has_alpha = pixels.shape[-1] == len(CHANNELS[src]) + 1
+    if report is not None:
+        report["nan_pixels"] = int(np.isnan(pixels[..., :len(CHANNELS[src])]).any(axis=-1).sum())
     premultiplied_in = has_alpha and src == "rgb" and in_suffix == ".exr"
     premultiplied_out = has_alpha and dst == "rgb" and out_suffix == ".exr"
     if premultiplied_in and not premultiplied_out and out_suffix not in (".jpg", ".jpeg"):

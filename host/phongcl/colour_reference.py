@@ -15,6 +15,11 @@ Spaces (channels):
     srgb   sRGB transfer function (IEC 61966-2-1), extended: odd below 0, power law above 1
     gamma  code = x^(1/gamma), odd below 0
     log    stops above/below mid grey 0.18, LOG_STOPS = (-8, +8) mapped to [0, 1], linear toe below
+NaN propagates: a NaN channel stays NaN through the per-channel encodings (srgb, gamma, log, either
+way) and, by their arithmetic, through CMY, YIQ and luma (into every output it enters); through HSV,
+either way, it makes the whole pixel NaN (each output depends on every input). The kernels follow
+this rule. Infinite values are outside the tested range (see kernels/colour_fast.h: HSV holds for
+max(R, G, B) < 2^125).
 """
 from __future__ import annotations
 
@@ -65,12 +70,21 @@ def check_space(name: str) -> str:
     return key
 
 
+#: the log encoding's range of stops around mid grey: MIN and MAX within +-LOG_STOPS_LIMIT and at
+#: least LOG_MIN_SPAN apart, so that x0 = 0.18 2^MIN, its toe slope and 0.18 2^MAX stay normal
+#: float32 numbers (at MIN = -124 the kernels' x0 is a denormal, flushed to 0; below -135 the
+#: images were NaN)
+LOG_STOPS_LIMIT = 100.0
+LOG_MIN_SPAN = 0.01
+
+
 def check_options(gamma: float, log_stops) -> tuple[float, float, float]:
     low, high = (float(v) for v in log_stops)
     if not (gamma > 0.0 and math.isfinite(gamma)):
         raise ColourError(f"gamma must be a positive number, got {gamma}")
-    if not (high > low and math.isfinite(low) and math.isfinite(high)):
-        raise ColourError(f"log stops: expected MIN < MAX, got {low}, {high}")
+    if not (-LOG_STOPS_LIMIT <= low and high <= LOG_STOPS_LIMIT and high - low >= LOG_MIN_SPAN):
+        raise ColourError(f"log stops: expected {-LOG_STOPS_LIMIT:g} <= MIN < MAX <= {LOG_STOPS_LIMIT:g}, "
+                          f"at least {LOG_MIN_SPAN:g} apart, got {low:g}, {high:g}")
     return float(gamma), low, high
 
 
@@ -97,6 +111,8 @@ def rgb_to_hsv(rgb):
     below 0 (with V > 0) gives S > 1, which hsv_to_rgb inverts exactly; where V <= 0, S = 0 and the
     pixel comes back as the grey (V, V, V).
     """
+    nan = np.isnan(rgb).any(axis=-1)
+    rgb = np.where(nan[..., None], 0.0, rgb)
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
     v = np.max(rgb, axis=-1)
     c = v - np.min(rgb, axis=-1)
@@ -107,12 +123,14 @@ def rgb_to_hsv(rgb):
     hue = 60.0 * h
     hue = np.where(hue >= 360.0, hue - 360.0, hue)
     s = np.where(v > 0, c / np.where(v > 0, v, 1.0), 0.0)
-    return np.stack([hue, s, v], axis=-1)
+    return np.where(nan[..., None], np.nan, np.stack([hue, s, v], axis=-1))
 
 
 def hsv_to_rgb(hsv):
     """The classic sector table: i = floor(H/60) mod 6, f = H/60 - floor(H/60), p = V(1-S),
     q = V(1-fS), t = V(1-(1-f)S); (R, G, B) = (V,t,p) (q,V,p) (p,V,t) (p,q,V) (t,p,V) (V,p,q). H wraps."""
+    nan = np.isnan(hsv).any(axis=-1)
+    hsv = np.where(nan[..., None], 0.0, hsv)
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
     h6 = np.asarray(h, np.float64) / 60.0
     sector = np.floor(h6)
@@ -122,7 +140,8 @@ def hsv_to_rgb(hsv):
     q = v * (1 - f * s)
     t = v * (1 - (1 - f) * s)
     table = [(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)]
-    return np.stack([np.choose(i, [row[k] for row in table]) for k in range(3)], axis=-1)
+    rgb = np.stack([np.choose(i, [row[k] for row in table]) for k in range(3)], axis=-1)
+    return np.where(nan[..., None], np.nan, rgb)
 
 
 def srgb_encode(x):

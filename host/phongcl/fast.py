@@ -438,10 +438,11 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
 
 def shade_to_space(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, space: str | None = None,
                    colour_options: dict | None = None, **options) -> np.ndarray:
-    """`shade`, converted (space other than rgb) to a phongcl.colour space inside the shading kernel,
-    at its final store (kernels/colour_output.h): no second kernel, no second pass over memory."""
-    if space is None or space == "rgb":
-        return shade(scene, gbuffer, rt, stats, **options)
+    """`shade`, converted to a phongcl.colour space inside the shading kernel (shading.output_space:
+    linear rgb without an exposure is the plain store), at its final store (kernels/colour_output.h):
+    no second kernel, no second pass over memory."""
     colour_defines, channels = output_space(space, colour_options)
+    if not colour_defines:
+        return shade(scene, gbuffer, rt, stats, **options)
     defines = {**colour_defines, **(options.pop("defines", None) or {})}
     return shade(scene, gbuffer, rt, stats, defines=defines, out_channels=channels, **options)

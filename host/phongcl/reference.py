@@ -2,11 +2,12 @@
 
 It shares nothing with the kernel path but the scene and G-buffer inputs: it works in world space
 (a view-space G-buffer is moved to world with the camera matrix), reads lights from the Scene as
-written in the file, and loops over them in file order.
+written in the file, and loops over them in file order. (The host of the kernels takes one
+convention from here, HALFWAY_MIN_LENGTH, rather than state it twice.)
 
 Per pixel and RGB channel:
     I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L, 0) + ks*S_l]
-    S_l = (N.H)^ns, H = normalize(L + V)           (Blinn)
+    S_l = (N.H)^ns, H = normalize(L + V)           (Blinn; H = 0 where |L + V| <= 1e-6: L = -V)
         = (V.R)^ns, R = 2(N.L)N - L                (Phong), both 0 where N.L <= 0, base clamped at 0
     att_l = 1/(a0 + a1 d + a2 d^2) (1 for directional), 0 beyond the light's range
     spot_l = 1 (point), edge(cos angle) * cos^a (spot), edge * flaps * cos^c (Warn),
@@ -31,10 +32,17 @@ def _normalize(v):
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
-def _normalize_or_zero(v):
-    """v / |v|, and 0 where |v| = 0 (as OpenCL's normalize(0) gives)."""
+#: |L + V| at or below this (unit L and V less than 1e-6 rad from opposite: the light shines straight
+#: at the viewer, up to rounding) leaves Blinn's H undefined: it is taken as 0, no highlight. A
+#: rounding residue of L + V (~1e-17 after a change of space) would otherwise be normalised into an
+#: arbitrary direction. shading.pack_lights applies it to a directional light with an infinite viewer.
+HALFWAY_MIN_LENGTH = 1e-6
+
+
+def _normalize_or_zero(v, min_length: float = 0.0):
+    """v / |v|, and 0 where |v| <= min_length (as OpenCL's normalize(0) gives for 0)."""
     length = np.linalg.norm(v, axis=-1, keepdims=True)
-    return np.divide(v, length, out=np.zeros_like(v), where=length > 0)
+    return np.divide(v, length, out=np.zeros_like(v), where=length > min_length)
 
 
 def smooth_edge(edge0: float, edge1: float, x):
@@ -124,9 +132,9 @@ def light_terms(scene: Scene, light, P, N, V):
     n_dot_l = _dot(N, L)
     lit = n_dot_l > 0
     if scene.shading.specular == "blinn":
-        # where L = -V exactly, H is undefined: taken as 0 (no highlight), as OpenCL's
+        # where L = -V, H is undefined: taken as 0 (no highlight; HALFWAY_MIN_LENGTH), as OpenCL's
         # normalize(0) = 0 gives the readable kernel
-        H = _normalize_or_zero(L + V)
+        H = _normalize_or_zero(L + V, HALFWAY_MIN_LENGTH)
         base = _dot(N, H)
     else:
         R = 2.0 * n_dot_l[..., None] * N - L

@@ -16,6 +16,7 @@ import pyopencl as cl
 
 from . import structs
 from .gbuffer import GBuffer, GBufferError, load_gbuffer
+from .reference import HALFWAY_MIN_LENGTH
 from .runtime import Runtime, event_seconds, get_runtime, output_array
 from .scene import Material, Scene, SceneError
 
@@ -124,11 +125,11 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
     out["direction"][:n, :3] = axis
     out["color"][:n, :3] = column(lambda l: l.color) * column(lambda l: l.intensity)[:, None]
     out["attenuation"][:n, :3] = np.where(directional[:, None], (1.0, 0.0, 0.0), column(lambda l: l.attenuation))
-    # L = -V (a light shining straight at an infinite viewer): H is undefined, taken as 0 (no
-    # highlight), as in the reference and OpenCL's normalize(0)
+    # L = -V (a light shining straight at an infinite viewer, to rounding: HALFWAY_MIN_LENGTH): H is
+    # undefined, taken as 0 (no highlight), as in the reference and OpenCL's normalize(0)
     l_plus_v = view_dir - axis
     length = np.linalg.norm(l_plus_v, axis=-1, keepdims=True)
-    halfway = np.divide(l_plus_v, length, out=np.zeros_like(l_plus_v), where=length > 0)
+    halfway = np.divide(l_plus_v, length, out=np.zeros_like(l_plus_v), where=length > HALFWAY_MIN_LENGTH)
     out["halfway"][:n, :3] = np.where(directional[:, None], halfway, 0.0)
     half_angle = [l.cutoff if l.type == "spot" else l.cone for l in ordered]
     out["cone"][:n] = [(math.cos(math.radians(a)), math.cos(math.radians(a - l.softness)), l.exponent, l.flap_softness)
@@ -199,8 +200,9 @@ GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
 
 def output_space(space: str | None, colour_options: dict | None = None) -> tuple[dict, int]:
     """-D options and floats per output pixel of a shade's output in `space`: colour.output_defines
-    for a colour space, none and RGBA for linear rgb (None)."""
-    if space is None or space == "rgb":
+    for a colour space, none and RGBA for linear rgb (None) unless colour_options set an exposure
+    (rgb times 2^exposure: applied, as for every other space, not ignored)."""
+    if space is None or (space == "rgb" and not (colour_options or {}).get("exposure")):
         return {}, 4
     from .colour import output_defines
     return output_defines(space, **(colour_options or {}))
