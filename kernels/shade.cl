@@ -152,7 +152,7 @@ __kernel void shade(__constant ShadeParams *params,
     for (int e = l + n_point; l < e; ++l) {
         float3 Lv = lights[l].position.xyz - P;
         float d = length(Lv);
-        if (d > lights[l].position.w) continue;
+        if (!(d > 0.0f) || d > lights[l].position.w) continue;   /* d = 0: L undefined, no light */
         float3 L = Lv / d;
         float2 ds = lobe(N, V, L, ns);
         if (ds.x <= 0.0f) continue;
@@ -166,7 +166,7 @@ __kernel void shade(__constant ShadeParams *params,
     for (int e = l + n_spot; l < e; ++l) {
         float3 Lv = lights[l].position.xyz - P;
         float d = length(Lv);
-        if (d > lights[l].position.w) continue;
+        if (!(d > 0.0f) || d > lights[l].position.w) continue;   /* d = 0: L undefined, no light */
         float3 L = Lv / d;
         const float4 cone = lights[l].cone;
         float cos_axis = -dot(L, lights[l].direction.xyz);
@@ -184,7 +184,7 @@ __kernel void shade(__constant ShadeParams *params,
     for (int e = l + n_warn; l < e; ++l) {
         float3 Lv = lights[l].position.xyz - P;
         float d = length(Lv);
-        if (d > lights[l].position.w) continue;
+        if (!(d > 0.0f) || d > lights[l].position.w) continue;   /* d = 0: L undefined, no light */
         float3 L = Lv / d;
         const float4 cone = lights[l].cone;
         const float3 axis = lights[l].direction.xyz;
@@ -208,7 +208,7 @@ __kernel void shade(__constant ShadeParams *params,
     for (int e = l + n_gonio; l < e; ++l) {
         float3 Lv = lights[l].position.xyz - P;
         float d = length(Lv);
-        if (d > lights[l].position.w) continue;
+        if (!(d > 0.0f) || d > lights[l].position.w) continue;   /* d = 0: L undefined, no light */
         float3 L = Lv / d;
         float2 ds = lobe(N, V, L, ns);
         if (ds.x <= 0.0f) continue;

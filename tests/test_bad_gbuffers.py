@@ -160,6 +160,57 @@ def test_material_ids_beyond_int32(tmp_path, capsys):
     expect_error(capsys, rc, out, "matid has values 0..")
 
 
+@pytest.mark.parametrize("ids,shown", [([0, 2**32 + 1, -2**32], "-4294967296..4294967297"),
+                                       ([0, 2**31], "0..2147483648")], ids=["int64", "one-past"])
+def test_integer_ids_beyond_int32_are_refused_as_stored(tmp_path, capsys, ids, shown):
+    """int64 ids from an .npz: 2^32 + 1 had wrapped to 1 (a valid material) in the int32 cast."""
+    P, N = passes()
+    matid = np.zeros((H, W), np.int64)
+    matid[0, :len(ids)] = ids
+    np.savez(tmp_path / "g.npz", P=P, N=N, matid=matid)
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.npz"))
+    expect_error(capsys, rc, out, f"g.npz: pass matid has values {shown} on surface pixels", "int32")
+
+
+@pytest.mark.parametrize("table,fragment", [
+    ('{"kd": 1}', "header attribute: phongcl:materials: expected a non-empty array of tables"),
+    ('[1, 2]', "phongcl:materials[0]: expected a table"),
+    ('[{"kd": "abc"}]', "phongcl:materials[0].kd: expected"),
+    ('[{"ka": [-5, 0, 0]}]', "phongcl:materials[0].ka: expected non-negative colour components"),
+    ('[{"shininess": -3}]', "phongcl:materials[0].shininess: expected"),
+    ('[{"kd": [1e39, 0, 0]}]', "phongcl:materials[0].kd[0]: expected a number a float32 holds"),
+    ('[{"gloss": 1}]', "phongcl:materials[0].gloss: no such key"),
+    ('[{', "expected a JSON list of materials")])
+def test_header_material_table_is_checked_like_a_scene(tmp_path, capsys, table, fragment):
+    """A G-buffer's phongcl:materials header (write_gbuffer_exr's) gets a scene file's checks: it had
+    given tracebacks, or negative colour and inf pixels."""
+    P, N = passes()
+    write_exr(tmp_path / "g.exr", {**vector("P", P), **vector("N", N)}, attributes={"phongcl:materials": table})
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.exr", extra="space = 'view'"))
+    expect_error(capsys, rc, out, "g.exr: header attribute", fragment)
+
+
+def test_deep_exr_is_refused(tmp_path, capsys):
+    """A deep EXR (samples per pixel, as Arnold or RenderMan write them) read as flat scanlines gave
+    uninitialised values; it is refused with the way out."""
+    import OpenImageIO as oiio
+
+    spec = oiio.ImageSpec(W, H, 7, "float")
+    spec.channelnames = ("N.X", "N.Y", "N.Z", "P.X", "P.Y", "P.Z", "Z")
+    spec.deep = True
+    buf = oiio.ImageBuf(spec)
+    for y in range(H):
+        for x in range(W):
+            buf.set_deep_samples(x, y, 0, 1)
+            for c, v in enumerate((0, 0, 1, x, y, -5, 5)):
+                buf.set_deep_value(x, y, 0, c, 0, float(v))
+    assert buf.write(str(tmp_path / "deep.exr"))
+    rc, out = run(tmp_path, scene_file(tmp_path, "deep.exr", extra="space = 'view'"))
+    expect_error(capsys, rc, out, "deep.exr: part 0 is a deep image", "flatten it first")
+    assert cli.main(["inspect", str(tmp_path / "deep.exr")]) == 2
+    assert "deep image" in capsys.readouterr().err
+
+
 def test_one_channel_pass_with_a_trailing_axis_is_the_same_pass(tmp_path, capsys):
     """alpha stored (H, W, 1) reads as (H, W): the image equals the one from an (H, W) alpha."""
     import OpenImageIO as oiio
@@ -173,3 +224,34 @@ def test_one_channel_pass_with_a_trailing_axis_is_the_same_pass(tmp_path, capsys
         assert rc == 0, capsys.readouterr().err
         outs.append(oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT))
     np.testing.assert_array_equal(outs[0], outs[1])
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_depth_at_or_behind_the_eye_is_background(tmp_path, capsys, engine):
+    """Depth <= 0 is a no-hit value (Mitsuba's depth AOV writes 0, a 1/z pass 0 for the far
+    background): background, not a surface at the eye (which a light at the camera turned into NaN
+    pixels on the readable kernel)."""
+    import OpenImageIO as oiio
+
+    _, N = passes()
+    depth = np.full((H, W), 4.0)
+    depth[:, :2] = 0.0
+    depth[0, 3] = -2.0
+    np.savez(tmp_path / "g.npz", N=N, depth=depth)
+    scene = scene_file(tmp_path, "g.npz", extra=f"space = 'view'\n[shading]\nengine = '{engine}'").read_text()
+    scene = scene.replace("position = [0, 2, 0]", "position = [0, 0, 0]")    # the light at the eye
+    (tmp_path / "s.toml").write_text(scene)
+    rc, out = run(tmp_path, tmp_path / "s.toml")
+    assert rc == 0, capsys.readouterr().err
+    pixels = oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT)
+    assert np.isfinite(pixels).all()
+    hit = depth > 0
+    np.testing.assert_array_equal(pixels[..., 3], hit.astype(np.float32))
+    assert (pixels[hit][:, :3] > 0).all() and (pixels[~hit] == 0).all()
+
+
+def test_a_g_buffer_without_pixels_is_a_bad_input(tmp_path, capsys):
+    """0 rows: the input is named (it had been reported as the EXR writer's error about the output)."""
+    np.savez(tmp_path / "g.npz", P=np.zeros((0, W, 3)), N=np.zeros((0, W, 3)))
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.npz", extra="space = 'view'"))
+    expect_error(capsys, rc, out, "g.npz: the G-buffer has no pixels (6x0): expected at least 1x1")

@@ -168,3 +168,42 @@ def test_blinn_light_shining_straight_at_an_infinite_viewer(device, engine, off_
         assert expected > 0.03                                       # a real highlight (N.H = 0.47)
         np.testing.assert_allclose(rgb, expected, rtol=1e-4)
         np.testing.assert_allclose(ref, expected, rtol=1e-6)      # its float32 result
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+@pytest.mark.parametrize("light", [
+    {"type": "point", "attenuation": [1.0, 0.0, 0.0]},
+    {"type": "point", "attenuation": [0.0, 0.0, 1.0]},                  # inverse square: 1/0 at d = 0
+    {"type": "point", "attenuation": [1.0, 0.5, 0.0], "range": 20.0},
+    {"type": "spot", "direction": [0.0, 0.0, -1.0], "cutoff": 60.0},
+    {"type": "warn", "direction": [0.0, 0.0, -1.0], "cone": 80.0}], ids=["point", "inverse-square", "ranged", "spot", "warn"])
+def test_light_on_a_surface_sample_adds_nothing_there(device, engine, light):
+    """A light exactly at a pixel's point (d = 0): L is undefined, so the light adds nothing at that
+    pixel, and every other pixel is the reference's (the readable kernel had written NaN there, and
+    the reference NaN with inverse-square attenuation)."""
+    xs = np.linspace(-4.0, 4.0, 9)
+    X, Y = np.meshgrid(xs, xs[::-1])
+    P = np.stack([X, Y, np.full_like(X, -10.0)], -1)
+    N = np.zeros_like(P)
+    N[..., 2] = 1.0
+    gb = finalize(P, N, space="world")
+    scene = make_scene([{**light, "position": [0.0, 0.0, -10.0]}],
+                       materials=({"ka": [1, 1, 1], "kd": [0.5, 0.5, 0.5], "ks": [0.5, 0.5, 0.5], "shininess": 8.0},),
+                       ambient=(0.1, 0.1, 0.1), engine=engine)
+    rgb, ref = both(scene, gb, device)
+    assert np.isfinite(rgb).all() and np.isfinite(ref).all()
+    np.testing.assert_allclose(rgb[4, 4], 0.1, rtol=1e-6)              # ambient only at the light's pixel
+    np.testing.assert_allclose(ref[4, 4], 0.1, rtol=1e-7)               # its float32 result
+    np.testing.assert_allclose(rgb, ref, rtol=1e-4, atol=1e-6)
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_unbounded_light_far_away_still_lights(device, engine):
+    """A point light with no range 1.1e15 units away (a sun stand-in, constant attenuation): N.L, as
+    the reference (the fast kernel had capped range^2 at 1e30 and dropped it)."""
+    gb = row_gbuffer([[x, 0.0, -5.0] for x in range(8)], [[0.0, 0.0, 1.0]] * 8)
+    scene = make_scene([{"type": "point", "position": [0.0, 8e14, 8e14], "attenuation": [1.0, 0.0, 0.0]}],
+                       engine=engine)
+    rgb, ref = both(scene, gb, device)
+    np.testing.assert_allclose(ref, math.sqrt(0.5), rtol=1e-6)          # N.L = cos 45 degrees
+    np.testing.assert_allclose(rgb, ref, rtol=1e-5)

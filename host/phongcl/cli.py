@@ -122,6 +122,9 @@ def cmd_shade(args) -> int:
     t_read = time.perf_counter()
     gbuffer = load_gbuffer(scene, size=args.size, device=rt)
     stats.extra["read"] = time.perf_counter() - t_read
+    if 0 in gbuffer.shape:                           # the library shades it to an empty array; no file holds one
+        raise GBufferError(f"{gbuffer.source}: the G-buffer has no pixels ({gbuffer.shape[1]}x{gbuffer.shape[0]}): "
+                           "expected at least 1x1")
     from .gbuffer import nan_report
     nan_message = nan_report(gbuffer, strict=args.strict)
     if nan_message and args.strict:

@@ -182,7 +182,10 @@ def pack(scene: Scene, gbuffer: GBuffer):
     rec = records[:n]                                 # in kernel order: directional, point, spot, Warn, goniometric
     first_warn, first_gonio = sum(counts[:3]), sum(counts[:4])
     lights["position"][:n, :3] = rec["position"][:, :3]
-    lights["position"][:n, 3] = np.minimum(rec["position"][:, 3].astype(np.float64) ** 2, 1e30)   # range^2
+    # range^2, capped at float32's largest (the kernel compares d^2 in float32; a cap at 1e30 had
+    # dropped unbounded lights beyond 1e15 units; now beyond 1.8e19, where d^2 itself overflows)
+    lights["position"][:n, 3] = np.minimum(rec["position"][:, 3].astype(np.float64) ** 2,
+                                           float(np.finfo(np.float32).max))
     lights["color"][:n, :3] = rec["color"][:, :3]
     lights["attenuation"][:n, :3] = rec["attenuation"][:, :3]
     sign = np.where(np.arange(n) < counts[0], -1.0, 1.0)[:, None]  # directional: toward the light

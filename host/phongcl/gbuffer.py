@@ -5,7 +5,8 @@ P (position), N (normal; zero on background), optional albedo (kd per pixel), sp
 pixel), matid (int32 material index), and alpha (coverage, 0 on background, 1 on hits).
 
 Background rule (applied once, on load): a pixel is background where alpha is 0, or the depth is
->= 1e9 (renderers' finite sentinel, e.g. Blender's 1e10) or not finite, or N is zero or not finite,
+>= 1e9 (renderers' finite sentinel, e.g. Blender's 1e10), <= 0 (Mitsuba's and a 1/z pass's no-hit
+value; no surface is seen at or behind the eye) or not finite, or N is zero or not finite,
 or P is not finite. Background pixels get N = 0 and alpha = 0, which is all the kernels look at.
 Pixels with a NaN in any pass are counted (`nan_pixels`) and become background.
 
@@ -22,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import MAX_IMAGE_PIXELS, Camera, GBufferSpec, Material
+from .scene import MAX_IMAGE_PIXELS, Camera, GBufferSpec, Material, SceneError, parse_materials
 
 INT32_FLOAT_LIMIT = np.float32(2**31 - 128)   # the largest float32 below 2^31
 
@@ -76,7 +77,7 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     but keep one sample of Position/Depth/Index -- Blender Cycles does):
     - 0 < alpha < 1: N is renormalised (every surface N is made unit), albedo and specular are
       divided by alpha (un-premultiplied); the shaded colour is composited with alpha at output.
-    - such an edge pixel whose single-sample P/depth missed (depth >= 1e9, or P = 0 with no depth
+    - such an edge pixel whose single-sample P/depth missed (depth >= 1e9 or <= 0, or P = 0 with no depth
       pass) takes P from its 8-neighbour surface pixel with the largest alpha (none: background).
     Non-finite values are counted per pass in meta["nan_by_pass"] (depth: NaN only; an infinite
     depth is a background sentinel) and those pixels become background.
@@ -155,7 +156,7 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         surface[rows] = ~bad[rows] & (c > 0) & (n_len > 0)
         if depth is not None:
             dep = np.asarray(depth[rows], np.float64)   # a half depth cannot hold 1e9, its float64 can
-            missed[rows] = ~np.isfinite(dep) | (dep >= DEPTH_SENTINEL)
+            missed[rows] = ~np.isfinite(dep) | (dep >= DEPTH_SENTINEL) | (dep <= 0)
         elif alpha is not None:                      # P = 0 only matters where coverage is fractional
             partial = (c > 0) & (c < 1)              # (elsewhere `missed` is never read)
             if partial.any():
@@ -183,6 +184,8 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     bad = ~surface
     fractional = surface & (cover < 1)
     ids = None
+    if matid is not None and matid.dtype != np.int32 and matid.size:
+        _check_id_range(matid, surface, source)
     if matid is not None:                            # whole numbers, rounded in the pass's own precision;
         if matid.dtype.kind == "f" and matid.dtype.itemsize == 4:   # a float32 pass becomes int32 in its own
             ids = matid.view(np.int32)               # memory (NumPy's copyto handles the overlap)
@@ -222,6 +225,19 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
     return GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=albedo, specular=specular,
                    matid=ids, materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
+
+
+def _check_id_range(matid: np.ndarray, surface: np.ndarray, source) -> None:
+    """Refuse surface ids beyond int32 (the kernels' type) with the values as stored: cast to int32 an
+    int64 id wraps (2^32 + 1 -> 1, a valid material) and a float one would read as the clamp."""
+    limit = 2**31 - 1
+    if int(np.floor(matid.min())) >= -limit - 1 and int(np.ceil(matid.max())) <= limit:   # the usual case
+        return
+    hits = matid[surface]
+    if hits.size and (hits.min() < -limit - 1 or hits.max() > limit):
+        low, high = (int(v) if float(v).is_integer() else float(v) for v in (hits.min(), hits.max()))
+        raise GBufferError(f"{source}: pass matid has values {low}..{high} on surface pixels: expected "
+                           f"material indices, which the kernels hold as int32 (up to {limit})")
 
 
 BAND_VECTOR_BYTES = 1 << 20     # one (rows, W, 3) float32 band of a vector pass: well inside a 2 MiB L2
@@ -398,11 +414,14 @@ def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera | None) -> 
     stored = image.spec.getattribute(MATERIALS_ATTRIBUTE) if image is not None and image.spec is not None else None
     if stored:  # a table written by write_gbuffer_exr (procedural G-buffers carry one)
         try:
-            gb.materials = tuple(Material(**{k: tuple(v) if isinstance(v, list) else v for k, v in m.items()})
-                                 for m in json.loads(stored))
-        except (ValueError, TypeError) as exc:
+            raw = json.loads(stored)
+        except ValueError as exc:
             raise GBufferError(f"{path}: header attribute {MATERIALS_ATTRIBUTE}: expected a JSON list of "
                                f"materials ({exc})") from None
+        try:                                         # checked as a scene file's [[materials]] are
+            gb.materials = parse_materials(raw, f"{path}: header attribute", where=MATERIALS_ATTRIBUTE)
+        except SceneError as exc:
+            raise GBufferError(str(exc)) from None
     return gb
 
 

@@ -118,8 +118,11 @@ def read_image_file(path: str | Path) -> ImageFile:
         sub = 0
         while inp.seek_subimage(sub, 0):
             spec = oiio.ImageSpec(inp.spec())
-            specs.append(spec)
             part = spec.getattribute("name") or ""
+            if spec.deep:                            # read as flat scanlines, its samples came out as garbage
+                raise GBufferError(f"{path}: {part or f'part {sub}'} is a deep image (samples per pixel): "
+                                   "expected flat passes; flatten it first (e.g. oiiotool --flatten, Nuke's DeepToImage)")
+            specs.append(spec)
             parts.append(part)
             windows.append((part or f"part {sub}", (spec.x, spec.y, spec.width, spec.height)))
             formats = [str(f) for f in spec.channelformats] or [str(spec.format)] * spec.nchannels

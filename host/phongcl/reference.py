@@ -119,10 +119,12 @@ def light_terms(scene: Scene, light, P, N, V):
     else:
         to_light = np.asarray(light.position, np.float64) - P
         d = np.linalg.norm(to_light, axis=-1)
-        L = to_light / d[..., None]
+        # a light at the point seen (d = 0): L is undefined, the light adds nothing there
+        L = to_light / np.where(d > 0, d, 1.0)[..., None]
         a0, a1, a2 = light.attenuation
-        factor = 1.0 / (a0 + a1 * d + a2 * d * d)
-        factor = np.where(d > light.range, 0.0, factor)
+        with np.errstate(divide="ignore"):
+            factor = 1.0 / (a0 + a1 * d + a2 * d * d)
+        factor = np.where((d > 0) & (d <= light.range), factor, 0.0)
         if light.type in ("spot", "warn"):
             factor = factor * cone_factor(light, L)
         if light.type == "warn":

@@ -397,6 +397,15 @@ class _Reader:
         return cls(**kwargs)
 
 
+def parse_materials(raw, reader: "_Reader | str", where: str = "materials") -> tuple:
+    """A material table as a scene file's [[materials]] are checked (the same fields, rules and
+    messages; `reader` or the source it names), e.g. a G-buffer header's phongcl:materials."""
+    r = reader if isinstance(reader, _Reader) else _Reader(str(reader))
+    if not isinstance(raw, list) or not raw:
+        r.fail(where, "a non-empty array of tables ([[materials]])", raw)
+    return tuple(r.table(f"{where}[{i}]", Material, m) for i, m in enumerate(raw))
+
+
 def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
     """Validate a decoded TOML document and build the Scene."""
     r = _Reader(str(source))
@@ -449,10 +458,7 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
 
     materials = None                                 # absent: the G-buffer's own table, or one default Material
     if "materials" in data:
-        raw_materials = data["materials"]
-        if not isinstance(raw_materials, list) or not raw_materials:
-            r.fail("materials", "a non-empty array of tables ([[materials]])", raw_materials)
-        materials = tuple(r.table(f"materials[{i}]", Material, m) for i, m in enumerate(raw_materials))
+        materials = parse_materials(data["materials"], r)
 
     raw_lights = data.get("lights", [])
     if not isinstance(raw_lights, list):
