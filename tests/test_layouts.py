@@ -152,6 +152,26 @@ def test_multipart_exr(tmp_path):
     check_passes(gb, d, albedo=False)
 
 
+def test_multipart_exr_whose_first_part_names_its_bare_channels(tmp_path, capsys):
+    """Parts named by their pass, each with bare R, G, B: the first part's channels are found as
+    N.R/G/B too (they had been only R, G, B, and no normal pass was found); inspect lists each
+    stored channel once."""
+    from phongcl.cli import main
+    d = synthetic()
+    parts = [("N", {"R": d["N"][..., 0], "G": d["N"][..., 1], "B": d["N"][..., 2]}),
+             ("P", {"R": d["P"][..., 0], "G": d["P"][..., 1], "B": d["P"][..., 2]}),
+             ("rgba", {"A": d["alpha"]})]
+    path = write_multipart(tmp_path / "mp.exr", parts)
+    passes, info = read_passes(path, VIEW)
+    assert info["layout"].passes["normal"] == ("N.R", "N.G", "N.B")
+    assert info["layout"].passes["position"] == ("P.R", "P.G", "P.B")
+    gb = read_gbuffer(path, VIEW, CAM)
+    check_passes(gb, d, albedo=False)
+    assert main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "7 channels" in out and "not used" not in out
+
+
 def test_npz_layout(tmp_path):
     d = synthetic()
     np.savez(tmp_path / "g.npz", position=d["P"], normal=d["N"], albedo=d["kd"], specular=d["ks"],

@@ -39,7 +39,7 @@ def inspect_file(path: str | Path, spec: GBufferSpec | None = None, camera: Came
     if image is not None:
         x, y, w, h = image.data_window
         fx, fy, fw, fh = image.display_window
-        lines.append(f"format: {image.format_name}, {w}x{h}, {len(image.channels)} channels, "
+        lines.append(f"format: {image.format_name}, {w}x{h}, {len(image.stored_channels())} channels, "
                      f"{len(image.parts)} part(s){' (' + ', '.join(p or '-' for p in image.parts) + ')' if len(image.parts) > 1 else ''}")
         lines.append(f"data window: {w}x{h} at ({x}, {y}); display window: {fw}x{fh} at ({fx}, {fy}); "
                      f"pixel aspect {image.pixel_aspect:g}")
@@ -50,8 +50,8 @@ def inspect_file(path: str | Path, spec: GBufferSpec | None = None, camera: Came
         types = "/".join(sorted(set(info["types"].get(what, ("?",)))))
         lines.append(f"  {what:9s} {', '.join(names)}  [{types}]  range {_range(np.asarray(arr, np.float64))}")
     if image is not None:
-        used = {n for names in layout.passes.values() for n in names}
-        unused = [n for n in image.channels if n not in used]
+        used = {image.channels[n] for names in layout.passes.values() for n in names if n in image.channels}
+        unused = [n for n in image.stored_channels() if image.channels[n] not in used]   # by where stored
         if unused:
             lines.append(f"  (not used: {', '.join(unused[:24])}{' ...' if len(unused) > 24 else ''})")
 

@@ -19,7 +19,9 @@ nothing is detected, e.g. Mitsuba 3's aov integrator): a value is an exact chann
 exact names. With `layer` set on a non-Blender file, channels under `<layer>.` are detected.
 
 Multi-part EXRs: every part's (subimage's) channels are listed; a channel name that repeats an
-earlier part's is qualified as `<part name>.<channel>`. All parts must have the same data window.
+earlier part's is qualified as `<part name>.<channel>`, and a named part's channels can also be
+found as `<part name>.<channel>` (a part "N" holding bare R, G, B gives N.R, N.G, N.B: some writers
+name the layer by the part only). All parts must have the same data window.
 Only the channels a pass uses are read, band by band, straight into the pass arrays.
 """
 from __future__ import annotations
@@ -96,6 +98,11 @@ class ImageFile:
     spec: object = None                # OpenImageIO ImageSpec of part 0 (metadata to carry to outputs)
     format_name: str = ""
     part_specs: list = field(default_factory=list)   # ImageSpec of each part (chunking, tiles)
+    aliases: frozenset = frozenset()   # names in `channels` that are a part-qualified second name
+
+    def stored_channels(self) -> list[str]:
+        """The channels as the file stores them (no alias), each once."""
+        return [name for name in self.channels if name not in self.aliases]
 
 
 # --- reading --------------------------------------------------------------------------------
@@ -133,6 +140,14 @@ def read_image_file(path: str | Path) -> ImageFile:
             sub += 1
     finally:
         inp.close()
+    aliases = set()
+    if len(parts) > 1:                               # a named part's bare channels also as <part>.<name>
+        for name, (sub, k) in list(channels.items()):
+            part = parts[sub]
+            alias = f"{part}.{name}"
+            if part and "." not in name and alias not in channels:
+                channels[alias], types[alias] = (sub, k), types[name]
+                aliases.add(alias)
     if not channels:
         raise GBufferError(f"{path}: the file has no channels")
     sizes = {w for _, w in windows}
@@ -145,7 +160,7 @@ def read_image_file(path: str | Path) -> ImageFile:
                      data_window=windows[0][1],
                      display_window=(spec0.full_x, spec0.full_y, spec0.full_width, spec0.full_height),
                      pixel_aspect=float(spec0.get_float_attribute("PixelAspectRatio", 1.0)), spec=spec0,
-                     format_name=format_name, part_specs=specs)
+                     format_name=format_name, part_specs=specs, aliases=frozenset(aliases))
 
 
 BAND_BYTES = 4 << 20   # bytes of decoded pixels per band read: cache-sized, and below NumPy's 4 MiB
