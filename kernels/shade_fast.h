@@ -13,7 +13,7 @@
 #define FAST_TILE 16    /* culling tiles are FAST_TILE x FAST_TILE pixels: one work-group of 16 packs */
 
 typedef struct {
-    float4 position;     /* xyz: position (point, spot, Warn, goniometric); w: range^2 (capped at 1e30, never inf) */
+    float4 position;     /* xyz: position (point, spot, Warn, goniometric); w: range^2 (capped at FLT_MAX, never inf) */
     float4 color;        /* xyz: I_l = colour * intensity */
     float4 attenuation;  /* xyz: a0, a1, a2 of 1/(a0 + a1 d + a2 d^2) */
     float4 direction;    /* xyz: directional: unit vector toward the light (L); spot, Warn, goniometric: unit axis it

@@ -214,6 +214,8 @@ MALFORMED = [  # (lines, expected line, words in the message)
     (_with(13, "90 -70"), 13, "candela: expected values >= 0, got -70 at vertical 30, horizontal 90"),
     (_with(12, "100 80 forty 0"), 12, "expected a finite number, got 'forty'"),
     (_with(12, "100 80 nan 0"), 12, "expected a finite number, got 'nan'"),
+    (_with(12, "100 80 1e39 0"), 12, "candela value x multiplier (0.5, line 6): expected at most 3.403e+38 "
+                                     "(float32), got 5e+38"),          # had given inf / NaN pixels
 ]
 
 
@@ -222,6 +224,42 @@ def test_malformed_files(tmp_path, lines, line, words):
     message, path = _bad(tmp_path, lines)
     assert message.startswith(f"{path}: line {line}: "), message
     assert words in message, message
+
+
+def test_a_dos_end_of_file_mark_is_read_as_the_end(tmp_path):
+    """Old LM-63 files end with DOS's Ctrl-Z (0x1A) after CRLF lines; it had been "got more"."""
+    path = tmp_path / "dos.ies"
+    path.write_bytes(("\r\n".join(BASE) + "\r\n").encode() + b"\x1a")
+    np.testing.assert_array_equal(ies.read_ies(path).candela, ies.parse_ies("\n".join(BASE), "base").candela)
+
+
+def test_a_90_270_table_without_a_180_plane(tmp_path):
+    """Symmetric about C90-C270 with uneven planes 90, 150, 270: C0 and C180 fold onto each other
+    between the written 150 and 270 planes, linear in C there (it had raised an AssertionError)."""
+    rows = [[100, 50, 0], [200, 80, 0], [300, 90, 0]]
+    p = ies.photometry_from_table([0, 45, 90], [90, 150, 270], rows)
+    between = 200 + (300 - 200) * (180 - 150) / (270 - 150)
+    np.testing.assert_allclose(p.candela_at([0, 0, 0], [0, 180, 360]), between)
+    for c in (10.0, 30.0, 60.0, 200.0, 250.0):                       # mirror images about the C90-C270 plane
+        np.testing.assert_allclose(p.candela_at(20.0, c), p.candela_at(20.0, 180.0 - c), rtol=1e-12)
+    np.testing.assert_allclose(p.candela_at(0.0, [90, 150, 270]), [100, 200, 300])
+    path = tmp_path / "b.ies"
+    path.write_text(ies.format_ies([0, 45, 90], [90, 150, 270], rows))
+    assert main(["light", "info", str(path)]) == 0
+
+
+def test_a_downlight_needs_no_up(studio, device_module):
+    """A goniometric or Warn light aimed straight down with no `up` written: the default +Y cannot
+    orient it, so world -Z does (it had been refused for a value the file never wrote); a parallel
+    `up` written in the file is still refused."""
+    down = gonio(table([0, 45, 90], [0], lambda g, c: 100 * np.cos(np.radians(g))), position=[0, 3, -6],
+                 direction=[0, -1, 0])
+    sc = make_scene([down, {"type": "warn", "position": [0, 3, -6], "direction": [0, -1, 0]}])
+    assert sc.lights[0].up == sc.lights[1].up == (0.0, 0.0, -1.0)
+    image = phongcl.shade(sc, studio, device=device_module)
+    np.testing.assert_allclose(image, phongcl.reference.shade(sc, studio), atol=1e-4, rtol=1e-4)
+    with pytest.raises(SceneError, match=r"lights\[0\]\.up: expected a vector not parallel to direction"):
+        make_scene([dict(down, up=[0, 1, 0])])
 
 
 @pytest.mark.parametrize("keep", range(0, 14))

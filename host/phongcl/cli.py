@@ -15,7 +15,7 @@ from .colour_reference import SPACES as COLOUR_SPACES
 from .compositing import EXR_COMPRESSIONS, TONEMAPS
 from .gbuffer import GBufferError
 from .ies import IESError
-from .images import OutputError, output_folder
+from .images import OutputError, output_folder, refuse_overwrite
 from .runtime import DeviceError, KernelBuildError
 from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, GBufferSpec, SceneError
 
@@ -57,13 +57,6 @@ def parse_seed(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
 
 
-def _refuse_overwrite(output: Path, inputs: list[Path]) -> None:
-    out = output.resolve()
-    for src in inputs:
-        if src is not None and out == Path(src).resolve():
-            raise OutputError(f"{output}: refusing to overwrite an input file")
-
-
 def cmd_devices(args) -> int:
     from .runtime import list_devices, select_device
 
@@ -94,7 +87,7 @@ def cmd_shade(args) -> int:
     scene = load_scene(args.scene).with_overrides(specular=args.specular, viewer=args.viewer, pow=args.pow,
                                                   engine=getattr(args, "engine", None))
     inputs = [Path(args.scene)] + ([scene.resolve(scene.gbuffer.path)] if scene.gbuffer.path else [])
-    _refuse_overwrite(Path(args.output), inputs)
+    refuse_overwrite(Path(args.output), inputs)
     # the output options given (default None / False): one that cannot apply is refused, not ignored
     given = [name for name, value in (("--aovs", args.aovs), ("--per-light", args.per_light), ("--half", args.half),
                                       ("--compression", args.compression), ("--exposure", args.exposure),
@@ -211,7 +204,7 @@ def cmd_convert(args) -> int:
     from .colour import check_space_output, convert_file
     from .compositing import output_setting
 
-    _refuse_overwrite(Path(args.output), [Path(args.input)])
+    refuse_overwrite(Path(args.output), [Path(args.input)])
     bits = output_setting("--bits", args.bits)
     check_space_output(Path(args.output), args.to, bits, options=["--bits"] if args.bits else [])
     report = {}

@@ -151,6 +151,13 @@ class Converter:
         queue = self.runtime.queue
         if n_pixels <= 0:
             return cl.enqueue_marker(queue, wait_for=wait_for)
+        need_in, need_out = self.nbytes(int(n_pixels))
+        if src_buf.size < need_in or dst_buf.size < need_out:    # the kernel would read or write past them
+            raise ValueError(f"Converter: {n_pixels} pixels need {need_in} bytes in and {need_out} out; the "
+                             f"buffers hold {src_buf.size} and {dst_buf.size}")
+        if src_buf.int_ptr == dst_buf.int_ptr:
+            raise ValueError("Converter: src_buf and dst_buf must be different buffers (pixels would be "
+                             "overwritten while other work-items read them)")
         items = -(-int(n_pixels) // self.pixels_per_item)
         global_size = (-(-items // WORK_GROUP) * WORK_GROUP,)    # whole work-groups; the kernel checks n
         kernel = self.runtime.thread_kernel(self.program, self._program_key, self._kernel_name, SCALAR_DTYPES)

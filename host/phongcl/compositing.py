@@ -42,7 +42,8 @@ from pathlib import Path
 import numpy as np
 
 from .colour_reference import LUMA_709
-from .images import DISPLAY_FORMATS, OutputError, carry_header, output_folder, write_image_spec
+from .images import (DISPLAY_FORMATS, OutputError, carry_header, input_files, output_folder, refuse_overwrite,
+                     write_image_spec)
 from .scene import Fog, Scene, light_name
 
 EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
@@ -200,6 +201,7 @@ class LightBands:
                        if (a := getattr(gbuffer, name)) is not None}
         gbuffer = replace(gbuffer, **interleaved)
         self.alone, self.gbuffer, self.weight = alone, gbuffer, weight    # weight: (H, W) alpha f
+        self.scenes = [replace(alone, lights=(light,)) for light in alone.lights]   # each light alone, made once
         self.device, self.stats = device, stats
         self.tile = FAST_TILE
         h, w = gbuffer.shape
@@ -236,8 +238,8 @@ class LightBands:
             self._layers = np.empty((len(self.alone.lights), n, w, 3), np.float32)
         layers = self._layers[:, :n]
         weight = self.weight[r0:r1, :, None]
-        for k, light in enumerate(self.alone.lights):
-            _, p = shade(replace(self.alone, lights=(light,)), band, device=self.device, stats=self.stats,
+        for k, scene in enumerate(self.scenes):
+            _, p = shade(scene, band, device=self.device, stats=self.stats,
                          aovs=True, out=self._scratch[0], aov_out=self._scratch[1])
             np.add(p["diffuse"], p["specular"], out=layers[k])
             layers[k] *= weight
@@ -371,6 +373,7 @@ def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = No
     from .colour import write_space_image
 
     path = Path(path)
+    refuse_overwrite(path, input_files(scene, gbuffer))
     if gbuffer is not None and gbuffer.alpha is not None:
         coverage = np.asarray(gbuffer.alpha, np.float32)
         rgba[..., -1] = np.where(rgba[..., -1] > 0, coverage, np.float32(0))
@@ -536,12 +539,14 @@ def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=No
                  tonemap: str | None = None, bits: int | None = None, half: bool | None = None,
                  compression: str | None = None, consume: bool = False, device=None) -> None:
     """Write `result` to `path` by its suffix: .exr (linear, layers) or a display format (its sRGB
-    encoding on `device`, default: phongcl's default device).
+    encoding on `device`, default: phongcl's default device); never over the scene or G-buffer file
+    given as `scene` / `gbuffer` (OutputError).
     consume=True lets an EXR's beauty be composited in the Render's own frame (Render.take_beauty),
     which spends `result`: for a caller that writes it once and drops it (the CLI).
     exposure, tonemap, bits, half, compression: None is OUTPUT_DEFAULTS'; a setting that differs
     from it where the format does not use it is refused (check_output)."""
     path = Path(path)
+    refuse_overwrite(path, input_files(scene, gbuffer))
     given = {"--exposure": exposure, "--tonemap": tonemap, "--bits": bits, "--half": half, "--compression": compression}
     changed = [name for name, value in given.items() if output_setting(name, value) != OUTPUT_DEFAULTS[name]]
     exposure, tonemap, bits, half, compression = (output_setting(name, value) for name, value in given.items())

@@ -18,12 +18,12 @@ specular.R/G/B, matid, A. Half or float. Coverage and real-data rules: see final
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
-from .scene import MAX_IMAGE_PIXELS, Camera, GBufferSpec, Material, SceneError, parse_materials
+from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, Camera, GBufferSpec, Material, SceneError, parse_materials
 
 INT32_FLOAT_LIMIT = np.float32(2**31 - 128)   # the largest float32 below 2^31
 
@@ -225,6 +225,45 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
     return GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=albedo, specular=specular,
                    matid=ids, materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
+
+
+#: each pass's per-pixel shape: what shading.shade checks of a GBuffer it is given (check_gbuffer)
+PASS_TAILS = {"position": (3,), "normal": (3,), "alpha": (), "albedo": (3,), "specular": (3,), "matid": ()}
+
+
+def check_gbuffer(gb: GBuffer) -> GBuffer:
+    """gb as the kernels read it, for a GBuffer that did not come from finalize (one built in
+    Python, or changed with dataclasses.replace): every pass an array of the normal pass's size,
+    float passes float32 and ids int32 (converted where they are not: a float32 id pass uploaded
+    as int32 bytes, or a position pass smaller than the image, had the kernels read garbage or past
+    the arrays). Returns gb itself when nothing needs converting; GBufferError names the pass."""
+    n = gb.normal
+    if not isinstance(n, np.ndarray) or n.ndim != 3 or n.shape[2] != 3:
+        raise GBufferError(f"{gb.source}: pass normal has shape {np.shape(n)}, expected (height, width, 3)")
+    h, w = n.shape[:2]
+    changes = {}
+    for name, tail in PASS_TAILS.items():
+        a = getattr(gb, name)
+        if a is None:
+            continue
+        if not isinstance(a, np.ndarray) or a.shape != (h, w) + tail:
+            raise GBufferError(f"{gb.source}: pass {name} has shape {np.shape(a)}, expected {(h, w) + tail} "
+                               "(the normal pass's size)")
+        if name != "matid" and a.dtype != np.float32:
+            if a.dtype.kind not in "fiu":
+                raise GBufferError(f"{gb.source}: pass {name} has dtype {a.dtype}, expected numbers (float32)")
+            changes[name] = a.astype(np.float32)
+    ids = gb.matid
+    if ids is not None and ids.dtype != np.int32:
+        if ids.dtype.kind not in "fiub":
+            raise GBufferError(f"{gb.source}: pass matid has dtype {ids.dtype}, expected integers (int32)")
+        if ids.dtype.kind == "f":
+            if ids.size and not np.isfinite(ids).all():
+                raise GBufferError(f"{gb.source}: pass matid has NaN or infinite values, expected material indices")
+            ids = np.rint(ids)
+        _check_id_range(ids, gb.alpha > 0, gb.source)
+        changes["matid"] = ids.astype(np.int32)
+    return replace(gb, **changes) if changes else gb
 
 
 def _check_id_range(matid: np.ndarray, surface: np.ndarray, source) -> None:
@@ -542,7 +581,12 @@ def load_gbuffer(scene, *, size: tuple[int, int] | None = None, device=None) -> 
     spec = scene.gbuffer
     if spec.procedural is not None:
         w, h = size or (spec.width, spec.height)
-        return procedural(spec.procedural, w, h, scene.camera, spec.seed, device=device)
+        if size is not None and not (isinstance(w, (int, np.integer)) and isinstance(h, (int, np.integer))
+                                     and 0 < w <= MAX_IMAGE_SIDE and 0 < h <= MAX_IMAGE_SIDE
+                                     and w * h <= MAX_IMAGE_PIXELS):
+            raise GBufferError(f"size: expected (width, height), whole numbers from 1 to {MAX_IMAGE_SIDE}, at "
+                               f"most {MAX_IMAGE_PIXELS} pixels, got {size!r}")
+        return procedural(spec.procedural, int(w), int(h), scene.camera, spec.seed, device=device)
     gb = read_gbuffer(scene.resolve(spec.path), spec, scene.camera if getattr(scene, "has_camera", True) else None)
     if size is not None and tuple(size) != (gb.shape[1], gb.shape[0]):
         raise GBufferError(f"{gb.source}: --size applies only to procedural G-buffers (file is "

@@ -33,6 +33,7 @@ from typing import Callable
 import numpy as np
 
 from .images import OutputError, atomic_write, output_folder
+from .scene import FLOAT32_MAX                   # the kernels hold candela tables as float32
 
 VERSIONS = {"IES:LM-63-2019": "LM-63-2019", "IESNA:LM-63-2002": "LM-63-2002", "IESNA:LM-63-1995": "LM-63-1995",
             "IESNA91": "LM-63-1991"}
@@ -65,6 +66,14 @@ class Photometry:
     candela: np.ndarray       # (n_h, n_v) cd, multiplier applied; candela[h, v] at (vertical[v], horizontal[h])
     symmetry: str = "none"    # a key of SYMMETRIES: how the file's planes were expanded
     source: str = "<table>"
+
+    def __post_init__(self):
+        # read-only copies: the even grid and the device table are cached per Photometry, so a table
+        # changed in place would shade with the fast kernel's stale copy
+        for name in ("vertical", "horizontal", "candela"):
+            a = np.array(getattr(self, name), np.float64)
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
 
     @property
     def peak(self) -> float:
@@ -235,9 +244,18 @@ def expand(vertical, horizontal, candela, *, symmetry: str, source: str = "<tabl
     full = full[np.concatenate([[True], np.diff(full) > _ANGLE_TOL])]
     full[-1] = 360.0
     src = _fold(full, symmetry, h[-1])
-    index = np.abs(src[:, None] - h[None, :]).argmin(axis=1)
-    assert np.allclose(h[index], src, atol=1e-4), "symmetry expansion found no source plane"
-    return Photometry(vertical=v, horizontal=full, candela=cd[index], symmetry=symmetry, source=source)
+    # each plane's values: the written plane its angle folds to, or where it folds between two written
+    # planes (C0 and C360 of a 90-270 table without a C180 plane), linear in C between them, as the
+    # lookup interpolates between planes everywhere else
+    nearest = np.abs(src[:, None] - h[None, :]).argmin(axis=1)
+    below = np.clip(np.searchsorted(h, src, side="right") - 1, 0, len(h) - 1)
+    above = np.minimum(below + 1, len(h) - 1)
+    span = h[above] - h[below]
+    t = np.clip((src - h[below]) / np.where(span > 0, span, 1.0), 0.0, 1.0)[:, None]
+    between = cd[below] * (1.0 - t) + cd[above] * t
+    written = (np.abs(h[nearest] - src) <= 1e-4)[:, None]
+    return Photometry(vertical=v, horizontal=full, candela=np.where(written, cd[nearest], between),
+                      symmetry=symmetry, source=source)
 
 
 def photometry_from_table(vertical, horizontal, candela, *, source: str = "<table>",
@@ -306,7 +324,8 @@ class _Numbers:
         self.source = source
         self.tokens: list[tuple[str, int]] = []
         for n, line in enumerate(lines, start=first_line):
-            self.tokens += [(tok, n) for tok in re.split(r"[\s,]+", line.strip()) if tok]
+            # separators: whitespace, commas, and DOS's end-of-file mark (Ctrl-Z) that old files end with
+            self.tokens += [(tok, n) for tok in re.split(r"[\s,\x1a]+", line.strip()) if tok]
         self.pos = 0
         self.last_line = first_line + len(lines) - 1
 
@@ -394,9 +413,9 @@ def parse_ies(text: str, source: str = "<ies>") -> IESFile:
     lumens, line = nums.take("lumens per lamp")
     if not (lumens > 0 or lumens == -1):
         _fail(source, f"line {line}", f"lumens per lamp: expected a value > 0, or -1 (absolute photometry), got {lumens:g}")
-    multiplier, line = nums.take("candela multiplier")
+    multiplier, multiplier_line = nums.take("candela multiplier")
     if not multiplier > 0:
-        _fail(source, f"line {line}", f"candela multiplier: expected a value > 0, got {multiplier:g}")
+        _fail(source, f"line {multiplier_line}", f"candela multiplier: expected a value > 0, got {multiplier:g}")
     n_vertical, counts_line = nums.integer("number of vertical angles", low=2)
     n_horizontal, _ = nums.integer("number of horizontal angles")
     ptype, line = nums.integer("photometric type")
@@ -433,6 +452,11 @@ def parse_ies(text: str, source: str = "<ies>") -> IESFile:
                "candela": lambda hv: c_lines[hv[0] * n_vertical + hv[1]]}
     symmetry = check_table(vertical, horizontal, candela, source=source,
                            locate=lambda part, index: f"line {line_of[part](index)}")
+    top = int(np.argmax(candela))
+    if candela.flat[top] * multiplier > FLOAT32_MAX:     # the kernels' tables are float32
+        _fail(source, f"line {c_lines[top]}", f"candela value x multiplier ({multiplier:g}, line {multiplier_line}): "
+                                              f"expected at most {FLOAT32_MAX:.4g} (float32), got "
+                                              f"{candela.flat[top] * multiplier:g}")
     return IESFile(source=source, version=version, keywords=keywords, n_lamps=n_lamps, lumens_per_lamp=lumens,
                    candela_multiplier=multiplier, photometric_type=ptype, units=units, width=width, length=length,
                    height=height, ballast_factor=ballast, ballast_lamp_factor=ballast_lamp, input_watts=watts,

@@ -95,6 +95,24 @@ def atomic_write(path, write) -> None:
 PNG_FILTER_SUB = 16
 
 
+def refuse_overwrite(output, inputs) -> None:
+    """OutputError where `output` is one of `inputs` (paths; None and non-file sources like
+    "<memory>" or "procedural:spheres" are skipped): an input file is never overwritten."""
+    out = Path(output).resolve()
+    for src in inputs:
+        if src is not None and out == Path(src).resolve():
+            raise OutputError(f"{output}: refusing to overwrite an input file")
+
+
+def input_files(scene=None, gbuffer=None) -> list:
+    """The files a shaded result was made from: the scene file and the G-buffer file, where there are."""
+    files = [getattr(scene, "source", None)]
+    source = getattr(gbuffer, "source", None)
+    if source and Path(str(source)).is_file():
+        files.append(source)
+    return files
+
+
 def write_image_spec(path, spec, pixels, *, band_rows: int = 0) -> None:
     """Write `pixels` with an OpenImageIO ImageSpec through a temporary file (see atomic_write).
     PNG files get PNG_FILTER_SUB unless the spec names a filter. `pixels`: an (H, W, C) array, or a

@@ -167,7 +167,8 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, aovs: bo
     else:
         V = np.broadcast_to(camera_z, P.shape)
 
-    mat_index = gbuffer.matid if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int32)
+    # ids as stored (a GBuffer built in Python may hold float ones): whole numbers, as indices
+    mat_index = np.rint(gbuffer.matid).astype(np.int64) if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int64)
     table = lambda attr: np.array([getattr(m, attr) for m in materials], np.float64)[mat_index]  # noqa: E731
     ka, kd, ks, emission = table("ka"), table("kd"), table("ks"), table("emission")
     ns = table("shininess")

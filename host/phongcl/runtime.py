@@ -176,6 +176,8 @@ def select_device(spec: str | int | None = None) -> DeviceInfo:
                 return info
         return devices[0]
     text = str(spec).strip()
+    if not text:                                     # " " had matched every device's label
+        raise DeviceError(f"{origin}expected a device index or a part of its name (see 'phongcl devices'), got {spec!r}")
     if text.isdigit():
         idx = int(text)
         if idx >= len(devices):

@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 import re
 import sys
-from dataclasses import MISSING, dataclass, field, fields, replace
+import weakref
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,9 @@ FORMAT = "phongcl/1"
 UNBOUNDED = 1e30  # "no limit" for ranges and flaps: finite, so fast-math builds stay valid
 LIGHT_NAME = re.compile(r"[A-Za-z0-9_-]+")  # a light's name labels an EXR layer
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # every number goes to the device as a float32
+#: a Warn or goniometric light's `up` when the file writes none and the light is aimed along +-Y,
+#: where the default +Y cannot orient it: world -Z (the default camera's viewing direction)
+AIMED_ALONG_Y_UP = (0.0, 0.0, -1.0)
 # The layers `phongcl shade --aovs` writes beside the per-light ones (phongcl.compositing): no light
 # may be named like one.
 AOV_LAYERS = ("ambient", "emission", "diffuse", "specular", "fog", "background")
@@ -231,7 +236,8 @@ class Light:
     cone: float = _field(90.0, "float", "warn: cone half-angle, degrees", gt=0.0, le=90.0)
     softness: float = _field(0.0, "float", "degrees of smooth edge inside the cone; 0 = hard", ge=0.0)
     up: tuple = _field((0.0, 1.0, 0.0), "vec3", "warn: orients the flaps (frame y); goniometric: direction of the "
-                       "C0 half-plane (C90 is counter-clockwise seen from above the luminaire)", nonzero=True)
+                       "C0 half-plane (C90 is counter-clockwise seen from above the luminaire); not written, for a "
+                       "light aimed along +-Y: [0.0, 0.0, -1.0]", nonzero=True)
     flaps: Flaps = _field(Flaps(), "table", "warn: box in the light frame (x, y, z = axis)", table=Flaps)
     flap_softness: float = _field(0.0, "float", "warn: width of the flaps' smooth edge, world units", ge=0.0)
     ies: str | None = _field(None, "path", "goniometric: IES LM-63 file (type C, TILT=NONE), relative to the scene file")
@@ -304,7 +310,7 @@ class _Reader:
         raise SceneError(f"{self.source}: {where}: no such key{hint}; known keys are " + ", ".join(sorted(names)))
 
     def number(self, where, value):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):   # NumPy scalars too
             self.fail(where, "a finite number", value)
         if abs(value) > FLOAT32_MAX:                 # before isfinite: a huge TOML integer overflows float
             self.fail(where, f"a number a float32 holds (|x| <= {FLOAT32_MAX:.4g})", value)
@@ -313,6 +319,8 @@ class _Reader:
         return float(value)
 
     def vector(self, where, value, n, what):
+        if isinstance(value, (tuple, np.ndarray)) and np.ndim(value) == 1:   # from Python: a tuple, a 1-D array
+            value = list(value)
         if not isinstance(value, list) or len(value) != n:
             self.fail(where, f"{what} (a list of {n} numbers)", value)
         return tuple(self.number(f"{where}[{i}]", v) for i, v in enumerate(value))
@@ -495,7 +503,12 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         if kind == "goniometric":
             light = replace(light, photometry=_load_photometry(r, where, light, source, photometries))
         if kind in ("warn", "goniometric"):
-            if np.linalg.norm(np.cross(light.up, light.direction)) < 1e-6 * np.linalg.norm(light.up) * np.linalg.norm(light.direction):
+            def parallel(up):
+                return np.linalg.norm(np.cross(up, light.direction)) < \
+                    1e-6 * np.linalg.norm(up) * np.linalg.norm(light.direction)
+            if "up" not in raw and parallel(light.up):   # a downlight: the default up cannot orient it
+                light = replace(light, up=AIMED_ALONG_Y_UP)
+            if parallel(light.up):
                 r.fail(f"{where}.up", "a vector not parallel to direction", list(light.up))
         taken[label] = i
         lights.append(light)
@@ -528,6 +541,77 @@ def _load_photometry(r: _Reader, where: str, light: Light, source, cache: dict):
         except ies.IESError as exc:
             raise SceneError(f"{r.source}: {where}.ies: {exc}") from None
     return cache[path]
+
+
+# ---------------------------------------------------------------------------------------------
+# Scenes made or changed in Python.
+
+def _document_value(value):
+    if isinstance(value, (tuple, list)):
+        return [_document_value(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if is_dataclass(value):
+        return _document_table(value)
+    return value
+
+
+def _is_default(value, default) -> bool:
+    if default is MISSING:
+        return False
+    try:
+        return bool(value == default) and type(value) is type(default)
+    except (ValueError, TypeError):                  # an array: compared element by element
+        return False
+
+
+def _document_table(obj, keys=None, keep=()) -> dict:
+    """obj's file keys as a scene file would write them: its values that differ from the defaults."""
+    out = {}
+    for f in fields(obj):
+        if "kind" not in f.metadata or (keys is not None and f.name not in keys):
+            continue
+        value = getattr(obj, f.name)
+        if value is None or (f.name not in keep and _is_default(value, f.default)):
+            continue
+        out[f.name] = _document_value(value)
+    return out
+
+
+def scene_document(scene: Scene) -> dict:
+    """The scene as the decoded TOML document parse_scene reads (values that differ from the
+    defaults; a G-buffer file's spec as a procedural stand-in, since only loading reads it)."""
+    doc = {"format": FORMAT}
+    if scene.has_camera:
+        doc["camera"] = _document_table(scene.camera)
+    doc["gbuffer"] = (_document_table(scene.gbuffer) if scene.gbuffer.path is None
+                      else {"procedural": "plane"})
+    doc["shading"] = _document_table(scene.shading)
+    if scene.fog.mode != "none":
+        doc["fog"] = _document_table(scene.fog, keep={"mode"})
+    if scene.materials is not None:
+        doc["materials"] = [_document_table(m) for m in scene.materials]
+    doc["lights"] = [_document_table(light, keys={"type", "name", "color", "intensity"}
+                                     | LIGHT_KEYS.get(light.type, set()), keep={"type"})
+                     for light in scene.lights]
+    return doc
+
+
+_CHECKED: "weakref.WeakValueDictionary[int, Scene]" = weakref.WeakValueDictionary()
+
+
+def check_scene(scene: Scene) -> Scene:
+    """Refuse a Scene whose values no scene file could hold, with parse_scene's message: one made in
+    Python or changed with dataclasses.replace, which runs no checks (a specular 'Phong' had been
+    shaded as Blinn by the kernels and as Phong by the reference, a shininess 0 had divided by zero).
+    Checked once per Scene object; returns it."""
+    if _CHECKED.get(id(scene)) is scene:
+        return scene
+    if not isinstance(scene, Scene):
+        raise SceneError(f"expected a phongcl Scene (phongcl.load_scene, parse_scene), got {type(scene).__name__}")
+    parse_scene(scene_document(scene), scene.source or "<scene>")
+    _CHECKED[id(scene)] = scene
+    return scene
 
 
 def load_scene(path: str | Path) -> Scene:

@@ -9,16 +9,16 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import pyopencl as cl
 
 from . import structs
-from .gbuffer import GBuffer, GBufferError, load_gbuffer
+from .gbuffer import GBuffer, GBufferError, check_gbuffer, load_gbuffer
 from .reference import HALFWAY_MIN_LENGTH
 from .runtime import Runtime, event_seconds, get_runtime, output_array
-from .scene import Material, Scene, SceneError
+from .scene import Material, Scene, SceneError, Shading, check_scene
 
 POW_DEFINES = {"pow": "POW_POW", "powr": "POW_POWR", "native_powr": "POW_NATIVE", "exp2": "POW_EXP2",
                "schlick": "POW_SCHLICK", "squaring": "POW_SQUARING"}
@@ -195,6 +195,8 @@ def aov_passes(planes: np.ndarray) -> dict:
     return {name: np.moveaxis(planes[3 * k:3 * k + 3], 0, -1) for k, name in enumerate(AOV_PASSES)}
 
 
+ENGINES = next(f.metadata["choices"] for f in fields(Shading) if f.name == "engine")   # shade(engine=...)
+
 GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
 
 
@@ -256,10 +258,20 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
     returned): for shading a G-buffer again and again, whose fresh image would otherwise cost the
     OS's zeroing of its pages each time (see runtime.output_array). `aov_out`: with aovs, the same for the
     (9, H, W) float32 planes the passes are views of (ambient + emission, diffuse, specular; 3 each)."""
+    scene = check_scene(scene)                       # one made or changed in Python: a file's checks
+    if engine is not None and engine not in ENGINES:
+        raise SceneError(f"shade: engine: expected one of {', '.join(map(repr, ENGINES))}, got {engine!r}")
     rt: Runtime = get_runtime(device)
     stats = stats if stats is not None else ShadeStats()
+    stats.fallback = None                            # a reused ShadeStats says this call's engine choice
+    if colour_options and space is None:
+        raise ValueError("shade: colour_options apply to an output space: give space= too")
     if gbuffer is None:
         gbuffer = load_gbuffer(scene, size=size, device=rt)
+    elif size is not None:
+        raise ValueError("shade: size applies to the G-buffer shade loads (gbuffer=None), not to a given one")
+    else:
+        gbuffer = check_gbuffer(gbuffer)             # a GBuffer built in Python: sizes and types
     from . import fast
     if 0 in gbuffer.shape:                           # nothing to shade: empty arrays, as the reference gives
         image, planes = output_arrays(out, aov_out, gbuffer.shape + (output_space(space, colour_options)[1],),

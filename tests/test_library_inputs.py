@@ -1,0 +1,155 @@
+"""Inputs a library user builds in Python (a GBuffer, a Scene changed with dataclasses.replace,
+device buffers): checked as the files' are, instead of crashing the kernels or shading garbage."""
+import re
+from dataclasses import replace
+
+import numpy as np
+import pyopencl as cl
+import pytest
+
+import phongcl
+from phongcl.gbuffer import GBufferError
+from phongcl.scene import Light, Material, SceneError, parse_scene
+from testscenes import LIGHTS, scene, synthetic_gbuffer
+
+
+@pytest.fixture(scope="module")
+def ids_scene():
+    return scene(LIGHTS["point"], materials=[{"kd": [0.2, 0.5, 0.8]}, {"kd": [0.9, 0.1, 0.1], "ks": [0.4] * 3}] * 2)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64, np.int64, np.uint8])
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_material_ids_of_any_number_type_shade_as_int32(device, ids_scene, dtype, engine):
+    """float32 ids (as EXR files store them) had been uploaded as int32 bytes: the readable kernel
+    read past the material table (a segfault); int64 ones gave a wrong image."""
+    gb = synthetic_gbuffer(matid=True)
+    want = phongcl.shade(ids_scene, gb, device=device, engine=engine)
+    got = phongcl.shade(ids_scene, replace(gb, matid=gb.matid.astype(dtype)), device=device, engine=engine)
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_passes_of_another_size_or_type_are_refused(device, engine):
+    sc = scene(LIGHTS["point"])
+    gb = synthetic_gbuffer(albedo=True)
+    for change, fragment in ((dict(position=np.zeros((1, 1, 3), np.float32)), "pass position has shape (1, 1, 3)"),
+                             (dict(albedo=gb.albedo[:, :-1]), "pass albedo has shape"),
+                             (dict(alpha=gb.alpha.astype(bool).astype(object)), "pass alpha has dtype object"),
+                             (dict(matid=np.full(gb.shape, 2.0**40)), "pass matid has values"),
+                             (dict(normal=gb.normal[..., :2]), "pass normal has shape")):
+        with pytest.raises(GBufferError, match=re.escape(f"synthetic: {fragment}")):
+            phongcl.shade(sc, replace(gb, **change), device=device, engine=engine)
+
+
+def test_float64_passes_shade_as_float32(device):
+    sc = scene(LIGHTS["spot"])
+    gb = synthetic_gbuffer(albedo=True)
+    wide = replace(gb, position=gb.position.astype(np.float64), normal=gb.normal.astype(np.float64),
+                   albedo=gb.albedo.astype(np.float64))
+    np.testing.assert_array_equal(phongcl.shade(sc, wide, device=device), phongcl.shade(sc, gb, device=device))
+
+
+@pytest.mark.parametrize("change,fragment", [
+    (lambda s: replace(s, shading=replace(s.shading, specular="Phong")), "shading.specular: expected one of"),
+    (lambda s: replace(s, shading=replace(s.shading, viewer="far")), "shading.viewer: expected one of"),
+    (lambda s: replace(s, shading=replace(s.shading, pow="bogus")), "shading.pow: expected one of"),
+    (lambda s: replace(s, shading=replace(s.shading, engine="gpu")), "shading.engine: expected one of"),
+    (lambda s: replace(s, materials=(Material(shininess=0.0),)), "materials[0].shininess: expected a value > 0"),
+    (lambda s: replace(s, lights=(replace(s.lights[0], type="Point"),)), "lights[0].type: expected one of"),
+    (lambda s: replace(s, lights=(Light(type="spot", cutoff=10.0, softness=20.0),)),
+     "lights[0].softness: expected at most the cone half-angle"),
+    (lambda s: replace(s, lights=(Light(color=(-1.0, 0.0, 0.0)),)), "lights[0].color: expected non-negative"),
+    (lambda s: replace(s, fog=replace(s.fog, mode="Exp")), "fog.mode: expected one of")])
+def test_a_scene_changed_with_replace_is_checked_as_a_file_is(device, change, fragment):
+    """dataclasses.replace runs no checks: 'Phong' had been Blinn in the kernels and Phong in the
+    reference, shininess 0 a ZeroDivisionError, a softness past the cutoff two engines' disagreement."""
+    bad = change(scene(LIGHTS["point"]))
+    with pytest.raises(SceneError, match=re.escape(f"<scene>: {fragment}")):
+        phongcl.shade(bad, synthetic_gbuffer(), device=device)
+
+
+def test_a_changed_scene_shades_as_the_same_scene_file(device):
+    """What a relighting loop does: replace() of lights and materials, NumPy numbers included, gives
+    the image of the same values parsed from a file's table."""
+    base = scene(LIGHTS["point"])
+    moved = replace(base, lights=(replace(base.lights[0], position=np.array([0.5, 1.0, 0.5]),
+                                          intensity=np.float32(2.5)),))
+    light = dict(LIGHTS["point"][0], position=(0.5, 1.0, 0.5), intensity=np.float32(2.5))   # tuple, NumPy scalar
+    same = scene([light])
+    gb = synthetic_gbuffer()
+    np.testing.assert_array_equal(phongcl.shade(moved, gb, device=device), phongcl.shade(same, gb, device=device))
+
+
+def test_shade_arguments_that_cannot_apply_are_refused(device):
+    sc = scene(LIGHTS["point"])
+    gb = synthetic_gbuffer()
+    with pytest.raises(SceneError, match="shade: engine: expected one of 'auto', 'fast', 'simple', got 'gpu'"):
+        phongcl.shade(sc, gb, device=device, engine="gpu")
+    with pytest.raises(ValueError, match="size applies to the G-buffer shade loads"):
+        phongcl.shade(sc, gb, device=device, size=(8, 8))
+    with pytest.raises(ValueError, match="colour_options apply to an output space"):
+        phongcl.shade(sc, gb, device=device, colour_options={"exposure": 1.0})
+    for size in ((0, 0), (70000, 2), (8.5, 4)):
+        with pytest.raises(GBufferError, match="size: expected"):
+            phongcl.shade(sc, device=device, size=size)
+    with pytest.raises(SceneError, match="expected a phongcl Scene"):
+        phongcl.shade({"lights": []}, gb, device=device)
+
+
+def test_a_reused_stats_object_reports_this_calls_engine(device):
+    from phongcl.shading import ShadeStats
+    stats = ShadeStats()
+    gb = synthetic_gbuffer()
+    phongcl.shade(scene(LIGHTS["point"], pow="pow"), gb, device=device, stats=stats)      # auto: the readable one
+    assert stats.engine == "simple" and stats.fallback
+    phongcl.shade(scene(LIGHTS["point"]), gb, device=device, stats=stats)
+    assert stats.engine == "fast" and stats.fallback is None
+
+
+def test_converter_refuses_buffers_too_small_or_the_same(device):
+    """n_pixels beyond the buffers had the kernel write past them (a segfault)."""
+    from phongcl.colour import Converter
+    from phongcl.runtime import get_runtime
+    rt = get_runtime(device)
+    conv = Converter("rgb", "hsv", alpha=True, device=rt)
+    a = cl.Buffer(rt.context, cl.mem_flags.READ_WRITE, 16 * 16)
+    b = cl.Buffer(rt.context, cl.mem_flags.READ_WRITE, 16 * 16)
+    with pytest.raises(ValueError, match="10000000 pixels need 160000000 bytes in"):
+        conv(a, b, 10_000_000)
+    with pytest.raises(ValueError, match="must be different buffers"):
+        conv(a, a, 16)
+    conv(a, b, 16).wait()
+
+
+def test_write_output_never_overwrites_the_g_buffer_file(tmp_path, device):
+    import shutil
+
+    from phongcl.compositing import render, write_output
+    from phongcl.images import OutputError
+    shutil.copy("scenes/blender_cycles_suzanne_640x360.exr", tmp_path / "g.exr")
+    sc = parse_scene({"camera": {"position": [0, 0, 5], "look_at": [0, 0, 0]},
+                      "gbuffer": {"path": "g.exr"}, "materials": [{}] * 5,
+                      "lights": [{"type": "point", "position": [0, 2, 2]}]},
+                     tmp_path / "s.toml")
+    gb = phongcl.load_gbuffer(sc, device=device)
+    before = (tmp_path / "g.exr").read_bytes()
+    with pytest.raises(OutputError, match="refusing to overwrite an input file"):
+        write_output(tmp_path / "g.exr", render(sc, gb, device=device), scene=sc, gbuffer=gb)
+    assert (tmp_path / "g.exr").read_bytes() == before
+
+
+def test_photometry_tables_are_read_only():
+    """The even grid and device table are cached per Photometry: a table changed in place had shaded
+    with the fast kernel's stale copy."""
+    from phongcl import ies
+    p = ies.photometry_from_table([0, 45, 90], [0], [[100, 50, 0]])
+    with pytest.raises(ValueError, match="read-only"):
+        p.candela *= 3
+
+
+def test_a_blank_device_name_is_refused(monkeypatch):
+    from phongcl.runtime import DeviceError, select_device
+    monkeypatch.setenv("PHONGCL_DEVICE", " ")
+    with pytest.raises(DeviceError, match="expected a device index or a part of its name"):
+        select_device()
