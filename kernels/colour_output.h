@@ -8,9 +8,11 @@
  *   STORE_OUTPUT_LANE(o, k, r, g, b, a, c)   shade_fast.cl: lane c of the float16s -> pixel k of o
  * Without OUTPUT_SPACE these are the plain RGBA store (OUTPUT_CH 4) and the identity. With it, the
  * host (phongcl.colour.output_defines) passes colour.cl's defines for rgb -> the space with alpha
- * (ENCODE_<SPACE>, OUT_CH, the constants) and the scalars as OUTPUT_EXPOSURE_SCALE,
- * OUTPUT_INV_GAMMA, OUTPUT_LOG_LOW, OUTPUT_LOG_INV_SPAN, OUTPUT_LOG_X0, OUTPUT_LOG_SLOPE; the
- * result is that of the separate colour pass (colour.cl / colour_fast.cl) on the RGBA image.
+ * (ENCODE_<SPACE>, OUT_CH, the matrices), and the scalars (exposure, gamma, log range) come at run
+ * time in the kernel's params struct, `output_encode` and `output_toe` (phongcl.colour.output_constants),
+ * through OUTPUT_PARAMS, the name the including kernel gives its params pointer: a new exposure is
+ * not a new program (as -D defines, each value had cost a build, ~1.2 s). The result is that of the
+ * separate colour pass (colour.cl / colour_fast.cl) on the RGBA image.
  */
 #ifndef PHONG_COLOUR_OUTPUT_H
 #define PHONG_COLOUR_OUTPUT_H
@@ -18,8 +20,9 @@
 #ifdef OUTPUT_SPACE
 #include "colour.h"
 #define OUTPUT_CH OUT_CH
-#define OUTPUT_ENCODE(c) encode_from_rgb((c) * OUTPUT_EXPOSURE_SCALE, OUTPUT_INV_GAMMA, OUTPUT_LOG_LOW, \
-                                         OUTPUT_LOG_INV_SPAN, OUTPUT_LOG_X0, OUTPUT_LOG_SLOPE)
+#define OUTPUT_ENCODE(c) encode_from_rgb((c) * OUTPUT_PARAMS->output_encode.x, OUTPUT_PARAMS->output_encode.y, \
+                                         OUTPUT_PARAMS->output_encode.z, OUTPUT_PARAMS->output_encode.w, \
+                                         OUTPUT_PARAMS->output_toe.x, OUTPUT_PARAMS->output_toe.y)
 #else
 #define OUTPUT_CH 4
 #define OUTPUT_ENCODE(c) (c)
@@ -40,11 +43,12 @@
 #ifdef PHONG_FAST_MATH_H
 #ifdef OUTPUT_SPACE
 #include "colour_fast.h"
-FAST_INLINE void output_space16(float16 *r, float16 *g, float16 *b)
+FAST_INLINE void output_space16_with(float16 *r, float16 *g, float16 *b, float4 encode, float4 toe)
 {
-    *r *= OUTPUT_EXPOSURE_SCALE; *g *= OUTPUT_EXPOSURE_SCALE; *b *= OUTPUT_EXPOSURE_SCALE;
-    encode16_rgb(r, g, b, OUTPUT_INV_GAMMA, OUTPUT_LOG_LOW, OUTPUT_LOG_INV_SPAN, OUTPUT_LOG_X0, OUTPUT_LOG_SLOPE);
+    *r *= encode.x; *g *= encode.x; *b *= encode.x;
+    encode16_rgb(r, g, b, encode.y, encode.z, encode.w, toe.x, toe.y);
 }
+#define output_space16(r, g, b) output_space16_with((r), (g), (b), OUTPUT_PARAMS->output_encode, OUTPUT_PARAMS->output_toe)
 #else
 #define output_space16(r, g, b) ((void)0)
 #endif

@@ -59,6 +59,8 @@ typedef struct {
     float4 background;   /* xyz: colour of background pixels (alpha 0) */
     float4 fog_color;    /* xyz: fog colour */
     float4 fog;          /* x: density, y: start, z: end (linear) */
+    float4 output_encode;  /* OUTPUT_SPACE (colour_output.h): x 2^exposure, y 1/gamma, z log MIN, w 1/(log MAX - MIN) */
+    float4 output_toe;     /* OUTPUT_SPACE: x the log code's toe point x0, y its slope */
     int    n_lights[8];  /* count of lights of each kind, in kind order; they follow one another in the array
                             (8 slots for 5 kinds: room to grow without moving the members below) */
     int    n_materials;

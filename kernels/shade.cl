@@ -24,6 +24,7 @@
 #include "phong_types.h"
 #include "pow.h"
 #include "goniometric.h"
+#define OUTPUT_PARAMS params         /* colour_output.h's run-time constants: in this kernel's params */
 #include "colour_output.h"
 
 #ifndef POW_IMPL

@@ -45,6 +45,7 @@
 #include "shade_fast.h"
 #include "fast_math.h"
 #include "pack16.h"
+#define OUTPUT_PARAMS prm            /* colour_output.h's run-time constants: in this kernel's params */
 #include "colour_output.h"
 
 /* Per-lane code without private arrays (PoCL copies a private array once per work-item of the

@@ -57,6 +57,8 @@ typedef struct {
     float4 background;   /* xyz: colour of background pixels (alpha 0) */
     float4 fog_color;    /* xyz: fog colour */
     float4 fog;          /* x: density, y: start, z: 1/(end - start), w: end */
+    float4 output_encode;  /* OUTPUT_SPACE (colour_output.h): x 2^exposure, y 1/gamma, z log MIN, w 1/(log MAX - MIN) */
+    float4 output_toe;     /* OUTPUT_SPACE: x the log code's toe point x0, y its slope */
     int    n_dir, n_point, n_spot, n_warn;   /* lights of each kind, in this order in the light array (then n_gonio) */
     int    n_materials;
     int    width;        /* pixels per row (the row pitch of every plane) */

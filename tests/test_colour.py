@@ -451,6 +451,23 @@ def test_shade_with_space_rgb_applies_the_exposure(engine, device):
     np.testing.assert_array_equal(exposed[..., 3], rgba[..., 3])
 
 
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_a_new_exposure_or_log_range_is_not_a_new_program(engine, device):
+    """The output space's exposure, gamma and log range are run-time constants of the shading
+    kernel: as -D defines every new value had been a build (~1.2 s a call for an exposure slider)."""
+    from phongcl import shade
+    from phongcl.runtime import get_runtime
+    rt = get_runtime(device)
+    scene = _spheres_scene()
+    rgba = shade(scene, size=(32, 24), device=rt, engine=engine)
+    shade(scene, size=(32, 24), space="log", device=rt, engine=engine)          # the program, built once
+    builds = len(rt.builds)
+    for options in ({"exposure": 1.0}, {"exposure": -2.5, "log_stops": (-6, 10)}, {"log_stops": (-12, 3)}):
+        got = shade(scene, size=(32, 24), space="log", colour_options=options, device=rt, engine=engine)
+        assert_close(got, reference.convert(rgba, "rgb", "log", **options), "log")
+    assert len(rt.builds) == builds
+
+
 # ---- files through `phongcl convert` ------------------------------------------------------------
 
 def _write(path, pixels, names):

@@ -101,14 +101,19 @@ def output_defines(space: str, *, exposure: float = 0.0, gamma: float = DEFAULT_
     store (kernels/colour_output.h), and the floats per output pixel (alpha included). Same
     constants, options and result as Converter("rgb", space, alpha=True) run after it."""
     space = check_space(space)
+    output_constants(exposure=exposure, gamma=gamma, log_stops=log_stops)      # the options' checks
+    defines = {**kernel_defines("rgb", space, True), "OUTPUT_SPACE": space.upper()}
+    return defines, out_channels(space, True)
+
+
+def output_constants(*, exposure: float = 0.0, gamma: float = DEFAULT_GAMMA,
+                     log_stops=DEFAULT_LOG_STOPS) -> tuple[tuple, tuple]:
+    """The run-time constants of a shading kernel's output space (its params' output_encode and
+    output_toe, kernels/colour_output.h): (2^exposure, 1/gamma, log MIN, 1/(MAX - MIN)) and (the
+    log code's toe x0, its slope). Run-time values, so that a new exposure needs no new program."""
     gamma, low, high = check_options(gamma, log_stops)
     x0, slope = reference.log_toe((low, high))
-    defines = {**kernel_defines("rgb", space, True), "OUTPUT_SPACE": space.upper(),
-               "OUTPUT_EXPOSURE_SCALE": _float(2.0 ** check_exposure(exposure)),
-               "OUTPUT_INV_GAMMA": _float(1.0 / gamma),
-               "OUTPUT_LOG_LOW": _float(low), "OUTPUT_LOG_INV_SPAN": _float(1.0 / (high - low)),
-               "OUTPUT_LOG_X0": _float(x0), "OUTPUT_LOG_SLOPE": _float(slope)}
-    return defines, out_channels(space, True)
+    return (2.0 ** check_exposure(exposure), 1.0 / gamma, low, 1.0 / (high - low)), (x0, slope, 0.0, 0.0)
 
 
 def out_channels(space: str, alpha: bool) -> int:

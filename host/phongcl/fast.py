@@ -55,7 +55,7 @@ fast_light_dtype = np.dtype([("position", _F4), ("color", _F4), ("attenuation", 
                              ("halfway", _F4), ("cone", _F4), ("flap_min", _F4), ("flap_max", _F4)], align=True)
 fast_material_dtype = np.dtype([("diffuse", _F4), ("specular", _F4), ("base", _F4)], align=True)
 fast_params_dtype = np.dtype([("eye", _F4), ("view_dir", _F4), ("forward", _F4), ("background", _F4),
-                              ("fog_color", _F4), ("fog", _F4),
+                              ("fog_color", _F4), ("fog", _F4), ("output_encode", _F4), ("output_toe", _F4),
                               ("n_dir", np.int32), ("n_point", np.int32), ("n_spot", np.int32),
                               ("n_warn", np.int32), ("n_materials", np.int32), ("width", np.int32), ("rows", np.int32),
                               ("tiles_x", np.int32), ("list_stride", np.int32), ("fog_mode", np.int32),
@@ -296,7 +296,8 @@ def cpu_local_size(packs_x: int, rows: int, compute_units: int, max_items: int) 
 def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | None = None,
           band_pixels: int | None = None, local_size: tuple[int, int] | str | None = LOCAL_SIZE,
           defines: dict | None = None, zero_copy: bool | None = None, out_channels: int = 4,
-          aovs: bool = False, out: np.ndarray | None = None, aov_out: np.ndarray | None = None):
+          aovs: bool = False, out: np.ndarray | None = None, aov_out: np.ndarray | None = None,
+          output_constants: tuple | None = None):
     """Shade with shade_fast.cl. Returns (H, W, 4) float32 linear RGBA like shading.shade; with
     aovs=True also its passes ("ambient_emission", "diffuse" = kd D, "specular" = ks S: (H, W, 3)
     float32, linear, before fog, 0 on background), as shading.shade gives them.
@@ -306,7 +307,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     "auto": cpu_local_size on CPU devices, else the driver's);
     defines: extra -D options (e.g. {"FAST_MATH": "FAST_MATH_PORTABLE"} to test the portable math);
     zero_copy: None = where the device shares host memory; False forces band copies (tests);
-    out_channels: floats per output pixel (4 = RGBA; fewer with OUTPUT_SPACE defines, see shade_to_space).
+    out_channels: floats per output pixel (4 = RGBA; fewer with OUTPUT_SPACE defines, see shade_to_space);
+    output_constants: the params' output_encode and output_toe for OUTPUT_SPACE (colour.output_constants).
     out: the array to shade into (shading.output_arrays: (H, W, out_channels) float32), else a new one.
     aov_out: with aovs, the (9, H, W) float32 array of the AOV planes (the passes are views of it), else a new one.
 
@@ -317,6 +319,8 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
 
     culled = should_cull(scene) if cull is None else bool(cull)
     params, lights, mats, counts, gonio, gonio_quads = pack(scene, gbuffer)
+    if output_constants is not None:
+        params["output_encode"][0], params["output_toe"][0] = output_constants
     n_cull = sum(counts[1:])
     culled = culled and n_cull > 0
 
@@ -444,8 +448,9 @@ def shade_to_space(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, space:
     """`shade`, converted to a phongcl.colour space inside the shading kernel (shading.output_space:
     linear rgb without an exposure is the plain store), at its final store (kernels/colour_output.h):
     no second kernel, no second pass over memory."""
-    colour_defines, channels = output_space(space, colour_options)
+    colour_defines, channels, constants = output_space(space, colour_options)
     if not colour_defines:
         return shade(scene, gbuffer, rt, stats, **options)
     defines = {**colour_defines, **(options.pop("defines", None) or {})}
-    return shade(scene, gbuffer, rt, stats, defines=defines, out_channels=channels, **options)
+    return shade(scene, gbuffer, rt, stats, defines=defines, out_channels=channels, output_constants=constants,
+                 **options)

@@ -200,14 +200,16 @@ ENGINES = next(f.metadata["choices"] for f in fields(Shading) if f.name == "engi
 GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
 
 
-def output_space(space: str | None, colour_options: dict | None = None) -> tuple[dict, int]:
-    """-D options and floats per output pixel of a shade's output in `space`: colour.output_defines
-    for a colour space, none and RGBA for linear rgb (None) unless colour_options set an exposure
-    (rgb times 2^exposure: applied, as for every other space, not ignored)."""
+def output_space(space: str | None, colour_options: dict | None = None) -> tuple[dict, int, tuple]:
+    """-D options, floats per output pixel and the params' run-time constants (colour.output_constants)
+    of a shade's output in `space`: colour.output_defines for a colour space, none and RGBA for linear
+    rgb (None) unless colour_options set an exposure (rgb times 2^exposure: applied, as for every
+    other space, not ignored)."""
+    from .colour import output_constants, output_defines
+    constants = output_constants(**(colour_options or {}))
     if space is None or (space == "rgb" and not (colour_options or {}).get("exposure")):
-        return {}, 4
-    from .colour import output_defines
-    return output_defines(space, **(colour_options or {}))
+        return {}, 4, constants
+    return (*output_defines(space, **(colour_options or {})), constants)
 
 
 def output_arrays(out, aov_out, shape: tuple, gbuffer: GBuffer, aovs: bool) -> tuple:
@@ -297,7 +299,8 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
 
     t0 = time.perf_counter()
     builds_before = rt.build_seconds
-    colour_defines, out_channels = output_space(space, colour_options)   # last stage, at the kernel's store
+    colour_defines, out_channels, constants = output_space(space, colour_options)   # last stage, at the store
+    params["output_encode"][0], params["output_toe"][0] = constants
     defines = {**build_defines(scene, gbuffer, aovs=aovs), **colour_defines}    # (colour_output.h)
     kernel = rt.kernel("shade.cl", "shade", defines)
     stats.build += rt.build_seconds - builds_before

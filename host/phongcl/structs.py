@@ -42,6 +42,8 @@ shade_params_dtype = np.dtype([
     ("background", _F4),
     ("fog_color", _F4),
     ("fog", _F4),           # density, start, end
+    ("output_encode", _F4),  # colour_output.h's constants (colour.output_constants)
+    ("output_toe", _F4),
     ("n_lights", np.int32, N_LIGHT_KIND_SLOTS),
     ("n_materials", np.int32),
     ("fog_mode", np.int32),
