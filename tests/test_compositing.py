@@ -75,8 +75,11 @@ RANGED = [LIGHTS[0]] + [dict(light, range=r) for light, r in zip(LIGHTS[1:], (3.
 @pytest.mark.parametrize("lights", [LIGHTS, RANGED], ids=["unbounded", "ranged-culled"])
 def test_per_light_bands_are_the_whole_frame_layers(tmp_path, monkeypatch, device, engine, lights):
     """render(light_bands=True) shades the per-light layers a band of rows at a time (the CLI's way,
-    so that one band of them exists at once): each layer is the whole-frame one bit for bit, in
-    16-row bands and in write_exr's own, and the EXR is the same file content either way."""
+    so that one band of them exists at once): each layer is the whole-frame one, in 16-row bands and
+    in write_exr's own, and the EXR holds the same pixels either way. Bit for bit with the fast
+    kernel (float16 packs: a pixel's code does not depend on the launch); the readable one to 1e-5,
+    since a runtime that vectorises across work-items (Intel's) gives the launch's last pixels its
+    scalar remainder code, whose math differs (6e-6 measured)."""
     from phongcl import compositing
 
     scene = studio_scene(tmp_path, lights=lights, shading={"engine": engine, "ambient": [0.1, 0.1, 0.12]})
@@ -87,15 +90,17 @@ def test_per_light_bands_are_the_whole_frame_layers(tmp_path, monkeypatch, devic
     assert list(lazy.lights) == list(eager.lights)
     bands = next(iter(lazy.lights.values())).bands
     assert bands.band_rows == 16
+    same = np.testing.assert_array_equal if engine == "auto" else \
+        (lambda a, b: np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-8))
     for name, layer in eager.lights.items():
-        np.testing.assert_array_equal(np.asarray(lazy.lights[name]), layer)
-        np.testing.assert_array_equal(lazy.lights[name][20:45], layer[20:45])      # across a band edge
+        same(np.asarray(lazy.lights[name]), layer)
+        same(lazy.lights[name][20:45], layer[20:45])      # across a band edge
     write_output(tmp_path / "eager.exr", eager)
     write_output(tmp_path / "lazy.exr", lazy, consume=True)
     assert bands.band_rows == 64                      # rounded to write_exr's bands (4 ZIP blocks, >= 64 rows)
     a, b = (oiio.ImageBuf(str(tmp_path / f)) for f in ("eager.exr", "lazy.exr"))
     assert a.spec().channelnames == b.spec().channelnames
-    np.testing.assert_array_equal(a.get_pixels(oiio.FLOAT), b.get_pixels(oiio.FLOAT))
+    same(a.get_pixels(oiio.FLOAT), b.get_pixels(oiio.FLOAT))
 
 
 def test_light_bands_hold_one_band(tmp_path, monkeypatch, device):
