@@ -137,6 +137,20 @@ def test_presets_cover_the_axes():
     assert len({c.id for c in full}) == len(full)
 
 
+def test_bench_builds_are_compilations_not_cache_hits(tmp_path):
+    """Without --warm-cache no kernel binary lands in PoCL's cache: the variables are set before PoCL
+    starts (they had been set after, so the report's build times were cache hits, 35 ms for 300)."""
+    import os
+    cache = tmp_path / "pocl-cache"
+    env = {k: v for k, v in os.environ.items() if k not in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE")}
+    env["POCL_CACHE_DIR"] = str(cache)
+    cmd = [sys.executable, "-m", "phongcl.cli", "bench", "--preset", "tiny", "--rounds", "1", "--no-progress",
+           "-k", "test_shading and phong-local-point1-", "--report", str(tmp_path / "report")]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    assert not list(cache.rglob("*.so")) if cache.exists() else True
+
+
 def test_bench_command_tiny_run_writes_report(tmp_path):
     """`phongcl bench` end to end on the tiny preset: JSON, summary and plots written, a compare
     against itself reads back. One timed round: the figures themselves are not looked at."""
@@ -241,3 +255,24 @@ def test_report_milliseconds_keep_small_cases_readable():
 
     assert [_fmt_ms(s) for s in (0.0123, 1.0e-4, 1.2e-5, 4.6e-6, 0.0)] == ["12.30", "0.10", "0.012", "0.0046", "0.00"]
     assert _fmt_ms(float("nan")) == _fmt_ms(None) == "n/a"
+
+
+def test_compare_matches_caseless_records_only_within_a_preset(tmp_path):
+    """Limits, pow and colour records carry no Case; their work is the preset's, so a tiny run
+    against a results run must not pair them (it had printed a 290x speed-up); a file without a
+    'benchmarks' list is refused."""
+    from phongcl.benchmark import report
+
+    def run(preset, seconds):
+        return report.Run(machine={"phongcl": {"preset": preset, "device": "dev", "date": "d"}},
+                          records=[{"name": "test_limits[fma]", "kind": "limit", "seconds_median": seconds},
+                                   {"name": "test_shading[x]", "kind": "shading", "case": {"width": 8},
+                                    "kernel_median_s": seconds}],
+                          commit={"id": "abc"})
+    rows = report.compare_rows(run("tiny", 0.001), run("results", 0.29))
+    assert [r[0] for r in rows] == ["test_shading[x]"]
+    assert len(report.compare_rows(run("tiny", 0.001), run("tiny", 0.002))) == 2
+    assert "preset `results`, dev, commit abc" in report.compare_md(run("tiny", 1.0), run("results", 1.0), "old.json")
+    (tmp_path / "other.json").write_text('{"foo": 1}')
+    with pytest.raises(ValueError, match="list 'benchmarks'"):
+        report.load(tmp_path / "other.json")

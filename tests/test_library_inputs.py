@@ -153,3 +153,23 @@ def test_a_blank_device_name_is_refused(monkeypatch):
     monkeypatch.setenv("PHONGCL_DEVICE", " ")
     with pytest.raises(DeviceError, match="expected a device index or a part of its name"):
         select_device()
+
+
+def test_parse_scene_takes_python_sequences_and_numpy_values():
+    """Notebook code: tuples, 1-D arrays, a 4 x 4 matrix array and NumPy scalars, as lists and floats."""
+    m = np.eye(4)
+    m[:3, 3] = (0.0, 1.0, 5.0)
+    sc = parse_scene({"camera": {"matrix": m}, "gbuffer": {"procedural": "plane"},
+                      "lights": [{"type": "point", "position": np.array([0.0, 2.0, 1.0]),
+                                  "color": (1.0, np.float32(0.5), 0.25), "intensity": np.float64(3.0)}]})
+    assert sc.camera.matrix == tuple(m.ravel())
+    assert sc.lights[0].position == (0.0, 2.0, 1.0) and sc.lights[0].color == (1.0, 0.5, 0.25)
+    with pytest.raises(SceneError, match=r"lights\[0\]\.position: expected a 3-vector"):
+        parse_scene({"gbuffer": {"procedural": "plane"}, "lights": [{"type": "point", "position": (1.0, 2.0)}]})
+
+
+def test_light_colour_times_intensity_must_be_a_float32():
+    """Each within float32 but their product not: the kernels' I_l had been inf (inf / NaN pixels)."""
+    with pytest.raises(SceneError, match=r"lights\[0\]\.intensity: expected color x intensity within float32"):
+        parse_scene({"gbuffer": {"procedural": "plane"},
+                     "lights": [{"type": "point", "color": [1e20, 1, 1], "intensity": 1e20}]})

@@ -319,8 +319,13 @@ class _Reader:
         return float(value)
 
     def vector(self, where, value, n, what):
-        if isinstance(value, (tuple, np.ndarray)) and np.ndim(value) == 1:   # from Python: a tuple, a 1-D array
-            value = list(value)
+        if isinstance(value, (tuple, np.ndarray)):     # from Python: a tuple or an array (a matrix's 4 x 4 too)
+            try:
+                flat = np.asarray(value, dtype=object).ravel()
+            except ValueError:                           # ragged: refused below as it is
+                flat = None
+            if flat is not None and flat.size == n:
+                value = list(flat)
         if not isinstance(value, list) or len(value) != n:
             self.fail(where, f"{what} (a list of {n} numbers)", value)
         return tuple(self.number(f"{where}[{i}]", v) for i, v in enumerate(value))
@@ -502,6 +507,10 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             r.fail(f"{where}.softness", f"at most the cone half-angle ({limit} degrees)", light.softness)
         if kind == "goniometric":
             light = replace(light, photometry=_load_photometry(r, where, light, source, photometries))
+        peak = max(light.color) * light.intensity * (light.photometry.peak if light.photometry is not None else 1.0)
+        if peak > FLOAT32_MAX:                       # the kernels' I_l (times the candela) is a float32
+            r.fail(f"{where}.intensity", f"color x intensity{' x the peak candela' if kind == 'goniometric' else ''} "
+                   f"within float32 (<= {FLOAT32_MAX:.4g})", light.intensity)
         if kind in ("warn", "goniometric"):
             def parallel(up):
                 return np.linalg.norm(np.cross(up, light.direction)) < \

@@ -1,14 +1,19 @@
 """FLOPs per pixel-light of each kernel variant, counted by hand from the equations the kernel
 evaluates (kernels/shade.cl), for the compute roofline.
 
-Counting rules (the usual ones for rooflines; they make the roofline an upper bound):
+Counting rules (the usual ones for rooflines):
   +, -, *, /, min, max, one clamp side: 1 each; a fused x*a+b: 2; sqrt, rsqrt, log2, exp2: 1 each;
   dot of two 3-vectors: 5 (3 mul + 2 add); comparisons and branches: 0.
 Work that depends on the pixel only (N.V, normalising N and V, fog) is per pixel and not counted;
 work that depends on the light only (its colour times intensity, cosines of its cone, the constant
 halfway vector of a directional light under an infinite viewer) is done on the host: 0.
-Every pixel-light is counted as if lit (the kernel skips lights behind the surface, out of range
-or outside a cone: it then does less work than counted, which only lowers its % of roofline).
+Every pixel-light of the image is counted, as the rate is (W x H x lights per kernel second, the
+issue's definition): background pixels, and lights behind the surface, out of range or outside a
+cone, which the kernels skip, count as done. So a kernel's % of roofline compares its rate with the
+roof's rate for the same count; it overstates how busy the FMA units are, and can pass 100% where
+few pixel-lights are lit. The headline G-buffer (spheres, 1080p, 16 point lights): 34% of the
+pixels are background, 58% of the counted pixel-lights are lit (workload.lobe_fractions); the
+512x512 sweep's 64 Warn lights light 7%, spot lights 26%.
 
 Per pixel-light, point light, Blinn, local viewer:
   Lv = pos - P 3 | d = sqrt(Lv.Lv) 6 | L = Lv * (1/d) 4 | N.L 5
@@ -38,7 +43,9 @@ POW_FLOPS = {"pow": 3, "powr": 3, "native_powr": 3, "exp2": 3, "schlick": 4}
 
 def pow_flops(impl: str, shininess: float | None) -> int:
     """x^n: the library functions count as log2, mul, exp2 (3); Schlick's x / (n - n x + x) is 4;
-    repeated squaring is one product per squaring and per set bit beyond the first."""
+    repeated squaring is one product per squaring and per set bit beyond the first: the needed
+    products (pow.h's loop also squares once after the top bit and multiplies 1 by the first
+    power, 2 more, not counted: 7 executed for n = 32 against 5)."""
     if impl == "squaring":
         n = 32.0 if shininess is None else float(shininess)   # the spheres' mixed table: 32 as typical
         if not (n.is_integer() and 1 <= n <= 65535):

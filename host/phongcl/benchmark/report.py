@@ -50,8 +50,8 @@ class Run:
 def load(path: str | Path) -> Run:
     """A pytest-benchmark JSON file (--benchmark-json) as a Run; ValueError if it is not one."""
     data = json.loads(Path(path).read_text())
-    if not isinstance(data, dict) or not isinstance(data.get("benchmarks", []), list) or \
-            not all(isinstance(b, dict) for b in data.get("benchmarks", [])):
+    if not isinstance(data, dict) or not isinstance(data.get("benchmarks"), list) or \
+            not all(isinstance(b, dict) for b in data["benchmarks"]):
         raise ValueError("expected an object with a list 'benchmarks' of objects (pytest-benchmark's --benchmark-json)")
     records = []
     for bench in data.get("benchmarks", []):
@@ -533,6 +533,13 @@ def colour_opencv_md(run: Run) -> str:
         if rows else "(not measured: OpenCV missing, or skipped)"
 
 
+ROOFLINE_NOTE = ("A rate counts every pixel-light of the image, W x H x lights per kernel second (the "
+                 "issue's definition), background pixels and lights that reach no pixel included, which the "
+                 "kernels skip: so % of roof compares rates, not how busy the FMA units are, and can pass 100% "
+                 "where few pixel-lights are lit (Warn, spot). On the headline G-buffer 34% of the pixels are "
+                 "background and 58% of the counted point-light pixel-lights are lit.")
+
+
 def roofline_md(run: Run) -> str:
     peak, bw = run.limit("fma_flops"), run.limit("copy_bytes")
     if not (math.isfinite(peak) and math.isfinite(bw)):
@@ -556,7 +563,7 @@ def roofline_md(run: Run) -> str:
                    "best case of the run, % of roof"], rows)
 
 
-def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
+def summary_md(run: Run, plots: list[str], compare: "Run | None" = None, compare_path=None) -> str:
     parts = ["# phongcl bench report", "", environment_md(run), "",
              "## Is H (Blinn) cheaper than R (Phong)?", "",
              "R/H = Phong's kernel time over Blinn's (> 1: H is cheaper). From the R/H pairs (both models "
@@ -570,7 +577,7 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
               "## Kernel and end-to-end times (separate cases)", "", rh_md(run), "",
               "## Device limits (measured in this run)", "", limits_md(run), "",
               "## Compute roofline per variant (hand-counted FLOPs, see phongcl/benchmark/flops.py)", "",
-              roofline_md(run), "", "## pow implementations", "", pow_md(run), "",
+              ROOFLINE_NOTE, "", roofline_md(run), "", "## pow implementations", "", pow_md(run), "",
               "## Shininess", "", shininess_md(run), "", "## Resolution (16 point lights, local viewer)", "",
               resolution_md(run), "", "## Finite light ranges", "", ranged_md(run), "",
               "## Peers (same G-buffer and lights; checked against the reference before timing)", "",
@@ -587,7 +594,7 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None) -> str:
               "### Against OpenCV, alternating rounds (kernel = event time; call = enqueue to done, like "
               "OpenCV's wall time)", "", colour_opencv_md(run), "", "## Builds", "", build_md(run)]
     if compare is not None:
-        parts += ["", "## Change against the compared run", "", compare_md(run, compare)]
+        parts += ["", "## Change against the compared run", "", compare_md(run, compare, compare_path)]
     if plots:
         parts += ["", "## Plots", ""] + [f"![{p}]({p})" for p in plots]
     return "\n".join(parts) + "\n"
@@ -605,31 +612,47 @@ def key_time(rec) -> float | None:
     return rec.get("wall_median_s")
 
 
-def _same_case_key(rec) -> tuple:
-    """What must agree for two runs' records to be the same case: the test name and, where the
-    record has one, its Case (sizes, lights, model...: presets reuse test names for other sizes)."""
-    return rec["name"], json.dumps(rec.get("case"), sort_keys=True, default=str)
+def _same_case_key(rec, preset) -> tuple:
+    """What must agree for two runs' records to be the same case: the test name and its Case
+    (sizes, lights, model...: presets reuse test names for other sizes); a record without a Case
+    (limits, pow, colour), whose amount of work the preset sets, also the preset (a tiny run against
+    a results run had read as 290x faster)."""
+    case = rec.get("case")
+    return rec["name"], json.dumps(case, sort_keys=True, default=str) if case is not None else f"preset {preset}"
+
+
+def _num(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
 
 
 def compare_rows(new: Run, old: Run) -> list[tuple[str, float, float, float]]:
-    old_by = {_same_case_key(r): r for r in old.records}
+    old_by = {_same_case_key(r, old.info.get("preset")): r for r in old.records}
     rows = []
     for rec in new.records:
-        prev = old_by.get(_same_case_key(rec))
+        prev = old_by.get(_same_case_key(rec, new.info.get("preset")))
         if prev is None:
             continue
         a, b = key_time(prev), key_time(rec)
-        if a and b:
+        if _num(a) and _num(b):
             rows.append((rec["name"], a, b, a / b))
     return rows
 
 
-def compare_md(new: Run, old: Run) -> str:
+def compared_run_md(old: Run, path=None) -> str:
+    """Which run the comparison is against: its file, date, preset, device and commit."""
+    commit = (old.commit or {}).get("id", "?")
+    return (f"Against {path or 'the compared run'}: {old.info.get('date', old.datetime) or '?'}, preset "
+            f"`{old.info.get('preset', '?')}`, {old.info.get('device', '?')}, commit {str(commit)[:12]}. "
+            "Times are each case's own (kernel medians for shading, whole calls where a case times calls).")
+
+
+def compare_md(new: Run, old: Run, path=None) -> str:
     rows = compare_rows(new, old)
+    head = compared_run_md(old, path) + "\n\n"
     if not rows:
-        return "(no case in common)"
-    return _table(["case", "old ms", "new ms", "speed-up (old/new)"],
-                  [(n, _fmt_ms(a), _fmt_ms(b), f"{x:.2f}") for n, a, b, x in rows])
+        return head + "(no case in common)"
+    return head + _table(["case", "old ms", "new ms", "speed-up (old/new)"],
+                         [(n, _fmt_ms(a), _fmt_ms(b), f"{x:.2f}") for n, a, b, x in rows])
 
 
 # --- terminal --------------------------------------------------------------------------------
@@ -904,6 +927,6 @@ def write_report(json_path: str | Path, out_dir: str | Path, *, compare_path: st
             (out / name).unlink()    # an earlier run's plot of what this run did not measure: not this run's
     summary = out / "summary.md"
     tmp = out / "summary.md.tmp"
-    tmp.write_text(summary_md(run, plots, old))
+    tmp.write_text(summary_md(run, plots, old, compare_path))
     tmp.replace(summary)
     return summary

@@ -104,6 +104,15 @@ def run_bench(*, preset: str = "quick", rounds: int = 5, json_path: str | None =
             raise BenchError(f"{compare}: --compare: not a pytest-benchmark JSON file: {exc}") from None
     if disable and json_path:
         raise BenchError("--json with --benchmark-disable: a run without timings writes no JSON")
+    if not warm_cache:
+        # before PoCL starts (select_device below: it reads POCL_KERNEL_CACHE once, at its start) and
+        # into pyopencl's own flag, which it read at import (the CLI imported it): set only later, both
+        # had been ignored, and the builds the report calls compilations were cache hits (35 ms
+        # against 304 for shade_fast.cl)
+        os.environ.setdefault("POCL_KERNEL_CACHE", "0")
+        os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
+        import pyopencl
+        pyopencl._PYOPENCL_NO_CACHE = os.environ["PYOPENCL_NO_CACHE"].lower() in ("1", "true", "yes", "on")
     from ..runtime import select_device
 
     select_device(device)        # a bad --device / PHONGCL_DEVICE: one DeviceError now, not one per case
@@ -132,11 +141,8 @@ def run_bench(*, preset: str = "quick", rounds: int = 5, json_path: str | None =
             if written is not None and written.resolve() == Path(compare).resolve():
                 raise BenchError(f"{compare}: --compare names the file this run writes ({what}): copy it "
                                  "elsewhere first, or write this run somewhere else")
-    if not warm_cache:
-        os.environ.setdefault("POCL_KERNEL_CACHE", "0")
-        os.environ.setdefault("PYOPENCL_NO_CACHE", "1")
-    if raw is not None and raw.exists():
-        raw.unlink()             # never report a previous run's file as this one's
+    if raw is not None and raw.exists() and not disable:
+        raw.unlink()             # never report a previous run's file as this one's (a disabled run writes none)
     status = _run_pytest(pytest, pytest_args(preset=preset, rounds=rounds, json_path=raw, device=device,
                                              keyword=keyword, progress=progress, disable=disable, verbose=verbose))
     if status == pytest.ExitCode.NO_TESTS_COLLECTED:

@@ -206,17 +206,18 @@ DEVICE_ENGINES = ("fast", "simple")
 
 
 @pytest.mark.parametrize("specular", ["blinn", "phong"])
-def test_devices(benchmark, specular, rounds, preset):
+def test_devices(benchmark, specular, rounds, preset, device):
     """The headline case (matrix.peer_cases' size, 16 point lights) on each device and engine; the
     order of the variants alternates round by round. Per device: both engines' kernel times, its
-    FMA peak in the same rounds (so its own % of roof), and its rate over the default device's."""
+    FMA peak in the same rounds (so its own % of roof), and its rate over the run's device's
+    (--device, "default" in the report)."""
     from dataclasses import replace
 
     from phongcl import fast
     from phongcl.benchmark import flops
     from phongcl.benchmark.limits import FmaPeak
     from phongcl.benchmark.matrix import limit_scale, peer_cases
-    from phongcl.runtime import get_runtime, list_devices, select_device
+    from phongcl.runtime import get_runtime, list_devices
     from phongcl.shading import ShadeStats, shade
 
     benchmark.group = "devices"
@@ -225,7 +226,7 @@ def test_devices(benchmark, specular, rounds, preset):
     gbuffer = make_gbuffer(case.width, case.height)
     step = rows_step(gbuffer, case.lights, budget=5e5)
     fpl = flops.flops_per_pixel_light(case.specular, case.viewer, case.kind, case.pow, case.shininess)
-    default = select_device().index
+    default = device.info.index                            # the run's --device (it had been PHONGCL_DEVICE's)
     variants, peaks = {}, {}
     for info in infos:
         rt = get_runtime(info)
@@ -302,8 +303,15 @@ def test_output(benchmark, specular, size, rounds, device, preset):
 ALL_MEMORY_SIZES = sorted({s for p in PRESETS for s in memory_sizes(p)}, key=lambda s: s[0] * s[1])
 
 
+def _device_env(device, env=None) -> dict:
+    """The environment of a case's subprocess, on the run's device (--device)."""
+    env = dict(os.environ if env is None else env)
+    env["PHONGCL_DEVICE"] = str(device.info.index)
+    return env
+
+
 @pytest.mark.parametrize("size", ALL_MEMORY_SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
-def test_peak_memory(benchmark, size, preset):
+def test_peak_memory(benchmark, size, preset, device):
     if size not in memory_sizes(preset):
         pytest.skip(f"{size[0]}x{size[1]} is not in the {preset} preset")
     benchmark.group = "memory"
@@ -312,7 +320,7 @@ def test_peak_memory(benchmark, size, preset):
 
     def one():
         res = subprocess.run([sys.executable, "-m", "phongcl.benchmark.peak_memory", str(size[0]), str(size[1]),
-                              str(case.lights)], capture_output=True, text=True)
+                              str(case.lights)], capture_output=True, text=True, env=_device_env(device))
         assert res.returncode == 0, res.stderr
         out.update(json.loads(res.stdout.strip().splitlines()[-1]))
 
@@ -324,14 +332,15 @@ _SPLIT = re.compile(r"^\s+(\S.*?)\s+([0-9.]+) ms$")
 
 
 @pytest.mark.parametrize("engine", e2e_engines("results"))
-def test_end_to_end(benchmark, engine, rounds, preset, tmp_path):
+def test_end_to_end(benchmark, engine, rounds, preset, tmp_path, device):
     if engine not in e2e_engines(preset):
         pytest.skip(f"engine {engine} end to end is not in the {preset} preset")
     benchmark.group = "end to end"
     case = many_lights_case(preset)
     gb = tmp_path / "gbuffer.exr"
     made = subprocess.run([sys.executable, "-m", "phongcl.cli", "gbuffer", "spheres", "-o", str(gb),
-                           "--size", f"{case.width}x{case.height}", "--seed", str(GBUFFER_SEED)], capture_output=True, text=True)
+                           "--size", f"{case.width}x{case.height}", "--seed", str(GBUFFER_SEED)], capture_output=True,
+                          text=True, env=_device_env(device))
     assert made.returncode == 0, made.stderr
     scene = tmp_path / "scene.toml"
     scene.write_text(scene_toml(case, gbuffer={"path": gb.name}))
@@ -341,6 +350,7 @@ def test_end_to_end(benchmark, engine, rounds, preset, tmp_path):
     # own build timings), in a folder of this test, filled by the first, untimed run
     env = {k: v for k, v in os.environ.items() if k not in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE")}
     env["POCL_CACHE_DIR"] = str(tmp_path / "pocl-cache")
+    env = _device_env(device, env)
     splits = []
 
     def one():
