@@ -85,20 +85,23 @@ __kernel void shade(__constant ShadeParams *params,
                     )
 {
     const int i = get_global_id(0);
+    /* element k * n_pixels + i of a plane array, in size_t: as int it overflowed past 2^31 elements
+     * (12 planes of 179 M pixels), below the 2^29 - 1 pixels the host allows */
+#define AT(k) ((size_t)(k) * (size_t)n_pixels + (size_t)i)
     if (i >= n_pixels)
         return;
 
-    float3 N = (float3)(planes[3 * n_pixels + i], planes[4 * n_pixels + i], planes[5 * n_pixels + i]);
+    float3 N = (float3)(planes[AT(3)], planes[AT(4)], planes[AT(5)]);
     float len2 = dot(N, N);
     if (!(len2 > 0.0f)) {                           /* background: early exit */
         STORE_OUTPUT(params->background.xyz, 0.0f, i, out);
 #ifdef WRITE_AOVS
-        for (int k = 0; k < 9; ++k) aovs[k * n_pixels + i] = 0.0f;
+        for (int k = 0; k < 9; ++k) aovs[AT(k)] = 0.0f;
 #endif
         return;
     }
     N *= rsqrt(len2);                               /* renormalise interpolated normals */
-    const float3 P = (float3)(planes[i], planes[n_pixels + i], planes[2 * n_pixels + i]);
+    const float3 P = (float3)(planes[i], planes[AT(1)], planes[AT(2)]);
 
 #ifdef HAS_MATID
     __constant Material *m = &materials[matid[i]];
@@ -106,12 +109,12 @@ __kernel void shade(__constant ShadeParams *params,
     __constant Material *m = &materials[0];
 #endif
 #ifdef HAS_ALBEDO
-    const float3 kd = (float3)(planes[6 * n_pixels + i], planes[7 * n_pixels + i], planes[8 * n_pixels + i]);
+    const float3 kd = (float3)(planes[AT(6)], planes[AT(7)], planes[AT(8)]);
 #else
     const float3 kd = m->diffuse.xyz;
 #endif
 #ifdef HAS_SPECULAR
-    const float3 ks = (float3)(planes[9 * n_pixels + i], planes[10 * n_pixels + i], planes[11 * n_pixels + i]);
+    const float3 ks = (float3)(planes[AT(9)], planes[AT(10)], planes[AT(11)]);
 #else
     const float3 ks = m->specular.xyz;
 #endif
@@ -235,8 +238,9 @@ __kernel void shade(__constant ShadeParams *params,
     STORE_OUTPUT(colour, 1.0f, i, out);
 #ifdef WRITE_AOVS
     const float3 dif = kd * diffuse, spe = ks * specular;
-    aovs[0 * n_pixels + i] = base.x; aovs[1 * n_pixels + i] = base.y; aovs[2 * n_pixels + i] = base.z;
-    aovs[3 * n_pixels + i] = dif.x;  aovs[4 * n_pixels + i] = dif.y;  aovs[5 * n_pixels + i] = dif.z;
-    aovs[6 * n_pixels + i] = spe.x;  aovs[7 * n_pixels + i] = spe.y;  aovs[8 * n_pixels + i] = spe.z;
+    aovs[AT(0)] = base.x; aovs[AT(1)] = base.y; aovs[AT(2)] = base.z;
+    aovs[AT(3)] = dif.x;  aovs[AT(4)] = dif.y;  aovs[AT(5)] = dif.z;
+    aovs[AT(6)] = spe.x;  aovs[AT(7)] = spe.y;  aovs[AT(8)] = spe.z;
 #endif
 }
+#undef AT

@@ -376,3 +376,11 @@ def test_bench_report_drops_an_earlier_runs_plots_and_says_what_was_not_measured
     assert not (out / "throughput_vs_resolution.png").exists() and (out / "summary.md").is_file()
     text = report.terminal_summary(report.load(tmp_path / "run.json"))
     assert "FMA peak not measured, copy not measured" in text and "nan" not in text
+
+
+def test_a_jpeg_too_wide_is_refused_before_shading(tmp_path, capsys):
+    from phongcl.cli import main
+    out = tmp_path / "wide.jpg"
+    assert main(["shade", "scenes/spheres.toml", "--size", "65501x1", "-o", str(out)]) == 2
+    assert "a JPEG holds at most 65500 pixels a side" in capsys.readouterr().err
+    assert not out.exists()

@@ -522,6 +522,39 @@ def test_cli_convert_reports_nan_pixels_and_keeps_them(tmp_path, capsys):
     np.testing.assert_array_equal(np.isnan(data[..., [names.index(c) for c in "RGBA"]]), np.isnan(img))
 
 
+@pytest.mark.parametrize("suffix", [".tif", ".jpg"])
+def test_tiff_and_jpeg_keep_their_colour_space(tmp_path, capsys, suffix):
+    """TIFF and JPEG hold no phongcl:colour_space attribute nor channel names: the space goes into
+    their description, and `convert` without --from finds it (an HSV TIFF had been read back as rgb,
+    a grey coming back blue)."""
+    from phongcl.cli import main
+    img = np.full((6, 8, 4), 0.25, np.float32)
+    img[..., 3] = 1.0
+    img[:3, :, :3] = (0.6, 0.3, 0.1)
+    src, hsv, back = tmp_path / "in.exr", tmp_path / f"hsv{suffix}", tmp_path / "back.exr"
+    _write(src, img, ["R", "G", "B", "A"])
+    assert main(["convert", str(src), str(hsv), "--to", "hsv"]) == 0
+    capsys.readouterr()
+    assert main(["convert", str(hsv), str(back), "--to", "rgb"]) == 0
+    assert "(hsv -> rgb)" in capsys.readouterr().out
+    data, names, _ = _read(back)
+    rgb = data[..., [names.index(c) for c in "RGB"]]
+    if suffix == ".tif":                                      # float values as they were
+        np.testing.assert_allclose(rgb, img[..., :3], atol=1e-5)
+    else:                                                     # JPEG: lossy 8-bit codes; the grey rows' hue-free
+        np.testing.assert_allclose(rgb[5:], 0.25, atol=0.05)  # pixels come back grey, not as an H S V triple
+
+
+def test_convert_reports_a_damaged_file_in_one_line(tmp_path, capsys):
+    from phongcl.cli import main
+    src = tmp_path / "in.exr"
+    _write(src, np.full((64, 64, 4), 0.5, np.float32), ["R", "G", "B", "A"])
+    (tmp_path / "cut.exr").write_bytes(src.read_bytes()[:300])
+    assert main(["convert", str(tmp_path / "cut.exr"), str(tmp_path / "o.png"), "--to", "srgb"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "cut.exr: cannot read" in err, err
+
+
 def test_png_round_trip_through_cli(tmp_path, rng):
     """img is straight colour; the EXR holds it premultiplied (OpenEXR's convention), and a PNG
     holds straight alpha, so the PNG's codes are those of img itself."""

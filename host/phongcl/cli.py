@@ -15,7 +15,7 @@ from .colour_reference import SPACES as COLOUR_SPACES
 from .compositing import EXR_COMPRESSIONS, TONEMAPS
 from .gbuffer import GBufferError
 from .ies import IESError
-from .images import OutputError, output_folder, refuse_overwrite
+from .images import OutputError, check_output_size, output_folder, refuse_overwrite
 from .runtime import DeviceError, KernelBuildError
 from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, GBufferSpec, SceneError
 
@@ -115,6 +115,7 @@ def cmd_shade(args) -> int:
     t_read = time.perf_counter()
     gbuffer = load_gbuffer(scene, size=args.size, device=rt)
     stats.extra["read"] = time.perf_counter() - t_read
+    check_output_size(args.output, gbuffer.shape[1], gbuffer.shape[0])
     if 0 in gbuffer.shape:                           # the library shades it to an empty array; no file holds one
         raise GBufferError(f"{gbuffer.source}: the G-buffer has no pixels ({gbuffer.shape[1]}x{gbuffer.shape[0]}): "
                            "expected at least 1x1")

@@ -226,9 +226,19 @@ CODE_FORMATS = {".png", ".jpg", ".jpeg"}      # 8-bit (PNG: or 16-bit) code valu
 HUE_SCALE = 360.0                              # H is stored as H / 360 in integer files
 
 
-def guess_space(names: list[str], stored: str | None, is_float: bool) -> str:
-    """A file's colour space: its phongcl:colour_space attribute, else its channel names (H S V,
-    Y I Q, C M Y), else linear rgb for float files and sRGB for integer (display) files."""
+#: TIFF and JPEG keep neither phongcl:colour_space nor channel names (OpenImageIO writes R G B A):
+#: the space goes into their ImageDescription as "phongcl:colour_space=<space>" (an HSV TIFF had been
+#: read back as rgb, a grey coming back blue)
+DESCRIBED_FORMATS = (".tif", ".tiff", ".jpg", ".jpeg")
+SPACE_DESCRIPTION = "phongcl:colour_space="
+
+
+def guess_space(names: list[str], stored: str | None, is_float: bool, description: str | None = None) -> str:
+    """A file's colour space: its phongcl:colour_space attribute (or, in TIFF and JPEG, its
+    description's phongcl:colour_space=...), else its channel names (H S V, Y I Q, C M Y), else
+    linear rgb for float files and sRGB for integer (display) files."""
+    if not stored and description and description.startswith(SPACE_DESCRIPTION):
+        stored = description[len(SPACE_DESCRIPTION):].split()[0] if description[len(SPACE_DESCRIPTION):] else None
     if stored and stored.lower() in CHANNELS:
         return stored.lower()
     have = set(names)
@@ -247,7 +257,8 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     else by position; H is rescaled from [0, 1] to degrees in integer files."""
     pixels, names, spec = read_image(path, with_spec=True)
     is_float = str(spec.format) in ("float", "half", "double")
-    space = check_space(src) if src else guess_space(names, spec.getattribute("phongcl:colour_space"), is_float)
+    space = check_space(src) if src else guess_space(names, spec.getattribute("phongcl:colour_space"), is_float,
+                                                     spec.getattribute("ImageDescription"))
     want = CHANNELS[space]
     n = len(want)
     if all(w in names for w in want):
@@ -330,7 +341,7 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
             write_channels(path, pixels, names, attributes=attrs, pixel_type="half" if half else "float",
                            compression=compression, source=source)
         else:                 # TIFF: straight alpha where the caller says so (oiio:UnassociatedAlpha)
-            write_channels(path, pixels, names, attributes=attrs)
+            write_channels(path, pixels, names, attributes={**attrs, "ImageDescription": SPACE_DESCRIPTION + space})
         return
     code = pixels.copy()
     if space == "rgb":
@@ -343,6 +354,8 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     if space == "srgb":
         attrs["oiio:ColorSpace"] = "sRGB"
     attrs["oiio:UnassociatedAlpha"] = 1      # code values as given: OIIO must not divide them by alpha
+    if suffix in DESCRIBED_FORMATS:          # JPEG: no custom attributes, no channel names
+        attrs["ImageDescription"] = SPACE_DESCRIPTION + space
     write_channels(path, np.clip(code, 0.0, 1.0), names, attributes=attrs,
                    pixel_type="uint8" if bits == 8 else "uint16")
 

@@ -167,6 +167,22 @@ def write_channels(path, pixels: np.ndarray, names: list[str], *, attributes: di
     write_image_spec(path, spec, pixels)
 
 
+JPEG_MAX_SIDE = 65500          # libjpeg's limit on either side
+
+
+def check_output_size(path, width: int, height: int) -> None:
+    """OutputError before any work where the format cannot hold an image of this size (JPEG)."""
+    if Path(path).suffix.lower() in (".jpg", ".jpeg") and max(width, height) > JPEG_MAX_SIDE:
+        raise OutputError(f"{path}: a JPEG holds at most {JPEG_MAX_SIDE} pixels a side, the image is "
+                          f"{width}x{height}: write PNG, TIFF or EXR")
+
+
+def last_error_line(text: str) -> str:
+    """The last line of an OpenImageIO error text (one message, not a dump of every complaint)."""
+    lines = [line for line in (text or "").strip().splitlines() if line.strip()]
+    return lines[-1][:300] if lines else "unknown error"
+
+
 def read_image(path, *, with_spec: bool = False):
     """An image file as float32 (H, W, C) plus its channel names (and its ImageSpec with_spec).
     Alpha is read unassociated: colour values come back as stored, not divided or multiplied."""
@@ -175,12 +191,13 @@ def read_image(path, *, with_spec: bool = False):
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
     inp = oiio.ImageInput.open(str(path), config)
-    if inp is None:
-        raise OutputError(f"{path}: cannot read: {oiio.geterror()}")
+    if inp is None:                  # OpenImageIO's last line only (a damaged header gives one per attribute)
+        raise OutputError(f"{path}: cannot read as an image (truncated or corrupt?): {last_error_line(oiio.geterror())}")
     spec = inp.spec()
     data = inp.read_image(0, 0, 0, spec.nchannels, "float")
+    error = inp.geterror() if data is None else ""
     inp.close()
     if data is None:
-        raise OutputError(f"{path}: cannot read pixels")
+        raise OutputError(f"{path}: cannot read pixels (truncated or corrupt?): {last_error_line(error)}")
     pixels = np.asarray(data, np.float32).reshape(spec.height, spec.width, spec.nchannels)
     return (pixels, list(spec.channelnames), spec) if with_spec else (pixels, list(spec.channelnames))
