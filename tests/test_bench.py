@@ -276,3 +276,14 @@ def test_compare_matches_caseless_records_only_within_a_preset(tmp_path):
     (tmp_path / "other.json").write_text('{"foo": 1}')
     with pytest.raises(ValueError, match="list 'benchmarks'"):
         report.load(tmp_path / "other.json")
+
+
+def test_verdicts_need_the_rounds_quartiles_on_one_side():
+    """A median past +-5% whose rounds' quartiles cross 1 in most cases is no clear answer (the verdict
+    had looked at the medians only)."""
+    from phongcl.benchmark.report import verdict
+    assert verdict([0.89, 0.99], [(0.87, 0.90), (0.90, 1.05)]).startswith("no: R is cheaper")   # half clear
+    assert verdict([0.89, 0.93, 1.01], [(0.80, 1.02), (0.84, 1.08), (0.9, 1.1)]).startswith("no clear difference")
+    assert verdict([1.2, 1.3], [(1.1, 1.3), (1.2, 1.4)]).startswith("yes: H is cheaper")
+    assert verdict([1.2, 1.3]).startswith("yes")                     # separate cases: no quartiles
+    assert verdict([1.01]).startswith("no measurable difference")

@@ -111,6 +111,7 @@ def pytest_benchmark_update_machine_info(config, machine_info):
     machine_info["phongcl"] = {
         "date": _START.get("date", _now()), "finished": _now(),
         "preset": config.getoption("--phongcl-preset"),
+        "keyword": config.getoption("keyword") or None,          # -k: a run of some cases only
         "rounds": config.getoption("--phongcl-rounds"),
         "cpu": cpu_model(), "cores": os.cpu_count(),
         "load_average": _START.get("load_average"),

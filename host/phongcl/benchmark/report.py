@@ -88,6 +88,8 @@ def _fmt_g(x, digits=3) -> str:
 
 
 def _table(header: list, rows: list) -> str:
+    if not rows:                     # a -k run without these cases: say so, not a header with no rows
+        return "(not measured in this run)"
     out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(out)
@@ -113,15 +115,25 @@ def ratio(r_rec, h_rec) -> float:
     return r_rec["kernel_median_s"] / h_rec["kernel_median_s"]
 
 
-def verdict(ratios: list[float]) -> str:
+def verdict(ratios: list[float], spreads: list | None = None) -> str:
+    """The answer from the cases' R/H medians: beyond +-SAME of 1 at their median, and, where the
+    rounds' quartiles are known (spreads: (q1, q3) per case), with at least half of the cases'
+    quartile ranges wholly on that side of 1 (a median past the line with quartiles across 1 in
+    most cases is no clear answer)."""
     if not ratios:
         return "not measured"
     mid = statistics.median(ratios)
+    known = [(q1, q3) for q1, q3 in (spreads or []) if q1 is not None and q3 is not None]
+    if mid > 1 + SAME or mid < 1 - SAME:
+        clear = sum(1 for q1, q3 in known if (q1 > 1 if mid > 1 else q3 < 1))
+        if known and 2 * clear < len(known):
+            return (f"no clear difference (R/H = {mid:.3g}, but the rounds' quartiles reach 1 in "
+                    f"{len(known) - clear} of {len(known)} cases)")
     if mid > 1 + SAME:
-        return f"yes: H is cheaper, R costs {mid:.2f}x H"
+        return f"yes: H is cheaper, R costs {mid:.3g}x H"
     if mid < 1 - SAME:
-        return f"no: R is cheaper, R costs {mid:.2f}x H (H costs {1 / mid:.2f}x R)"
-    return f"no measurable difference (R/H = {mid:.2f}, within {SAME:.0%})"
+        return f"no: R is cheaper, R costs {mid:.3g}x H (H costs {1 / mid:.3g}x R)"
+    return f"no measurable difference (R/H = {mid:.3g}, within {SAME:.0%})"
 
 
 ENGINE_ORDER = ("fast", "simple")
@@ -158,8 +170,9 @@ def answers(run: Run) -> list[tuple[str, str, str, str, list]]:
                 rows = sorted(by.get((engine, kind, viewer), []), key=lambda row: (row[0], row[1]))
                 if not rows:
                     continue
-                main = [row[2] for row in rows if paired or row[0] >= 4] or [row[2] for row in rows]
-                out.append((engine, kind, viewer, verdict(main), rows))
+                chosen = [row for row in rows if paired or row[0] >= 4] or rows
+                out.append((engine, kind, viewer, verdict([row[2] for row in chosen],
+                                                          [(row[3], row[4]) for row in chosen]), rows))
     return out
 
 
@@ -197,7 +210,9 @@ def environment_md(run: Run) -> str:
     lines = [
         f"- date: {info.get('date', run.datetime)} to {info.get('finished', '?')}; preset `{info.get('preset')}`, "
         f"{info.get('rounds')} timed rounds per case after one warm-up (medians); the speed targets, colour "
-        f"and OpenCV cases {TARGET_ROUNDS_FACTOR}x as many",
+        f"and OpenCV cases {TARGET_ROUNDS_FACTOR}x as many"
+        + (f"; only the cases of `-k {info['keyword']}` (the other sections say not measured)"
+           if info.get("keyword") else ""),
         f"- CPU: {info.get('cpu')}, {info.get('cores')} cores; load average at start {_loads(info.get('load_average'))}, "
         f"at the end {_loads(info.get('load_average_end'))} (the run itself keeps the cores busy)",
         f"- OpenCL device: {info.get('device')} ({info.get('device_version')}); platform {info.get('platform_version')}",
