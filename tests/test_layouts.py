@@ -172,6 +172,29 @@ def test_multipart_exr_whose_first_part_names_its_bare_channels(tmp_path, capsys
     assert "7 channels" in out and "not used" not in out
 
 
+def test_a_part_of_bare_xyz_is_no_depth_pass_too(tmp_path):
+    """Part "N" with bare X, Y, Z: N.X/Y/Z is the normal, and its bare Z is not also taken as the
+    depth pass (with depth <= 0 as background, a floor had become all background)."""
+    d = synthetic()
+    N = np.zeros_like(d["N"])
+    N[..., 1] = 1.0                                              # a floor: N.z = 0
+    parts = [("N", {"X": N[..., 0], "Y": N[..., 1], "Z": N[..., 2]}),
+             ("P", {"X": d["P"][..., 0], "Y": d["P"][..., 1], "Z": d["P"][..., 2]}),
+             ("rgba", {"A": d["alpha"]})]
+    gb = read_gbuffer(write_multipart(tmp_path / "mp.exr", parts), VIEW, CAM)
+    assert "depth" not in gb.meta["layout"].passes
+    np.testing.assert_array_equal(gb.alpha > 0, d["alpha"] > 0)
+
+
+def test_a_signed_depth_beside_a_position_pass_is_no_background(tmp_path):
+    """Depth <= 0 is background only where P is rebuilt from it: beside a P pass a signed view-z
+    depth (negative in front of the camera) is a legitimate channel."""
+    d = synthetic()
+    ch = {**vector("P", d["P"]), **vector("N", d["N"]), "A": d["alpha"], "Z": d["P"][..., 2]}   # z < 0
+    gb = read_gbuffer(write_exr(tmp_path / "z.exr", ch), VIEW, CAM)
+    np.testing.assert_array_equal(gb.alpha > 0, d["alpha"] > 0)
+
+
 def test_npz_layout(tmp_path):
     d = synthetic()
     np.savez(tmp_path / "g.npz", position=d["P"], normal=d["N"], albedo=d["kd"], specular=d["ks"],

@@ -173,3 +173,46 @@ def test_light_colour_times_intensity_must_be_a_float32():
     with pytest.raises(SceneError, match=r"lights\[0\]\.intensity: expected color x intensity within float32"):
         parse_scene({"gbuffer": {"procedural": "plane"},
                      "lights": [{"type": "point", "color": [1e20, 1, 1], "intensity": 1e20}]})
+
+
+def test_checked_scenes_keep_camera_replacements_and_loaded_tables(tmp_path, monkeypatch, device):
+    """What check_scene must not refuse or redo: a camera matrix or focal length replacing the file's
+    position/look_at or fov_y (flat, 4 x 4 array, nested tuples); a goniometric light whose IES file
+    is gone since it was read (its table is loaded); a Python-made Light: a Warn light aimed down
+    with the default up takes a file's orientation, a goniometric one with only a distribution gets
+    its table."""
+    import shutil
+
+    from phongcl.scene import check_scene, load_scene
+    gb = synthetic_gbuffer()
+    base = load_scene("scenes/spheres.toml")
+    m = base.camera.world_from_camera()
+    for matrix in (tuple(m.ravel()), m, tuple(map(tuple, m))):
+        phongcl.shade(replace(base, camera=replace(base.camera, matrix=matrix)), gb, device=device)
+    phongcl.shade(replace(base, camera=replace(base.camera, focal_length=35.0)), gb, device=device)
+
+    shutil.copytree("scenes/ies", tmp_path / "ies")
+    shutil.copy("scenes/goniometric.toml", tmp_path / "g.toml")
+    gonio = load_scene(tmp_path / "g.toml")
+    shutil.rmtree(tmp_path / "ies")
+    checked = check_scene(gonio.with_overrides(specular="phong"))
+    assert [l.photometry for l in checked.lights] == [l.photometry for l in gonio.lights]
+
+    table = {"vertical": [0.0, 45.0, 90.0], "horizontal": [0.0], "candela": [[10.0, 5.0, 0.0]]}
+    made = replace(base, lights=(Light(type="warn", position=(0.0, 3.0, -4.0), direction=(0.0, -1.0, 0.0)),
+                                 Light(type="goniometric", position=(0.0, 3.0, -4.0), direction=(0.0, -1.0, 0.0),
+                                       distribution=parse_scene({"gbuffer": {"procedural": "plane"}, "lights": [
+                                           {"type": "goniometric", "distribution": table}]}).lights[0].distribution)))
+    checked = check_scene(made)
+    assert checked.lights[0].up == (0.0, 0.0, -1.0) and checked.lights[1].photometry is not None
+    assert check_scene(made) is checked                              # once per object
+    image = phongcl.shade(made, gb, device=device)
+    np.testing.assert_allclose(image, phongcl.reference.shade(checked, gb), atol=1e-4, rtol=1e-4)
+
+
+def test_array_like_passes_are_taken_as_arrays(device):
+    """A list pass (a notebook's) is an array of that shape, not 'shape (4, 6), expected (4, 6)'."""
+    sc = scene(LIGHTS["point"])
+    gb = synthetic_gbuffer()
+    listed = replace(gb, alpha=gb.alpha.tolist(), matid=None)
+    np.testing.assert_array_equal(phongcl.shade(sc, listed, device=device), phongcl.shade(sc, gb, device=device))

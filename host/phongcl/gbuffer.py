@@ -5,8 +5,9 @@ P (position), N (normal; zero on background), optional albedo (kd per pixel), sp
 pixel), matid (int32 material index), and alpha (coverage, 0 on background, 1 on hits).
 
 Background rule (applied once, on load): a pixel is background where alpha is 0, or the depth is
->= 1e9 (renderers' finite sentinel, e.g. Blender's 1e10), <= 0 (Mitsuba's and a 1/z pass's no-hit
-value; no surface is seen at or behind the eye) or not finite, or N is zero or not finite,
+>= 1e9 (renderers' finite sentinel, e.g. Blender's 1e10), <= 0 where P is rebuilt from the depth
+(Mitsuba's and a 1/z pass's no-hit value; no surface is seen at or behind the eye) or not finite,
+or N is zero or not finite,
 or P is not finite. Background pixels get N = 0 and alpha = 0, which is all the kernels look at.
 Pixels with a NaN in any pass are counted (`nan_pixels`) and become background.
 
@@ -70,14 +71,14 @@ def _all_finite(a: np.ndarray) -> bool:
 
 
 def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, specular=None, matid=None,
-             materials=None, source="<memory>", meta=None, inplace=False) -> GBuffer:
+             materials=None, source="<memory>", meta=None, inplace=False, depth_gives_position=False) -> GBuffer:
     """Apply the background and coverage rules and return a GBuffer of float32/int32 arrays.
 
     Coverage (renderers average Normal and colour passes over a pixel's samples, misses counting 0,
     but keep one sample of Position/Depth/Index -- Blender Cycles does):
     - 0 < alpha < 1: N is renormalised (every surface N is made unit), albedo and specular are
       divided by alpha (un-premultiplied); the shaded colour is composited with alpha at output.
-    - such an edge pixel whose single-sample P/depth missed (depth >= 1e9 or <= 0, or P = 0 with no depth
+    - such an edge pixel whose single-sample P/depth missed (depth >= 1e9, or <= 0 without a P pass, or P = 0 with no depth
       pass) takes P from its 8-neighbour surface pixel with the largest alpha (none: background).
     Non-finite values are counted per pass in meta["nan_by_pass"] (depth: NaN only; an infinite
     depth is a background sentinel) and those pixels become background.
@@ -156,7 +157,9 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         surface[rows] = ~bad[rows] & (c > 0) & (n_len > 0)
         if depth is not None:
             dep = np.asarray(depth[rows], np.float64)   # a half depth cannot hold 1e9, its float64 can
-            missed[rows] = ~np.isfinite(dep) | (dep >= DEPTH_SENTINEL) | (dep <= 0)
+            missed[rows] = ~np.isfinite(dep) | (dep >= DEPTH_SENTINEL)
+            if depth_gives_position:             # P rebuilt from it: at or behind the eye is no surface
+                missed[rows] |= dep <= 0         # (beside a P pass a signed view-z depth is legitimate)
         elif alpha is not None:                      # P = 0 only matters where coverage is fractional
             partial = (c > 0) & (c < 1)              # (elsewhere `missed` is never read)
             if partial.any():
@@ -237,16 +240,19 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
     float passes float32 and ids int32 (converted where they are not: a float32 id pass uploaded
     as int32 bytes, or a position pass smaller than the image, had the kernels read garbage or past
     the arrays). Returns gb itself when nothing needs converting; GBufferError names the pass."""
+    changes = {name: np.asarray(getattr(gb, name)) for name in PASS_TAILS    # lists and other array-likes
+               if getattr(gb, name) is not None and not isinstance(getattr(gb, name), np.ndarray)}
+    if changes:
+        gb = replace(gb, **changes)
     n = gb.normal
-    if not isinstance(n, np.ndarray) or n.ndim != 3 or n.shape[2] != 3:
+    if n.ndim != 3 or n.shape[2] != 3:
         raise GBufferError(f"{gb.source}: pass normal has shape {np.shape(n)}, expected (height, width, 3)")
     h, w = n.shape[:2]
-    changes = {}
     for name, tail in PASS_TAILS.items():
         a = getattr(gb, name)
         if a is None:
             continue
-        if not isinstance(a, np.ndarray) or a.shape != (h, w) + tail:
+        if a.shape != (h, w) + tail:
             raise GBufferError(f"{gb.source}: pass {name} has shape {np.shape(a)}, expected {(h, w) + tail} "
                                "(the normal pass's size)")
         if name != "matid" and a.dtype != np.float32:
@@ -261,7 +267,7 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
             if ids.size and not np.isfinite(ids).all():
                 raise GBufferError(f"{gb.source}: pass matid has NaN or infinite values, expected material indices")
             ids = np.rint(ids)
-        _check_id_range(ids, gb.alpha > 0, gb.source)
+        _check_id_range(ids, gb.alpha > 0 if gb.alpha is not None else np.ones(ids.shape, bool), gb.source)
         changes["matid"] = ids.astype(np.int32)
     return replace(gb, **changes) if changes else gb
 
@@ -430,7 +436,7 @@ def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, 
                            "[camera] table to the scene (position/look_at/up, or matrix)")
     gb = finalize(position, normal, space=spec.space, alpha=passes.get("alpha"), depth=depth,
                   albedo=passes.get("albedo"), specular=passes.get("specular"), matid=passes.get("matid"),
-                  source=source, meta=meta, inplace=inplace)
+                  source=source, meta=meta, inplace=inplace, depth_gives_position=passes.get("position") is None)
     eye = np.zeros(3) if spec.space == "view" or camera is None else camera.world_from_camera()[:3, 3]
     face_viewer(gb, eye)
     return gb

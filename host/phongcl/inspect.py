@@ -59,7 +59,8 @@ def inspect_file(path: str | Path, spec: GBufferSpec | None = None, camera: Came
     if "alpha" in passes:
         rules.append(f"alpha == 0 ({layout.passes['alpha'][0]})")
     if "depth" in passes:
-        rules.append(f"depth >= {DEPTH_SENTINEL:g}, <= 0 or infinite ({layout.passes['depth'][0]})")
+        at_eye = ", <= 0" if "position" not in passes else ""     # only where P is rebuilt from the depth
+        rules.append(f"depth >= {DEPTH_SENTINEL:g}{at_eye} or infinite ({layout.passes['depth'][0]})")
     rules += ["N == 0", "NaN/inf in any pass"]
     lines.append("background rule: a pixel is background where " + ", or ".join(rules))
 

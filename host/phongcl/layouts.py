@@ -107,6 +107,23 @@ class ImageFile:
 
 # --- reading --------------------------------------------------------------------------------
 
+def _without_shared_channels(layout: Layout, image: ImageFile) -> Layout:
+    """The layout less a detected one-channel pass stored in a channel a vector pass already takes:
+    a part "N" holding bare X, Y, Z gives N.X/Y/Z for the normal through its aliases, and its bare Z
+    is not also a depth pass (it had been, making every pixel with N.z <= 0 background). A pass named
+    in [gbuffer.channels] is kept as named."""
+    vector_channels = {image.channels[c] for what in VECTOR_PASSES for c in layout.passes.get(what, ())
+                       if c in image.channels}
+    shared = [what for what, names in layout.passes.items()
+              if what not in VECTOR_PASSES and what not in layout.explicit
+              and all(image.channels.get(c) in vector_channels for c in names)]
+    if not shared:
+        return layout
+    passes = {what: names for what, names in layout.passes.items() if what not in shared}
+    notes = layout.notes + [f"{', '.join(shared)}: not taken from channels a vector pass uses"]
+    return Layout(layout.name, passes, layer=layout.layer, explicit=layout.explicit, notes=notes)
+
+
 def read_image_file(path: str | Path) -> ImageFile:
     """Read the header of an image file: the channels of all parts (subimages), their stored types,
     the windows. Pixels are read by read_pass_arrays."""
@@ -416,6 +433,6 @@ def read_passes(path: str | Path, spec=None) -> tuple[dict, dict]:
         types = {w: (str(np.asarray(a).dtype),) for w, a in passes.items()}
         return passes, {"layout": layout, "types": types, "image": None, "owned": False}
     image = read_image_file(path)
-    layout = detect(image.channels, layer=layer, channels=channels, source=path)
+    layout = _without_shared_channels(detect(image.channels, layer=layer, channels=channels, source=path), image)
     passes, types = read_passes_and_types(image, layout)
     return passes, {"layout": layout, "types": types, "image": image, "owned": True}

@@ -574,17 +574,34 @@ def _is_default(value, default) -> bool:
         return False
 
 
-def _document_table(obj, keys=None, keep=()) -> dict:
-    """obj's file keys as a scene file would write them: its values that differ from the defaults."""
+def _document_table(obj, keys=None, keep=(), defaults=None) -> dict:
+    """obj's file keys as a scene file would write them: its values that differ from the defaults
+    (`defaults`: a light kind's own, per_type_defaults, over the fields')."""
     out = {}
     for f in fields(obj):
         if "kind" not in f.metadata or (keys is not None and f.name not in keys):
             continue
         value = getattr(obj, f.name)
-        if value is None or (f.name not in keep and _is_default(value, f.default)):
+        default = (defaults or {}).get(f.name, f.default)
+        if value is None or (f.name not in keep and _is_default(value, default)):
             continue
         out[f.name] = _document_value(value)
     return out
+
+
+#: in scene_document, for a goniometric light whose table is already loaded: a stand-in inline table,
+#: so that checking the scene reads no IES file again (the loaded Photometry is kept)
+_STAND_IN_DISTRIBUTION = {"vertical": [0.0, 90.0], "horizontal": [0.0], "candela": [[1.0, 1.0]]}
+
+
+def _light_document(light) -> dict:
+    doc = _document_table(light, keys={"type", "name", "color", "intensity"} | LIGHT_KEYS.get(light.type, set()),
+                          keep={"type"}, defaults=per_type_defaults(Light, light.type)
+                          if light.type in LIGHT_KEYS else None)
+    if light.type == "goniometric" and light.photometry is not None:
+        doc.pop("ies", None)
+        doc["distribution"] = _STAND_IN_DISTRIBUTION
+    return doc
 
 
 def scene_document(scene: Scene) -> dict:
@@ -592,7 +609,14 @@ def scene_document(scene: Scene) -> dict:
     defaults; a G-buffer file's spec as a procedural stand-in, since only loading reads it)."""
     doc = {"format": FORMAT}
     if scene.has_camera:
-        doc["camera"] = _document_table(scene.camera)
+        camera = _document_table(scene.camera)
+        if scene.camera.matrix is not None:          # the matrix replaces position/look_at/up (Camera)
+            for key in ("position", "look_at", "up"):
+                camera.pop(key, None)
+            camera["matrix"] = np.asarray(scene.camera.matrix, dtype=object).ravel().tolist()
+        if scene.camera.focal_length is not None:    # focal_length replaces fov_y
+            camera.pop("fov_y", None)
+        doc["camera"] = camera
     doc["gbuffer"] = (_document_table(scene.gbuffer) if scene.gbuffer.path is None
                       else {"procedural": "plane"})
     doc["shading"] = _document_table(scene.shading)
@@ -600,27 +624,34 @@ def scene_document(scene: Scene) -> dict:
         doc["fog"] = _document_table(scene.fog, keep={"mode"})
     if scene.materials is not None:
         doc["materials"] = [_document_table(m) for m in scene.materials]
-    doc["lights"] = [_document_table(light, keys={"type", "name", "color", "intensity"}
-                                     | LIGHT_KEYS.get(light.type, set()), keep={"type"})
-                     for light in scene.lights]
+    doc["lights"] = [_light_document(light) for light in scene.lights]
     return doc
 
 
-_CHECKED: "weakref.WeakValueDictionary[int, Scene]" = weakref.WeakValueDictionary()
+_CHECKED: dict = {}      # id(scene) -> (weak reference to it, its checked form or None for itself)
 
 
 def check_scene(scene: Scene) -> Scene:
     """Refuse a Scene whose values no scene file could hold, with parse_scene's message: one made in
     Python or changed with dataclasses.replace, which runs no checks (a specular 'Phong' had been
     shaded as Blinn by the kernels and as Phong by the reference, a shininess 0 had divided by zero).
-    Checked once per Scene object; returns it."""
-    if _CHECKED.get(id(scene)) is scene:
-        return scene
+    Returns the scene as its file form means it: its lights with what the parser adds, a goniometric
+    light's table loaded where the Light has none yet, a Warn or goniometric light aimed along +-Y
+    with the default up oriented as a file's is (AIMED_ALONG_Y_UP). Checked once per Scene object."""
+    entry = _CHECKED.get(id(scene))
+    if entry is not None and entry[0]() is scene:
+        return entry[1] or scene
     if not isinstance(scene, Scene):
         raise SceneError(f"expected a phongcl Scene (phongcl.load_scene, parse_scene), got {type(scene).__name__}")
-    parse_scene(scene_document(scene), scene.source or "<scene>")
-    _CHECKED[id(scene)] = scene
-    return scene
+    parsed = parse_scene(scene_document(scene), scene.source or "<scene>")
+    lights = tuple(replace(q, ies=o.ies, distribution=o.distribution, photometry=o.photometry)
+                   if o.photometry is not None else q for o, q in zip(scene.lights, parsed.lights))
+    changed = any(not np.array_equal(q.up, o.up) or q.photometry is not o.photometry
+                  for o, q in zip(scene.lights, lights))
+    result = replace(scene, lights=lights) if changed else None
+    key = id(scene)
+    _CHECKED[key] = (weakref.ref(scene, lambda _, key=key: _CHECKED.pop(key, None)), result)
+    return result or scene
 
 
 def load_scene(path: str | Path) -> Scene:
