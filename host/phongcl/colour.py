@@ -238,7 +238,7 @@ def guess_space(names: list[str], stored: str | None, is_float: bool, descriptio
     description's phongcl:colour_space=...), else its channel names (H S V, Y I Q, C M Y), else
     linear rgb for float files and sRGB for integer (display) files."""
     if not stored and description and description.startswith(SPACE_DESCRIPTION):
-        stored = description[len(SPACE_DESCRIPTION):].split()[0] if description[len(SPACE_DESCRIPTION):] else None
+        stored = (description[len(SPACE_DESCRIPTION):].split() or [None])[0]
     if stored and stored.lower() in CHANNELS:
         return stored.lower()
     have = set(names)

@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .colour_reference import LUMA_709
+from .gbuffer import PASS_TAILS
 from .images import (DISPLAY_FORMATS, OutputError, carry_header, input_files, output_folder, refuse_overwrite,
                      write_image_spec)
 from .scene import Fog, Scene, light_name
@@ -200,7 +201,7 @@ class LightBands:
         interleaved = {name: np.ascontiguousarray(a, np.float32) for name in ("position", "normal", "albedo", "specular")
                        if (a := getattr(gbuffer, name)) is not None}
         gbuffer = replace(gbuffer, **interleaved)
-        self.alone, self.gbuffer, self.weight = alone, gbuffer, weight    # weight: (H, W) alpha f
+        self.gbuffer, self.weight = gbuffer, weight                     # weight: (H, W) alpha f
         self.scenes = [replace(alone, lights=(light,)) for light in alone.lights]   # each light alone, made once
         self.device, self.stats = device, stats
         self.tile = FAST_TILE
@@ -227,15 +228,12 @@ class LightBands:
 
         t0 = time.perf_counter()
         gb, n = self.gbuffer, r1 - r0
-        band = replace(gb, position=gb.position[r0:r1], normal=gb.normal[r0:r1], alpha=gb.alpha[r0:r1],
-                       albedo=None if gb.albedo is None else gb.albedo[r0:r1],
-                       specular=None if gb.specular is None else gb.specular[r0:r1],
-                       matid=None if gb.matid is None else gb.matid[r0:r1])
+        band = replace(gb, **{name: getattr(gb, name)[r0:r1] for name in PASS_TAILS if getattr(gb, name) is not None})
         w = self.shape[1]
         if self._scratch is None or self._scratch[0].shape[0] != n:
             self._scratch = (np.empty((n, w, 4), np.float32), np.empty((9, n, w), np.float32))
         if self._layers is None or self._layers.shape[1] < n:
-            self._layers = np.empty((len(self.alone.lights), n, w, 3), np.float32)
+            self._layers = np.empty((len(self.scenes), n, w, 3), np.float32)
         layers = self._layers[:, :n]
         weight = self.weight[r0:r1, :, None]
         for k, scene in enumerate(self.scenes):
@@ -247,10 +245,14 @@ class LightBands:
         self.seconds += time.perf_counter() - t0
 
 
+def light_bands_of(result: Render) -> set:
+    """The LightBands behind a Render's LightLayer layers (render(light_bands=True)); none otherwise."""
+    return {layer.bands for layer in result.lights.values() if isinstance(layer, LightLayer)}
+
+
 def light_band_seconds(result: Render) -> float:
-    """Wall time the Render's LightBands spent shading (render(light_bands=True)), so far."""
-    bands = {layer.bands for layer in result.lights.values() if isinstance(layer, LightLayer)}
-    return sum(b.seconds for b in bands)
+    """Wall time the Render's LightBands spent shading, so far."""
+    return sum(b.seconds for b in light_bands_of(result))
 
 
 class LightLayer:
@@ -464,8 +466,7 @@ def write_exr(path, result: Render, *, image=None, attributes: dict | None = Non
     # With layers, the interleaved frame is never made whole: OpenImageIO takes it band by band
     # (with 16 light layers at 1080p it was 430 MB more at the peak, and its first touches).
     rows = max(EXR_MIN_BAND_ROWS, 4 * EXR_BLOCK_ROWS[compression])
-    light_bands = {layer.bands for layer in result.lights.values() if isinstance(layer, LightLayer)}
-    for bands in light_bands:                        # whole file bands in each band of shaded lights
+    for bands in light_bands_of(result):             # whole file bands in each band of shaded lights
         bands.band_rows = max(rows, bands.band_rows // rows * rows)
     band = np.empty((min(rows, h), w, c), np.float32)
 

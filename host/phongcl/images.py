@@ -177,10 +177,11 @@ def check_output_size(path, width: int, height: int) -> None:
                           f"{width}x{height}: write PNG, TIFF or EXR")
 
 
-def last_error_line(text: str) -> str:
-    """The last line of an OpenImageIO error text (one message, not a dump of every complaint)."""
+def last_error_line(text: str, default: str = "unknown error") -> str:
+    """The last line of an OpenImageIO error text (one message, not a dump of every complaint; at
+    most 300 characters), or `default` where it has none."""
     lines = [line for line in (text or "").strip().splitlines() if line.strip()]
-    return lines[-1][:300] if lines else "unknown error"
+    return lines[-1][:300] if lines else default
 
 
 def read_image(path, *, with_spec: bool = False):

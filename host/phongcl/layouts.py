@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .gbuffer import CANONICAL, GBufferError
+from .images import last_error_line
 
 PASSES = ("position", "normal", "depth", "albedo", "specular", "matid", "alpha")
 VECTOR_PASSES = {"position", "normal", "albedo", "specular"}
@@ -132,9 +133,8 @@ def read_image_file(path: str | Path) -> ImageFile:
     path = Path(path)
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        detail = oiio.geterror().strip().splitlines()
         raise GBufferError(f"{path}: cannot read as an image (not an EXR, or truncated/corrupt): "
-                     f"{detail[-1] if detail else 'unknown format'}")
+                           f"{last_error_line(oiio.geterror(), 'unknown format')}")
     channels, types, parts, specs = {}, {}, [], []
     windows = []
     try:
@@ -230,9 +230,9 @@ def read_pass_arrays(image: ImageFile, wanted: dict[str, tuple[str, ...]]) -> di
                     band = inp.read_scanlines(sub, 0, spec.y + y, spec.y + y_end, spec.z, first, first + count, fmt)
                 if band is None:
                     where = image.parts[sub] or f"part {sub}"
-                    detail = (inp.geterror() or oiio.geterror()).strip().splitlines()
                     raise GBufferError(f"{image.path}: cannot read the pixels of {where}, rows {y}..{y_end - 1} "
-                                       f"(truncated or corrupt file): {detail[-1] if detail else 'read failed'}")
+                                       "(truncated or corrupt file): "
+                                       f"{last_error_line(inp.geterror() or oiio.geterror(), 'read failed')}")
                 band = np.asarray(band).reshape(y_end - y, w, count)
                 for what, j, k in targets:            # assignment converts (float32 as is, integers exactly)
                     dest = out[what]

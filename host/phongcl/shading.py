@@ -15,7 +15,7 @@ import numpy as np
 import pyopencl as cl
 
 from . import structs
-from .gbuffer import GBuffer, GBufferError, check_gbuffer, load_gbuffer
+from .gbuffer import PASS_TAILS, GBuffer, GBufferError, check_gbuffer, load_gbuffer
 from .reference import HALFWAY_MIN_LENGTH
 from .runtime import Runtime, event_seconds, get_runtime, output_array
 from .scene import Material, Scene, SceneError, Shading, check_scene
@@ -197,8 +197,6 @@ def aov_passes(planes: np.ndarray) -> dict:
 
 ENGINES = next(f.metadata["choices"] for f in fields(Shading) if f.name == "engine")   # shade(engine=...)
 
-GBUFFER_ARRAYS = ("position", "normal", "alpha", "albedo", "specular", "matid")
-
 
 def output_space(space: str | None, colour_options: dict | None = None) -> tuple[dict, int, tuple]:
     """-D options, floats per output pixel and the params' run-time constants (colour.output_constants)
@@ -219,7 +217,7 @@ def output_arrays(out, aov_out, shape: tuple, gbuffer: GBuffer, aovs: bool) -> t
     error rather than ignored."""
     if aov_out is not None and not aovs:
         raise ValueError("aov_out: given without aovs=True, where no AOV planes are written")
-    inputs = {f"the G-buffer's {k} pass": getattr(gbuffer, k) for k in GBUFFER_ARRAYS}
+    inputs = {f"the G-buffer's {k} pass": getattr(gbuffer, k) for k in PASS_TAILS}
     image = output_array(out, shape, {**inputs, "aov_out": aov_out}, "out")
     planes = output_array(aov_out, (9,) + tuple(shape[:2]), {**inputs, "out": image}, "aov_out") \
         if aovs else None

@@ -88,8 +88,8 @@ def _fmt_g(x, digits=3) -> str:
 
 
 def _table(header: list, rows: list) -> str:
-    if not rows:                     # a -k run without these cases: say so, not a header with no rows
-        return "(not measured in this run)"
+    if not rows:                     # a run without these cases (-k): say so, not a header with no rows
+        return "(not measured)"
     out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     out += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(out)
@@ -211,7 +211,7 @@ def environment_md(run: Run) -> str:
         f"- date: {info.get('date', run.datetime)} to {info.get('finished', '?')}; preset `{info.get('preset')}`, "
         f"{info.get('rounds')} timed rounds per case after one warm-up (medians); the speed targets, colour "
         f"and OpenCV cases {TARGET_ROUNDS_FACTOR}x as many"
-        + (f"; only the cases of `-k {info['keyword']}` (the other sections say not measured)"
+        + (f"; only the cases of `-k {info['keyword']}` (the other sections say 'not measured')"
            if info.get("keyword") else ""),
         f"- CPU: {info.get('cpu')}, {info.get('cores')} cores; load average at start {_loads(info.get('load_average'))}, "
         f"at the end {_loads(info.get('load_average_end'))} (the run itself keeps the cores busy)",
@@ -316,8 +316,7 @@ def shininess_md(run: Run) -> str:
     rows = [(engine, impl, f"{ns:g}", size, _fmt_ms(d.get("phong")), _fmt_ms(d.get("blinn")),
              f"{d['phong'] / d['blinn']:.2f}" if "phong" in d and "blinn" in d else "n/a")
             for (engine, impl, ns, size), d in sorted(cells.items())]
-    return _table(["kernel", "pow", "ns", "size", "R kernel ms", "H kernel ms", "R/H"], rows) if rows \
-        else "(not measured)"
+    return _table(["kernel", "pow", "ns", "size", "R kernel ms", "H kernel ms", "R/H"], rows)
 
 
 def resolution_md(run: Run) -> str:
@@ -330,7 +329,7 @@ def resolution_md(run: Run) -> str:
     rows = [(f"{w}x{h}", _fmt_g(d["phong"]["pixel_lights_per_s"]) if "phong" in d else "n/a",
              _fmt_g(d["blinn"]["pixel_lights_per_s"]) if "blinn" in d else "n/a")
             for (w, h), d in sorted(cells.items(), key=lambda kv: kv[0][0] * kv[0][1])]
-    return _table(["size", "R G pixel-lights/s", "H G pixel-lights/s"], rows) if rows else "(not measured)"
+    return _table(["size", "R G pixel-lights/s", "H G pixel-lights/s"], rows)
 
 
 def ranged_md(run: Run) -> str:
@@ -344,7 +343,7 @@ def ranged_md(run: Run) -> str:
                          _fmt_ms(full["kernel_median_s"]) if full else "n/a",
                          f"{full['kernel_median_s'] / rec['kernel_median_s']:.2f}" if full else "n/a"))
     return _table(["model", "point lights", "size", "range 5 kernel ms", "unbounded kernel ms", "speed-up"],
-                  sorted(rows)) if rows else "(not measured)"
+                  sorted(rows))
 
 
 def peers_md(run: Run) -> str:
@@ -375,7 +374,7 @@ def peers_md(run: Run) -> str:
                          _fmt_g(case.pixel_lights / e2e), f"{case.pixel_lights / e2e / base:.1f}x" if base else "n/a",
                          "-", "-"))
     return _table(["implementation", "model", "size", "median ms", "G pixel-lights/s", "vs NumPy",
-                   "max error / image max", "first call ms"], rows) if rows else "(not measured)"
+                   "max error / image max", "first call ms"], rows)
 
 
 QUIET_PEAK = 0.95   # a round is quiet when its FMA peak is within 5% of the run's best (targets_md)
@@ -413,7 +412,7 @@ def targets_md(run: Run) -> str:
     return _table(["model", "case", "fast kernel G pixel-lights/s", "% of the round's compute roof", "% of the best round's roof (quietest peak)",
                    f"% of the round's roof in quiet rounds (peak >= {100 * QUIET_PEAK:.0f}% of the best)",
                    "vs Dr.Jit's call", "vs Dr.Jit's own kernel", "vs Numba", "10x Dr.Jit's kernel needs, % of roof"],
-                  rows) if rows else "(not measured)"
+                  rows)
 
 
 def devices_md(run: Run) -> str:
@@ -431,7 +430,7 @@ def devices_md(run: Run) -> str:
                          f"{100 * row['roof_share_median']:.0f}%", "-" if vs is None else f"{vs:.2f}x"))
     return _table(["model", "case", "device", "driver", "engine", "kernel ms", "G pixel-lights/s",
                    "device's FMA peak GFLOP/s (same rounds)", "% of its roof", "speed vs default device"],
-                  rows) if rows else "(not measured)"
+                  rows)
 
 
 def cull_md(run: Run) -> str:
@@ -446,7 +445,7 @@ def cull_md(run: Run) -> str:
                          "1" if name == "culled" else f"{rec['speedup_median'][name]:.1f}x"))
     return _table(["model", "ranged point lights", "variant", "kernel ms (median)",
                    "of which culling (pack_bounds, cull_tiles) ms", "culled is faster by (median of per-round ratios)"],
-                  rows) if rows else "(not measured)"
+                  rows)
 
 
 def _variants_md(recs, ratio_key: str, label, header: list, rate_decimals: int) -> str:
@@ -458,7 +457,7 @@ def _variants_md(recs, ratio_key: str, label, header: list, rate_decimals: int) 
         for name, med in rec["variant_kernel_median_s"].items():
             rows.append((case.specular, label(case), name, _fmt_ms(med),
                          f"{case.pixel_lights / med / 1e9:.{rate_decimals}f}", f"{rec[ratio_key][name]:.2f}"))
-    return _table(header, rows) if rows else "(not measured)"
+    return _table(header, rows)
 
 
 def gonio_md(run: Run) -> str:
@@ -485,8 +484,7 @@ def memory_md(run: Run) -> str:
                      mib(rec["rss_before"]), mib(rec["peak"]), mib(rec["peak"] - rec["rss_before"] - rec["output"]),
                      f"{rec['kernel_s']:.2f}"))
     return _table(["image", "ranged point lights", "G-buffer arrays MiB", "output MiB", "RSS before shading MiB",
-                   "peak RSS while shading MiB", "peak - before - output MiB", "kernel s"], rows) \
-        if rows else "(not measured)"
+                   "peak RSS while shading MiB", "peak - before - output MiB", "kernel s"], rows)
 
 
 def e2e_md(run: Run) -> str:
