@@ -35,7 +35,7 @@ from . import structs
 from .gbuffer import GBuffer
 from .ies import EVEN_GRID_MAX_CELLS, EVEN_GRID_UNIT, even_grid
 from .runtime import Runtime, event_seconds
-from .scene import UNBOUNDED, Scene
+from .scene import FLOAT32_MAX, UNBOUNDED, Scene
 from .shading import aov_passes, model_defines, output_arrays, output_space
 
 FAST_PACK = 16            # pixels per work-item (kernels/pack16.h), of shade_fast.cl and gbuffer.cl
@@ -184,8 +184,7 @@ def pack(scene: Scene, gbuffer: GBuffer):
     lights["position"][:n, :3] = rec["position"][:, :3]
     # range^2, capped at float32's largest (the kernel compares d^2 in float32; a cap at 1e30 had
     # dropped unbounded lights beyond 1e15 units; now beyond 1.8e19, where d^2 itself overflows)
-    lights["position"][:n, 3] = np.minimum(rec["position"][:, 3].astype(np.float64) ** 2,
-                                           float(np.finfo(np.float32).max))
+    lights["position"][:n, 3] = np.minimum(rec["position"][:, 3].astype(np.float64) ** 2, FLOAT32_MAX)
     lights["color"][:n, :3] = rec["color"][:, :3]
     lights["attenuation"][:n, :3] = rec["attenuation"][:, :3]
     sign = np.where(np.arange(n) < counts[0], -1.0, 1.0)[:, None]  # directional: toward the light
