@@ -219,6 +219,32 @@ def test_a_program_asked_for_by_threads_at_once_is_built_once(device):
     assert len(rt.builds) == 1 and len({id(p) for p in got}) == 1
 
 
+def test_a_finished_threads_kernels_are_released(device, monkeypatch):
+    """Runtime.thread_kernel keeps kernels per thread; a thread's go when it ends (a long-lived
+    runtime used by short-lived threads must not grow without bound), the calling thread's stay."""
+    import gc
+    import threading
+    import weakref
+
+    import pyopencl as cl
+
+    class TrackedKernel(cl.Kernel):          # pyopencl's Kernel takes no weak references itself
+        pass
+
+    monkeypatch.setattr(cl, "Kernel", TrackedKernel)
+    rt = runtime.Runtime(device.info)
+    name = rt.program("limits.cl").kernel_names.split(";")[0]
+    refs = []
+    for _ in range(3):
+        thread = threading.Thread(target=lambda: refs.append(weakref.ref(rt.kernel("limits.cl", name))))
+        thread.start()
+        thread.join()
+    gc.collect()
+    assert len(refs) == 3 and all(ref() is None for ref in refs)
+    mine = rt.kernel("limits.cl", name)
+    assert rt.kernel("limits.cl", name) is mine
+
+
 def test_installed_package_finds_its_kernels():
     names = {p.name for p in runtime.kernel_dir().iterdir()}
     assert {"shade.cl", "phong_types.h", "pow.h", "gbuffer.cl"} <= names

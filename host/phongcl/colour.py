@@ -335,18 +335,21 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     pixels = np.asarray(pixels, np.float32)
     names = list(CHANNELS[space]) + (["A"] if pixels.shape[-1] == len(CHANNELS[space]) + 1 else [])
     attrs = {**_attributes(space, exposure, gamma, log_stops), **(attributes or {})}
+    stored = "srgb" if space == "rgb" and suffix in CODE_FORMATS else space   # linear rgb is no code value
+    if suffix in DESCRIBED_FORMATS:          # TIFF, JPEG: no custom attributes survive (DESCRIBED_FORMATS)
+        attrs["ImageDescription"] = SPACE_DESCRIPTION + stored
     if suffix in FLOAT_FORMATS:
         if suffix == ".exr":
             check_compression(path, compression)
             write_channels(path, pixels, names, attributes=attrs, pixel_type="half" if half else "float",
                            compression=compression, source=source)
         else:                 # TIFF: straight alpha where the caller says so (oiio:UnassociatedAlpha)
-            write_channels(path, pixels, names, attributes={**attrs, "ImageDescription": SPACE_DESCRIPTION + space})
+            write_channels(path, pixels, names, attributes=attrs)
         return
     code = pixels.copy()
     if space == "rgb":
         code[..., :3] = reference.srgb_encode(code[..., :3])
-        attrs["phongcl:colour_space"] = space = "srgb"
+        attrs["phongcl:colour_space"] = space = stored
     if space == "hsv":
         code[..., 0] /= HUE_SCALE
     if suffix != ".png" and names[-1] == "A":           # JPEG has no alpha
@@ -354,8 +357,6 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     if space == "srgb":
         attrs["oiio:ColorSpace"] = "sRGB"
     attrs["oiio:UnassociatedAlpha"] = 1      # code values as given: OIIO must not divide them by alpha
-    if suffix in DESCRIBED_FORMATS:          # JPEG: no custom attributes, no channel names
-        attrs["ImageDescription"] = SPACE_DESCRIPTION + space
     write_channels(path, np.clip(code, 0.0, 1.0), names, attributes=attrs,
                    pixel_type="uint8" if bits == 8 else "uint16")
 

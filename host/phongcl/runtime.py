@@ -211,7 +211,9 @@ class Runtime:
         # launch of a kernel whose Program had been garbage-collected.
         self._programs: dict[str, cl.Program] = {}
         self.builds: list[BuildRecord] = []
-        self._kernels: dict[tuple[str, int], dict[str, cl.Kernel]] = {}
+        # Kernels per thread (thread_kernel): thread-local, so a finished thread's kernels go with it
+        # (a dict keyed by thread id had kept them for the runtime's life, and ids are reused).
+        self._thread = threading.local()
         self._lock = threading.Lock()
 
     def program(self, source_name: str, defines: dict | None = None, options: tuple[str, ...] = ()) -> cl.Program:
@@ -258,7 +260,7 @@ class Runtime:
         caller that keeps a kernel across threads must ask again on each (colour.Converter does).
         Keyed by the program's key, not its id(), which a later program could reuse. scalar_dtypes:
         set on the kernel when it is made (all its callers pass the same)."""
-        cached = self._kernels.setdefault((key, threading.get_ident()), {})
+        cached = self._thread.__dict__.setdefault("kernels", {}).setdefault(key, {})
         kernel = cached.get(name)
         if kernel is None:
             kernel = cached[name] = cl.Kernel(prog, name)
