@@ -104,7 +104,9 @@ __kernel void shade(__constant ShadeParams *params,
     const float3 P = (float3)(planes[i], planes[AT(1)], planes[AT(2)]);
 
 #ifdef HAS_MATID
-    __constant Material *m = &materials[matid[i]];
+    /* The host refuses ids outside the table on surface pixels; the clamp keeps the read inside it
+     * whatever a caller gives (as the fast kernel's). */
+    __constant Material *m = &materials[clamp(matid[i], 0, params->n_materials - 1)];
 #else
     __constant Material *m = &materials[0];
 #endif

@@ -155,7 +155,6 @@ def test_pow_int_error_bound(device):
     x_buf = cl.Buffer(device.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=x)
     out = np.empty((3, x.size), np.float32)
     o_buf = cl.Buffer(device.context, mf.WRITE_ONLY, out.nbytes)
-    assert fast.POW_INT_MAX == 256
     kernel = cl.Kernel(prog, "probe_int")
     for n in range(1, fast.POW_INT_MAX + 1):
         kernel(device.queue, (x.size // 16,), None, x_buf, np.int32(n), o_buf)
@@ -548,13 +547,18 @@ def test_threshold_range_closed_form():
     assert fast.threshold_range(light, 0.0) == fast.UNBOUNDED
 
 
-def test_light_threshold_shades_like_reference_of_thresholded_scene(device):
-    scene = ts.scene(LIGHTS, light_threshold=0.05)
+def test_light_threshold_shades_like_reference(device):
+    """[shading] light_threshold: the kernels (through the host's finite ranges, fast.threshold_ranges)
+    and the reference (att * peak against the threshold, per pixel) end the lights alike, and the
+    threshold changes the image (against the same scene without it)."""
+    scene = ts.scene(LIGHTS, light_threshold=0.5)      # 0.05 ends the lights beyond this G-buffer
     cut = fast.threshold_ranges(scene)
     assert any(l.range < fast.UNBOUNDED for l in cut.lights if l.type == "point")
     gb = ts.synthetic_gbuffer(31, 13)
-    got = shade_any(scene, gb, device=device)
-    assert_close(got, reference.shade(cut, gb), atol=ATOL, rtol_above_one=RTOL)
+    expected = reference.shade(scene, gb)
+    for engine in ("fast", "simple"):
+        assert_close(shade_any(scene, gb, device=device, engine=engine), expected, atol=ATOL, rtol_above_one=RTOL)
+    assert np.abs(expected - reference.shade(ts.scene(LIGHTS), gb)).max() > 10 * ATOL
 
 
 @pytest.mark.parametrize("specular", ["blinn", "phong"])

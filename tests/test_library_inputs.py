@@ -42,6 +42,63 @@ def test_passes_of_another_size_or_type_are_refused(device, engine):
             phongcl.shade(sc, replace(gb, **change), device=device, engine=engine)
 
 
+def _three_pixels(alpha, normal_z=(1.0, 1.0, 1.0), **passes):
+    """Three pixels of a plane at z = -5 facing the camera, the given coverage (and N.z) per pixel."""
+    from phongcl.gbuffer import GBuffer
+    position = np.float32([[[0, 0, -5], [1, 0, -5], [0, 1, -5]]])
+    normal = np.zeros((1, 3, 3), np.float32)
+    normal[0, :, 2] = normal_z
+    return GBuffer(position=position, normal=normal, alpha=np.float32([alpha]), source="hand-made", **passes)
+
+
+BACKGROUND = (0.2, 0.3, 0.4)
+SUN = parse_scene({"format": "phongcl/1", "gbuffer": {"procedural": "plane"}, "shading": {"background": BACKGROUND},
+                   "lights": [{"type": "directional", "direction": [0, 0, -1]}]})
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+@pytest.mark.parametrize("case", ["alpha 0 with a normal", "alpha 1 without one", "wild id where alpha is 0",
+                                  "NaN albedo"])
+def test_a_hand_made_gbuffer_gets_the_files_background_rule(device, engine, case):
+    """The middle pixel is background whichever pass says so (alpha 0, N = 0, a NaN), in both engines
+    and the reference alike: background colour, alpha 0. Before, the kernels (N = 0 the one test)
+    shaded an alpha-0 pixel with a normal, reading its unchecked material id past the table (garbage,
+    or a segfault for 10^8), while the reference left it background; N = 0 with alpha 1 was
+    ambient in the reference. The caller's arrays are left as they were."""
+    passes = {}
+    alpha, normal_z = [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]
+    if case == "alpha 1 without one":
+        normal_z[1] = 0.0
+    else:
+        alpha[1] = 0.0
+    if case == "wild id where alpha is 0":
+        passes["matid"] = np.int32([[0, 100_000_000, 0]])
+    if case == "NaN albedo":
+        alpha[1] = 1.0
+        passes["albedo"] = np.float32([[[0.5] * 3, [np.nan] * 3, [0.5] * 3]])
+    gb = _three_pixels(alpha, normal_z, **passes)
+    before = {name: np.copy(getattr(gb, name)) for name in ("normal", "alpha")}
+    got = phongcl.shade(SUN, gb, device=device, engine=engine)
+    expected = phongcl.reference.shade(SUN, phongcl.gbuffer.check_gbuffer(gb))
+    np.testing.assert_allclose(got[0, 1], [*BACKGROUND, 0.0], atol=1e-7)
+    np.testing.assert_allclose(expected[0, 1], [*BACKGROUND, 0.0], atol=1e-7)
+    np.testing.assert_allclose(got[0, [0, 2]], expected[0, [0, 2]], rtol=1e-4)   # the others: shaded
+    assert (expected[0, [0, 2], 3] == 1).all()
+    for name, array in before.items():
+        np.testing.assert_array_equal(getattr(gb, name), array)
+
+
+def test_check_gbuffer_checks_a_gbuffer_once_per_set_of_passes():
+    """A clean GBuffer comes back as itself (and again without a new check); assigning a new pass
+    makes the next call check again."""
+    from phongcl.gbuffer import check_gbuffer
+    gb = _three_pixels([1.0, 1.0, 1.0])
+    assert check_gbuffer(gb) is gb and check_gbuffer(gb) is gb
+    gb.alpha = np.float32([[1.0, 0.0, 1.0]])                   # the middle pixel's normal now disagrees
+    fixed = check_gbuffer(gb)
+    assert fixed is not gb and not fixed.normal[0, 1].any() and fixed.alpha[0, 1] == 0
+
+
 def test_float64_passes_shade_as_float32(device):
     sc = scene(LIGHTS["spot"])
     gb = synthetic_gbuffer(albedo=True)

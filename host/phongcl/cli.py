@@ -12,12 +12,14 @@ from pathlib import Path
 from .colour import MAX_EXPOSURE_STOPS, check_exposure
 from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError
 from .colour_reference import SPACES as COLOUR_SPACES
-from .compositing import EXR_COMPRESSIONS, TONEMAPS
+from .benchmark.matrix import PRESETS
+from .benchmark.runner import DEFAULT_REPORT, DEFAULT_ROUNDS
+from .compositing import EXR_COMPRESSIONS, OUTPUT_DEFAULTS, TONEMAPS
 from .gbuffer import GBufferError
 from .ies import IESError
 from .images import OutputError, check_output_size, output_folder, refuse_overwrite
 from .runtime import DeviceError, KernelBuildError
-from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, GBufferSpec, SceneError
+from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, GBufferSpec, SceneError, Shading, field_choices
 
 USER_ERRORS = (SceneError, GBufferError, OutputError, DeviceError, KernelBuildError, ColourError, IESError)
 
@@ -264,10 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", required=True,
                    help="output image: .exr (float RGBA, linear, premultiplied), .png/.tif/.tiff (8- or 16-bit sRGB, "
                         "straight alpha) or .jpg/.jpeg (8-bit sRGB over the background)")
-    s.add_argument("--specular", choices=("phong", "blinn"), help="override [shading].specular")
-    s.add_argument("--viewer", choices=("local", "infinite"), help="override [shading].viewer")
-    s.add_argument("--pow", choices=("pow", "powr", "native_powr", "exp2", "schlick", "squaring"), help="override [shading].pow")
-    s.add_argument("--engine", choices=("auto", "fast", "simple"),
+    s.add_argument("--specular", choices=field_choices(Shading, "specular"), help="override [shading].specular")
+    s.add_argument("--viewer", choices=field_choices(Shading, "viewer"), help="override [shading].viewer")
+    s.add_argument("--pow", choices=field_choices(Shading, "pow"), help="override [shading].pow")
+    s.add_argument("--engine", choices=field_choices(Shading, "engine"),
                    help="override [shading].engine: fast (tiled culling, phongcl.fast), simple (readable kernel)")
     s.add_argument("--size", type=parse_size, help=f"WxH for procedural G-buffers (each side 1 to {MAX_SIDE})")
     s.add_argument("--device", help="device index or name (see 'phongcl devices'); default PHONGCL_DEVICE or PoCL CPU")
@@ -286,12 +288,15 @@ def build_parser() -> argparse.ArgumentParser:
     # defaults None: an option given for a format it does not apply to is refused (compositing.check_output)
     s.add_argument("--exposure", type=parse_stops, metavar="STOPS",
                    help=f"PNG/JPEG/TIFF (or with --space): exposure in stops, x 2^STOPS, from {-MAX_EXPOSURE_STOPS:g} "
-                        f"to {MAX_EXPOSURE_STOPS:g} (default 0)")
+                        f"to {MAX_EXPOSURE_STOPS:g} (default {OUTPUT_DEFAULTS['--exposure']:g})")
     s.add_argument("--tonemap", choices=TONEMAPS,
-                   help="PNG/JPEG/TIFF: Reinhard's global operator on luminance, L/(1+L) (default none: clip)")
-    s.add_argument("--bits", type=int, choices=(8, 16), help="PNG/JPEG/TIFF: bits per channel (default 8)")
+                   help="PNG/JPEG/TIFF: Reinhard's global operator on luminance, L/(1+L) "
+                        f"(default {OUTPUT_DEFAULTS['--tonemap']}: clip)")
+    s.add_argument("--bits", type=int, choices=(8, 16),
+                   help=f"PNG/JPEG/TIFF: bits per channel (default {OUTPUT_DEFAULTS['--bits']})")
     s.add_argument("--half", action="store_true", help="EXR: half-float channels (default float)")
-    s.add_argument("--compression", choices=EXR_COMPRESSIONS, help="EXR compression (default zip)")
+    s.add_argument("--compression", choices=EXR_COMPRESSIONS,
+                   help=f"EXR compression (default {OUTPUT_DEFAULTS['--compression']})")
     s.add_argument("--strict", action="store_true", help="pixels with NaN in a pass are an error (default: background)")
     s.set_defaults(func=cmd_shade)
 
@@ -319,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=cmd_convert)
 
     g = sub.add_parser("gbuffer", help="write a procedural G-buffer to an EXR")
-    g.add_argument("name", choices=("spheres", "plane", "studio"), help="which procedural scene to ray-cast")
+    g.add_argument("name", choices=field_choices(GBufferSpec, "procedural"), help="which procedural scene to ray-cast")
     g.add_argument("-o", "--output", required=True, help="G-buffer file to write (.exr, canonical channels)")
     g.add_argument("--size", type=parse_size, default=GBUFFER_SIZE,
                    help=f"WxH (each side 1 to {MAX_SIDE}; default {GBUFFER_SIZE[0]}x{GBUFFER_SIZE[1]})")
@@ -342,14 +347,15 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--full", action="store_true",
                    help="a larger subset of the matrix (hours on a 2-core CPU; phongcl.benchmark.matrix); "
                         "same as --preset full")
-    b.add_argument("--preset", choices=("tiny", "quick", "results", "full"),
+    b.add_argument("--preset", choices=PRESETS,
                    help="which cases: quick (default, < 3 min on 2 cores), results (bench/RESULTS.md, ~10 min), "
                         "full, tiny (seconds, for tests)")
-    b.add_argument("--rounds", type=int, default=5, help="timed rounds per case after one warm-up (default 5)")
+    b.add_argument("--rounds", type=int, default=DEFAULT_ROUNDS,
+                   help="timed rounds per case after one warm-up (default %(default)s)")
     b.add_argument("--json", metavar="FILE", help="keep pytest-benchmark's JSON of the run in FILE")
     b.add_argument("--compare", metavar="OLD.json", help="show the change against an earlier --json file")
-    b.add_argument("--report", metavar="DIR", default="phongcl-bench-report",
-                   help="folder for summary.md and the PNG plots (default ./phongcl-bench-report)")
+    b.add_argument("--report", metavar="DIR", default=DEFAULT_REPORT,
+                   help="folder for summary.md and the PNG plots (default ./%(default)s)")
     b.add_argument("-k", dest="keyword", metavar="EXPR", help="only cases whose name matches (pytest -k)")
     b.add_argument("--device", help="device index or name (see 'phongcl devices')")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")

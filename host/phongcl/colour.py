@@ -17,6 +17,7 @@ import numpy as np
 import pyopencl as cl
 
 from . import colour_reference as reference
+from . import structs
 from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACES, ColourError, check_options,
                                check_space)
 from .compositing import OUTPUT_DEFAULTS, check_compression, file_background, unpremultiply
@@ -47,9 +48,9 @@ FAST_PREFETCH_PIXELS = 512
 #: kernel, tested alike.
 #: -cl-denorms-are-zero: denormal inputs (|x| < 1.2e-38) count as 0, as in the fast shading kernel.
 KERNELS = {"fast": ("colour_fast.cl", "convert_fast",
-                    ("-cl-denorms-are-zero", "-cl-mad-enable", f"-DPACKS_PER_ITEM={FAST_PACKS_PER_ITEM}",
+                    (*structs.FAST_BUILD_OPTIONS, f"-DPACKS_PER_ITEM={FAST_PACKS_PER_ITEM}",
                      f"-DCOLOUR_PREFETCH={FAST_PREFETCH_PIXELS}"),
-                    16 * FAST_PACKS_PER_ITEM),
+                    structs.FAST_PACK * FAST_PACKS_PER_ITEM),
            "simple": ("colour.cl", "convert", (), 1)}
 WORK_GROUP = 256    # work-items per group; measured best of 8..256 on PoCL (64 to 1024 alike with 4 packs)
 

@@ -38,17 +38,17 @@ from .runtime import Runtime, event_seconds
 from .scene import FLOAT32_MAX, UNBOUNDED, Scene
 from .shading import aov_passes, model_defines, output_arrays, output_space
 
-FAST_PACK = 16            # pixels per work-item (kernels/pack16.h), of shade_fast.cl and gbuffer.cl
-FAST_TILE = 16            # culling tile edge, pixels
+FAST_PACK = structs.FAST_PACK     # pixels per work-item (kernels/pack16.h), of shade_fast.cl and gbuffer.cl
+FAST_TILE = structs.FAST_TILE     # culling tile edge, pixels
 SUPPORTED_KINDS = ("directional", "point", "spot", "warn", "goniometric")
 MAX_LIGHTS = 512          # 128 B each: stays inside the 64 KiB of __constant every OpenCL 1.2 device has
 DEFAULT_BAND_PIXELS = 1 << 21   # ~2 M pixels per band: 1080p in one band, 8K in 16
-BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
+BUILD_OPTIONS = structs.FAST_BUILD_OPTIONS
 LOCAL_SIZE = "auto"   # cpu_local_size on CPU devices, else the driver's choice (None)
 GROUPS_PER_UNIT = 16  # cpu_local_size: at least this many work-groups per compute unit where rows allow
 MAX_GROUP_ROWS = 16   # cpu_local_size: rows of packs per work-group at most (a power of two)
 SPEC_FLOOR = 2.0 ** -24         # specular terms below this are skipped (absolute error < 6e-8 * ks * I)
-POW_INT_MAX = 256               # FAST_POW_INT_MAX of kernels/fast_math.h: integer exponents up to it are squared
+POW_INT_MAX = structs.FAST_POW_INT_MAX   # integer exponents up to it are squared (kernels/fast_math.h)
 
 _F4 = (np.float32, 4)
 fast_light_dtype = np.dtype([("position", _F4), ("color", _F4), ("attenuation", _F4), ("direction", _F4),

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, Camera, GBufferSpec, Material, SceneError, parse_materials
+from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, MIN_VECTOR_LENGTH, Camera, GBufferSpec, Material, SceneError, parse_materials
 
 INT32_FLOAT_LIMIT = np.float32(2**31 - 128)   # the largest float32 below 2^31
 
@@ -226,20 +226,41 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
             ids[rows][band_bad] = 0
     meta = dict(meta or {})
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
-    return GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=albedo, specular=specular,
-                   matid=ids, materials=materials, source=str(source), nan_pixels=nan_pixels, meta=meta)
+    return _mark_checked(GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=albedo,
+                                 specular=specular, matid=ids, materials=materials, source=str(source),
+                                 nan_pixels=nan_pixels, meta=meta))
 
 
 #: each pass's per-pixel shape: what shading.shade checks of a GBuffer it is given (check_gbuffer)
 PASS_TAILS = {"position": (3,), "normal": (3,), "alpha": (), "albedo": (3,), "specular": (3,), "matid": ()}
 
 
+_CHECKED = "_phongcl_checked_passes"     # instance attribute: the pass arrays check_gbuffer found clean
+
+
+def _passes(gb: GBuffer) -> tuple:
+    return tuple(getattr(gb, name) for name in PASS_TAILS)
+
+
+def _mark_checked(gb: GBuffer) -> GBuffer:
+    """Record that gb's passes, these very arrays, keep check_gbuffer's rules (finalize's output does by
+    construction), so shading the same GBuffer again checks nothing (a relighting loop's second call)."""
+    gb.__dict__[_CHECKED] = _passes(gb)
+    return gb
+
+
 def check_gbuffer(gb: GBuffer) -> GBuffer:
     """gb as the kernels read it, for a GBuffer that did not come from finalize (one built in
-    Python, or changed with dataclasses.replace): every pass an array of the normal pass's size,
-    float passes float32 and ids int32 (converted where they are not: a float32 id pass uploaded
-    as int32 bytes, or a position pass smaller than the image, had the kernels read garbage or past
-    the arrays). Returns gb itself when nothing needs converting; GBufferError names the pass."""
+    Python, or changed with dataclasses.replace or by assigning a pass): every pass an array of the
+    normal pass's size, float passes float32 and ids int32 (converted where they are not: a float32
+    id pass uploaded as int32 bytes, or a position pass smaller than the image, had the kernels read
+    garbage or past the arrays), and the files' background rule (_background_rule). Returns gb
+    itself when nothing needs changing, else a GBuffer of new arrays (the caller's are never
+    written); GBufferError names the pass. Checked once per GBuffer and set of pass arrays: values
+    changed in place inside a pass already shaded are not checked again."""
+    checked = gb.__dict__.get(_CHECKED)
+    if checked is not None and all(a is b for a, b in zip(checked, _passes(gb))):
+        return gb
     changes = {name: np.asarray(getattr(gb, name)) for name in PASS_TAILS    # lists and other array-likes
                if getattr(gb, name) is not None and not isinstance(getattr(gb, name), np.ndarray)}
     if changes:
@@ -269,7 +290,37 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
             ids = np.rint(ids)
         _check_id_range(ids, gb.alpha > 0 if gb.alpha is not None else np.ones(ids.shape, bool), gb.source)
         changes["matid"] = ids.astype(np.int32)
-    return replace(gb, **changes) if changes else gb
+    checked = _background_rule(replace(gb, **changes) if changes else gb)
+    return checked if checked is not gb else _mark_checked(gb)
+
+
+def _background_rule(gb: GBuffer) -> GBuffer:
+    """finalize's background rule for a GBuffer built in Python: a pixel is surface where alpha > 0,
+    N != 0 and no pass holds NaN or inf there; every other pixel gets N = 0 and alpha = 0. Why: the
+    kernels' one background test is N = 0 and the reference's is alpha = 0 (a pixel with alpha 0 and a
+    normal had been shaded by the kernels, with its unchecked material id read past the table, and
+    left as background by the reference). N and alpha are copied where a pixel changes; nan_pixels
+    counts the pixels with a non-finite value (their number for --strict, as a file's)."""
+    h, w = gb.shape
+    bad = np.zeros((h, w), bool)
+    for name in PASS_TAILS:
+        a = getattr(gb, name)
+        if a is not None and a.dtype.kind == "f" and not _all_finite(a):
+            nonfinite = ~np.isfinite(a)
+            bad |= nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
+    bits = np.ascontiguousarray(gb.normal).view(np.uint32) & np.uint32(0x7FFFFFFF)   # -0.0 is 0 too
+    has_normal = (bits[..., 0] | bits[..., 1] | bits[..., 2]) != 0
+    alpha = gb.alpha
+    surface = has_normal & ~bad if alpha is None else has_normal & (alpha > 0) & ~bad
+    change = ~surface & (has_normal if alpha is None else has_normal | (alpha != 0))
+    if not change.any():
+        return gb
+    normal = gb.normal.copy()
+    normal[change] = 0.0
+    fixed = {"normal": normal, "nan_pixels": max(gb.nan_pixels, int(bad.sum()))}
+    if alpha is not None:
+        fixed["alpha"] = np.where(change, np.float32(0), alpha)
+    return replace(gb, **fixed)
 
 
 def _check_id_range(matid: np.ndarray, surface: np.ndarray, source) -> None:
@@ -352,10 +403,10 @@ def face_viewer(gb: GBuffer, eye) -> int:
     if away.any():                                   # a few silhouette pixels: worked on alone
         n = gb.normal[away].astype(np.float64)
         v = eye - gb.position[away].astype(np.float64)
-        v /= np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-30)
+        v /= np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), MIN_VECTOR_LENGTH)
         ndv = np.einsum("ki,ki->k", n, v)
         bent = n - ndv[:, None] * v
-        bent /= np.maximum(np.linalg.norm(bent, axis=-1, keepdims=True), 1e-30)
+        bent /= np.maximum(np.linalg.norm(bent, axis=-1, keepdims=True), MIN_VECTOR_LENGTH)
         fixed = np.where((ndv < -0.25)[:, None], -n, bent)
         still = ndv < 0
         gb.normal[away] = np.where(still[:, None], fixed, n).astype(np.float32)

@@ -1,15 +1,19 @@
 """The NumPy reference of the lighting model: obvious, float64, written like the equations.
 
-It shares nothing with the kernel path but the scene and G-buffer inputs: it works in world space
-(a view-space G-buffer is moved to world with the camera matrix), reads lights from the Scene as
-written in the file, and loops over them in file order. (The host of the kernels takes one
-convention from here, HALFWAY_MIN_LENGTH, rather than state it twice.)
+It shares nothing with the kernel path but the scene and G-buffer inputs and their checks (the
+material table in force, shading.scene_materials): it works in world space (a view-space G-buffer
+is moved to world with the camera matrix), reads lights from the Scene as written in the file, and
+loops over them in file order. (The host of the kernels takes one convention from here,
+HALFWAY_MIN_LENGTH, rather than state it twice.) Vectors: P the world position of the surface, N
+its unit world normal, V the unit vector from P toward the viewer, L the unit vector from P toward
+the light; d the distance from P to the light, r from the eye to P, in scene (world) units.
 
 Per pixel and RGB channel:
     I = emission + ka*Ia + sum_l att_l * spot_l * I_l * [kd*max(N.L, 0) + ks*S_l]
-    S_l = (N.H)^ns, H = normalize(L + V)           (Blinn; H = 0 where |L + V| <= 1e-6: L = -V)
+    S_l = (N.H)^ns, H = normalize(L + V)           (Blinn; H = 0 where |L + V| <= HALFWAY_MIN_LENGTH)
         = (V.R)^ns, R = 2(N.L)N - L                (Phong), both 0 where N.L <= 0, base clamped at 0
-    att_l = 1/(a0 + a1 d + a2 d^2) (1 for directional), 0 beyond the light's range
+    att_l = 1/(a0 + a1 d + a2 d^2) (1 for directional), 0 beyond the light's range and where
+            att_l * max(I_l) (goniometric: times the table's peak candela) < [shading] light_threshold
     spot_l = 1 (point), edge(cos angle) * cos^a (spot), edge * flaps * cos^c (Warn),
              candela(gamma, C) (goniometric: bilinear in the light's table, 0 outside its vertical range)
     then fog: C = f C + (1 - f) fog_color with f = exp(-k r), exp(-(k r)^2) or (end - r)/(end - start)
@@ -112,7 +116,10 @@ def goniometric_factor(light, L):
 
 
 def light_terms(scene: Scene, light, P, N, V):
-    """(colour-weighted diffuse, specular) of one light: att * spot * I_l * max(N.L,0), ... * S."""
+    """One light's uncoloured terms at every pixel: (factor, n_dot_l, lit, base) with factor =
+    att * spot (the light's attenuation times its cone, flaps or candela), n_dot_l = max(N.L, 0),
+    lit = N.L > 0, and base = N.H (Blinn) or V.R (Phong) before the power; the caller raises base
+    to ns and multiplies by I_l. P, N, V: world space, as in shade."""
     if light.type == "directional":
         L = np.broadcast_to(-_normalize(np.asarray(light.direction, np.float64)), P.shape)
         factor = np.ones(P.shape[:-1])
@@ -125,6 +132,10 @@ def light_terms(scene: Scene, light, P, N, V):
         with np.errstate(divide="ignore"):
             factor = 1.0 / (a0 + a1 * d + a2 * d * d)
         factor = np.where((d > 0) & (d <= light.range), factor, 0.0)
+        threshold = scene.shading.light_threshold
+        if threshold > 0:     # [shading] light_threshold: the light ends where att * its peak falls below it
+            peak = max(light.color) * light.intensity * (light.photometry.peak if light.type == "goniometric" else 1.0)
+            factor = np.where(factor * peak >= threshold, factor, 0.0)
         if light.type in ("spot", "warn"):
             factor = factor * cone_factor(light, L)
         if light.type == "warn":
@@ -134,8 +145,8 @@ def light_terms(scene: Scene, light, P, N, V):
     n_dot_l = _dot(N, L)
     lit = n_dot_l > 0
     if scene.shading.specular == "blinn":
-        # where L = -V, H is undefined: taken as 0 (no highlight; HALFWAY_MIN_LENGTH), as OpenCL's
-        # normalize(0) = 0 gives the readable kernel
+        # where L = -V, H is undefined: taken as 0 (no highlight; HALFWAY_MIN_LENGTH). The kernels
+        # differ only within 1e-5 of L = -V, where N.L > 0 needs N.V < 0 (a back-facing normal)
         H = _normalize_or_zero(L + V, HALFWAY_MIN_LENGTH)
         base = _dot(N, H)
     else:
@@ -145,7 +156,8 @@ def light_terms(scene: Scene, light, P, N, V):
 
 
 def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, aovs: bool = False, size=None):
-    """Same contract as phongcl.shade: (H, W, 4) float32 linear RGBA; with aovs=True also the passes."""
+    """Same contract as phongcl.shade ([shading] light_threshold included): (H, W, 4) float32
+    linear RGBA; with aovs=True also the passes."""
     if gbuffer is None:
         gbuffer = load_gbuffer(scene, size=size, device=device)
     from .shading import scene_materials  # the material table in force (validation of matid)
@@ -167,8 +179,10 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, aovs: bo
     else:
         V = np.broadcast_to(camera_z, P.shape)
 
-    # ids as stored (a GBuffer built in Python may hold float ones): whole numbers, as indices
-    mat_index = np.rint(gbuffer.matid).astype(np.int64) if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int64)
+    # ids as stored (a GBuffer built in Python may hold float ones): whole numbers, as indices; a
+    # background pixel's id is never used (material 0 there)
+    mat_index = (np.where(hit, np.rint(gbuffer.matid), 0).astype(np.int64) if gbuffer.matid is not None
+                 else np.zeros(gbuffer.shape, np.int64))
     table = lambda attr: np.array([getattr(m, attr) for m in materials], np.float64)[mat_index]  # noqa: E731
     ka, kd, ks, emission = table("ka"), table("kd"), table("ks"), table("emission")
     ns = table("shininess")

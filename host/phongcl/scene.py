@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from . import structs
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -53,6 +55,12 @@ class SceneError(ValueError):
 
 def _field(default: Any, kind: str, doc: str, **check: Any):
     return field(default=default, metadata={"kind": kind, "doc": doc, **check})
+
+
+def field_choices(cls, name: str) -> tuple:
+    """The values a "choice" field of a scene dataclass takes (the one list: the CLI's options and the
+    host's tables are checked or built from it)."""
+    return next(f.metadata["choices"] for f in fields(cls) if f.name == name)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -181,7 +189,7 @@ class Fog:
     mode: str = _field("none", "choice", "f of C = f C + (1 - f) color: 'none' (no fog: the default without a [fog] "
                        "table); 'exp': exp(-density r) (the default in one); 'exp2': exp(-(density r)^2); 'linear': "
                        "(end - r)/(end - start) clamped to [0, 1]",
-                       choices=("none", "exp", "exp2", "linear"), table_default="exp")
+                       choices=structs.FOG_MODES, table_default="exp")
     density: float = _field(0.05, "float", "k, per distance unit (exp, exp2)", ge=0.0)
     start: float = _field(0.0, "float", "linear: distance where fog begins", ge=0.0)
     end: float = _field(100.0, "float", "linear: distance of full fog", gt=0.0)
@@ -217,8 +225,7 @@ class Distribution:
 
 @dataclass(frozen=True)
 class Light:
-    type: str = _field("point", "choice", "light kind",
-                       choices=("directional", "point", "spot", "warn", "goniometric"))
+    type: str = _field("point", "choice", "light kind", choices=structs.LIGHT_KINDS)
     name: str | None = _field(None, "str", "label (letters, digits, _ and -): names the light's --per-light layer; "
                               "default light<k>_<type>")
     color: tuple = _field((1.0, 1.0, 1.0), "rgb", "I_l, linear RGB")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 import pyopencl as cl
@@ -18,7 +18,7 @@ from . import structs
 from .gbuffer import PASS_TAILS, GBuffer, GBufferError, check_gbuffer, load_gbuffer
 from .reference import HALFWAY_MIN_LENGTH
 from .runtime import Runtime, event_seconds, get_runtime, output_array
-from .scene import Material, Scene, SceneError, Shading, check_scene
+from .scene import UNBOUNDED, Material, Scene, SceneError, Shading, check_scene, field_choices
 
 POW_DEFINES = {"pow": "POW_POW", "powr": "POW_POWR", "native_powr": "POW_NATIVE", "exp2": "POW_EXP2",
                "schlick": "POW_SCHLICK", "squaring": "POW_SQUARING"}
@@ -121,7 +121,7 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
     directional = kinds == "directional"
     axis = _unit(column(lambda l: l.direction) @ rot.T)
     out["position"][:n, :3] = column(lambda l: l.position) @ rot.T + shift
-    out["position"][:n, 3] = np.where(directional, 1e30, column(lambda l: l.range))
+    out["position"][:n, 3] = np.where(directional, UNBOUNDED, column(lambda l: l.range))
     out["direction"][:n, :3] = axis
     out["color"][:n, :3] = column(lambda l: l.color) * column(lambda l: l.intensity)[:, None]
     out["attenuation"][:n, :3] = np.where(directional[:, None], (1.0, 0.0, 0.0), column(lambda l: l.attenuation))
@@ -195,7 +195,7 @@ def aov_passes(planes: np.ndarray) -> dict:
     return {name: np.moveaxis(planes[3 * k:3 * k + 3], 0, -1) for k, name in enumerate(AOV_PASSES)}
 
 
-ENGINES = next(f.metadata["choices"] for f in fields(Shading) if f.name == "engine")   # shade(engine=...)
+ENGINES = field_choices(Shading, "engine")   # shade(engine=...)
 
 
 def output_space(space: str | None, colour_options: dict | None = None) -> tuple[dict, int, tuple]:

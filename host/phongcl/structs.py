@@ -1,4 +1,5 @@
-"""numpy mirrors of the C structs in kernels/phong_types.h (tests/test_structs.py checks them on the device)."""
+"""numpy mirrors of the C structs in kernels/phong_types.h (tests/test_structs.py checks them on the device),
+and the kernel headers' constants the host needs."""
 import numpy as np
 
 # Light kinds and fog modes: the same numbers as the #defines in phong_types.h.
@@ -50,6 +51,14 @@ shade_params_dtype = np.dtype([
     ("fog_planar", np.int32),
     ("pad3", np.int32),
 ], align=True)
+
+# Constants of the fast kernels' headers (tests/test_structs.py reads them there).
+FAST_PACK = 16           # pixels of one row per pack: kernels/pack16.h's FAST_PACK
+FAST_TILE = 16           # culling tile edge in pixels: kernels/shade_fast.h's FAST_TILE (pack_bounds writes
+                         # one box per pack where fast.shade sizes one per tile row: the two must agree)
+FAST_POW_INT_MAX = 256   # integer exponents up to it are raised by squaring: kernels/fast_math.h's
+#: build options of the fast shading and colour kernels (denormals as 0, as their error bounds assume)
+FAST_BUILD_OPTIONS = ("-cl-denorms-are-zero", "-cl-mad-enable")
 
 # Sizes the C compiler must agree with (float4 members first, so no hidden padding).
 STRUCTS = {"Light": light_dtype, "Material": material_dtype, "ShadeParams": shade_params_dtype}

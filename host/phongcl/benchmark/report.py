@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import flops as flops_mod
-from .matrix import TARGET_ROUNDS_FACTOR
+from .matrix import POW_IMPLS, TARGET_ROUNDS_FACTOR
 from .workload import LIGHT_KINDS, Case
 
 SAME = 0.05   # R/H within 5% of 1: "no measurable difference" (run-to-run noise on a shared CPU)
@@ -289,7 +289,7 @@ def pow_md(run: Run) -> str:
         if case.shininess == 32.0 and case.kind == "point" and case.lights == 16 and engine_of(rec) == "simple":
             shading[case.pow][case.specular] = rec
     rows = []
-    for impl in ("pow", "powr", "native_powr", "exp2", "squaring", "schlick"):
+    for impl in POW_IMPLS:
         m = micro.get(impl, {})
         s = shading.get(impl, {})
         errs = m.get("max_abs_error", {})

@@ -76,8 +76,12 @@ def _run_pytest(pytest, args: list[str]) -> int:
     return status
 
 
-def run_bench(*, preset: str = "quick", rounds: int = 5, json_path: str | None = None, compare: str | None = None,
-              report_dir: str | None = "phongcl-bench-report", device=None, keyword: str | None = None,
+DEFAULT_ROUNDS = 5                       # timed rounds per case after one warm-up
+DEFAULT_REPORT = "phongcl-bench-report"  # the report folder, relative to the working directory
+
+
+def run_bench(*, preset: str = "quick", rounds: int = DEFAULT_ROUNDS, json_path: str | None = None,
+              compare: str | None = None, report_dir: str | None = DEFAULT_REPORT, device=None, keyword: str | None = None,
               progress: bool = True, disable: bool = False, warm_cache: bool = False, verbose: bool = False) -> int:
     """Run a preset; returns pytest's exit status (0: every case ran and every check passed)."""
     try:
