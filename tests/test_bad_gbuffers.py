@@ -255,3 +255,20 @@ def test_a_g_buffer_without_pixels_is_a_bad_input(tmp_path, capsys):
     np.savez(tmp_path / "g.npz", P=np.zeros((0, W, 3)), N=np.zeros((0, W, 3)))
     rc, out = run(tmp_path, scene_file(tmp_path, "g.npz", extra="space = 'view'"))
     expect_error(capsys, rc, out, "g.npz: the G-buffer has no pixels (6x0): expected at least 1x1")
+
+
+def test_a_files_huge_normals_are_renormalised_not_zeroed():
+    """finalize squares N in float32: a band with |N| ~ 1e20 (overflowing squares) is measured
+    again with hypot, so its pixels stay surfaces with unit normals (they had become N = 0 on
+    surface pixels: a blank image, with NumPy's overflow warning)."""
+    import warnings
+
+    from phongcl.gbuffer import finalize
+    rng = np.random.default_rng(3)
+    normal = rng.normal(size=(4, 5, 3)).astype(np.float32)
+    unit = normal / np.linalg.norm(normal, axis=-1, keepdims=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gb = finalize(np.zeros((4, 5, 3), np.float32), normal * np.float32(1e20), space="world")
+    assert gb.hit.all()
+    np.testing.assert_allclose(gb.normal, unit, atol=1e-6)

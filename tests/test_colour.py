@@ -522,27 +522,37 @@ def test_cli_convert_reports_nan_pixels_and_keeps_them(tmp_path, capsys):
     np.testing.assert_array_equal(np.isnan(data[..., [names.index(c) for c in "RGBA"]]), np.isnan(img))
 
 
-@pytest.mark.parametrize("suffix", [".tif", ".jpg"])
-def test_tiff_and_jpeg_keep_their_colour_space(tmp_path, capsys, suffix):
+@pytest.mark.parametrize("suffix, space", [(".tif", "hsv"), (".jpg", "cmy")])
+def test_tiff_and_jpeg_keep_their_colour_space(tmp_path, capsys, suffix, space):
     """TIFF and JPEG hold no phongcl:colour_space attribute nor channel names: the space goes into
     their description, and `convert` without --from finds it (an HSV TIFF had been read back as rgb,
-    a grey coming back blue)."""
+    a grey coming back blue; a CMY JPEG read as sRGB would bring grey 0.25 back as 0.52)."""
     from phongcl.cli import main
     img = np.full((6, 8, 4), 0.25, np.float32)
     img[..., 3] = 1.0
     img[:3, :, :3] = (0.6, 0.3, 0.1)
     src, hsv, back = tmp_path / "in.exr", tmp_path / f"hsv{suffix}", tmp_path / "back.exr"
     _write(src, img, ["R", "G", "B", "A"])
-    assert main(["convert", str(src), str(hsv), "--to", "hsv"]) == 0
+    assert main(["convert", str(src), str(hsv), "--to", space]) == 0
     capsys.readouterr()
     assert main(["convert", str(hsv), str(back), "--to", "rgb"]) == 0
-    assert "(hsv -> rgb)" in capsys.readouterr().out
+    assert f"({space} -> rgb)" in capsys.readouterr().out
     data, names, _ = _read(back)
     rgb = data[..., [names.index(c) for c in "RGB"]]
     if suffix == ".tif":                                      # float values as they were
         np.testing.assert_allclose(rgb, img[..., :3], atol=1e-5)
-    else:                                                     # JPEG: lossy 8-bit codes; the grey rows' hue-free
-        np.testing.assert_allclose(rgb[5:], 0.25, atol=0.05)  # pixels come back grey, not as an H S V triple
+    else:                                                     # JPEG: lossy 8-bit codes
+        np.testing.assert_allclose(rgb[5:], 0.25, atol=0.05)
+
+
+def test_hsv_into_a_jpeg_is_refused(tmp_path, capsys):
+    """JPEG's chroma subsampling averages hues across the 0/360 wrap (reds of H 1.5 and 358.5 came
+    back blue), so hsv into a JPEG is refused before any work, as yiq into a PNG is."""
+    from phongcl.cli import main
+    src, out = tmp_path / "in.exr", tmp_path / "hsv.jpg"
+    _write(src, np.full((4, 4, 3), 0.5, np.float32), ["R", "G", "B"])
+    assert main(["convert", str(src), str(out), "--to", "hsv"]) == 2
+    assert "hsv.jpg: hsv in a JPEG" in capsys.readouterr().err and not out.exists()
 
 
 def test_convert_reports_a_damaged_file_in_one_line(tmp_path, capsys):
@@ -616,6 +626,25 @@ def test_cli_shade_with_output_space(tmp_path):
     assert sorted(names) == ["A", "H", "S", "V"] and spec.getattribute("phongcl:colour_space") == "hsv"
     want = reference.convert(shade(_spheres_scene(), size=(32, 24)), "rgb", "hsv")
     assert_close(data[..., [names.index(c) for c in "HSVA"]], want, "hsv")
+
+
+@pytest.mark.parametrize("space, option, value", [("gamma", "--gamma", ["1.8"]), ("log", "--log-stops", ["-4", "4"])])
+def test_cli_shade_takes_the_output_spaces_encoding(tmp_path, capsys, space, option, value):
+    """shade --space gamma|log take --gamma / --log-stops (they had been fixed at 2.2 and -8..8), record
+    them, and refuse them with another space."""
+    from phongcl import shade
+    from phongcl.cli import main
+    out = tmp_path / f"{space}.exr"
+    scene_file = ts.SCENES / "spheres.toml"
+    assert main(["shade", str(scene_file), "-o", str(out), "--space", space, option, *value, "--size", "32x24"]) == 0
+    data, names, spec = _read(out)
+    options = {"gamma": float(value[0])} if space == "gamma" else {"log_stops": tuple(float(v) for v in value)}
+    want = reference.convert(shade(_spheres_scene(), size=(32, 24)), "rgb", space, **options)
+    assert_close(data[..., [names.index(c) for c in "RGBA"]], want, space)
+    back = tmp_path / "back.exr"
+    assert main(["convert", str(out), str(back), "--to", "rgb"]) == 0      # decoded with what it records
+    assert main(["shade", str(scene_file), "-o", str(tmp_path / "x.exr"), "--space", "hsv", option, *value]) == 2
+    assert f"{option} applies only with --space {space}" in capsys.readouterr().err
 
 
 def test_shade_refuses_yiq_png_before_shading(tmp_path, capsys, monkeypatch):
@@ -726,3 +755,96 @@ def test_convert_exr_to_exr_keeps_the_windows(tmp_path):
     assert (spec.x, spec.y, spec.width, spec.height) == (2, 1, 3, 2)
     assert (spec.full_x, spec.full_y, spec.full_width, spec.full_height) == (0, 0, 10, 6)
     assert spec.getattribute("studio:shot") == "B02" and spec.getattribute("phongcl:colour_space") == "hsv"
+
+
+def test_grey_display_files_hold_srgb_codes(tmp_path):
+    """A one-channel PNG is a grey display image: `--from y` decodes its codes with sRGB, as an RGB
+    PNG's are (they had been read as linear Y, brightening a round trip), and `--to y` writes
+    sRGB-encoded Y (it had written linear Y codes, shown too dark)."""
+    from phongcl.cli import main
+    codes = np.arange(0, 256, 17, dtype=np.uint8).reshape(1, -1, 1)
+    grey = tmp_path / "grey.png"
+    _write(grey, codes.astype(np.float32) / 255.0, ["Y"])
+    back = tmp_path / "back.exr"
+    assert main(["convert", str(grey), str(back), "--from", "y", "--to", "rgb"]) == 0
+    data, names, _ = _read(back)
+    linear = reference.srgb_decode(codes[0, :, 0] / 255.0)
+    for channel in "RGB":
+        np.testing.assert_allclose(data[0, :, names.index(channel)], linear, atol=1e-6)
+    again = tmp_path / "again.png"
+    assert main(["convert", str(back), str(again), "--to", "y"]) == 0
+    stored, _, _ = _read(again)
+    np.testing.assert_array_equal(stored[0, :, 0], codes[0, :, 0])     # the same codes: an identity
+
+
+@pytest.mark.parametrize("space, option, value", [("gamma", "--gamma", ["1.8"]), ("log", "--log-stops", ["-4", "4"])])
+def test_a_files_recorded_encoding_is_used_to_decode_it(tmp_path, space, option, value):
+    """An EXR written with --gamma 1.8 (or --log-stops -4 4) records it, and converting it back with no
+    option uses it (the default 2.2 had been used: 1.61 came back as 1.79, through log as 14.4)."""
+    from phongcl.cli import main
+    img = np.linspace(0.01, 1.61, 24, dtype=np.float32).reshape(2, 4, 3)
+    src, coded, back = tmp_path / "in.exr", tmp_path / f"{space}.exr", tmp_path / "back.exr"
+    _write(src, img, ["R", "G", "B"])
+    assert main(["convert", str(src), str(coded), "--to", space, option, *value]) == 0
+    assert main(["convert", str(coded), str(back), "--to", "rgb"]) == 0
+    data, names, _ = _read(back)
+    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGB"]], img, rtol=1e-5)
+
+
+def test_encoding_options_for_spaces_that_do_not_use_them_are_refused(tmp_path, capsys):
+    from phongcl.cli import main
+    src, out = tmp_path / "in.exr", tmp_path / "out.exr"
+    _write(src, np.full((2, 2, 3), 0.5, np.float32), ["R", "G", "B"])
+    assert main(["convert", str(src), str(out), "--to", "hsv", "--gamma", "1.8"]) == 2
+    assert "gamma applies to the gamma space, not to rgb -> hsv" in capsys.readouterr().err and not out.exists()
+    assert main(["convert", str(src), str(out), "--to", "srgb", "--log-stops", "-2", "2"]) == 2
+    assert "log_stops applies to the log space" in capsys.readouterr().err and not out.exists()
+
+
+def test_alpha_zero_colour_survives_a_round_trip_through_another_space(tmp_path):
+    """OpenEXR allows colour where alpha is 0 (additive light): un-premultiplying keeps it, and
+    premultiplying back now leaves it too (it had become 0; alpha -0.5 had scaled it)."""
+    from phongcl.cli import main
+    img = np.float32([[[0.5, 0.3, 0.1, 0.0], [0.2, 0.4, 0.6, 1.0], [0.3, 0.3, 0.3, 0.5], [0.1, 0.2, 0.3, -0.5]]])
+    src, hsv, back = tmp_path / "in.exr", tmp_path / "hsv.exr", tmp_path / "back.exr"
+    _write(src, img, ["R", "G", "B", "A"])
+    assert main(["convert", str(src), str(hsv), "--to", "hsv"]) == 0
+    assert main(["convert", str(hsv), str(back), "--to", "rgb"]) == 0
+    data, names, _ = _read(back)
+    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGBA"]], img, rtol=1e-5, atol=1e-7)
+
+
+def test_exr_to_exr_drops_the_inputs_phongcl_attributes_and_exposes_straight_colour(tmp_path):
+    """An EXR composited over a background (its phongcl:settings say which): --exposure 1 to an rgb
+    EXR doubles the straight colour and premultiplies it over black, and the output carries none of
+    the input's phongcl: attributes (its stale background had been carried, and applied by the next
+    conversion; the background had been doubled with the colour)."""
+    import json
+
+    from phongcl.images import write_channels
+    from phongcl.cli import main
+    background = np.float32([0.2, 0.1, 0.05])
+    colour = np.float32([0.8, 0.4, 0.2])
+    alpha = np.float32([1.0, 0.5, 0.25]).reshape(1, 3, 1)
+    img = np.concatenate([colour * alpha + (1 - alpha) * background, alpha], axis=-1)
+    src, out = tmp_path / "bg.exr", tmp_path / "out.exr"
+    write_channels(src, img, ["R", "G", "B", "A"],
+                   attributes={"phongcl:settings": json.dumps({"shading": {"background": background.tolist()}}),
+                               "phongcl:gamma": 1.8})
+    assert main(["convert", str(src), str(out), "--to", "rgb", "--exposure", "1"]) == 0
+    data, names, spec = _read(out)
+    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGB"]], 2 * colour * alpha, rtol=1e-5)
+    carried = [a.name for a in spec.extra_attribs if a.name.startswith("phongcl:")]
+    assert "phongcl:settings" not in carried and "phongcl:gamma" not in carried
+
+
+def test_positional_channels_take_alpha_by_its_name(tmp_path):
+    """--from cmy on an EXR whose channels are A H S V (OpenEXR sorts them): C M Y are the other three
+    in order and A stays alpha (A had been read as C, and V as alpha)."""
+    from phongcl.cli import main
+    img = np.float32([[[0.25, 0.5, 0.75, 0.4]]])                 # H S V A as written
+    src, out = tmp_path / "hsv.exr", tmp_path / "out.exr"
+    _write(src, img[..., [3, 0, 1, 2]], ["A", "H", "S", "V"])
+    assert main(["convert", str(src), str(out), "--from", "cmy", "--to", "cmy"]) == 0
+    data, names, _ = _read(out)
+    np.testing.assert_allclose(data[0, 0, [names.index(c) for c in "CMYA"]], img[0, 0], rtol=1e-6)

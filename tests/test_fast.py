@@ -747,3 +747,32 @@ def test_directional_light_toward_an_infinite_viewer(device, specular, engine):
     for channel in range(3):
         np.testing.assert_allclose(got[:, channel], expected, atol=1e-6)
     np.testing.assert_allclose(ref, expected, atol=1e-6)
+
+
+#: the highlight's error per unit of shininess (README, "Two kernels"): x^ns magnifies the float32
+#: rounding of its base x by ns. Measured on PoCL at ns 150-2000 (Phong, the worse model): readable
+#: kernel <= 6.6e-7 ns, fast kernel <= 2.6e-7 ns; the bounds leave room for another device's rounding.
+SPECULAR_ERROR_PER_NS = {"simple": 1e-6, "fast": 4e-7}
+
+
+@pytest.mark.parametrize("specular", ["phong", "blinn"])
+@pytest.mark.parametrize("shininess", [1000.0, 2000.0])
+def test_a_sharp_highlights_error_grows_with_shininess_as_stated(device, specular, shininess):
+    """4096 normals within 0.3 rad of a directional and a point light's highlight, a pure specular
+    material: |kernel - reference| <= SPECULAR_ERROR_PER_NS * ns (ks = I = 1, so S <= 1 per light)."""
+    from phongcl.gbuffer import GBuffer
+    n = 4096
+    t = np.linspace(0.0, 0.3, n)
+    rng = np.random.default_rng(0)
+    normal = np.column_stack([np.sin(t) * np.cos(7 * t), np.sin(t) * np.sin(7 * t), np.cos(t)])
+    position = np.column_stack([rng.uniform(-0.2, 0.2, n), rng.uniform(-0.2, 0.2, n), np.full(n, -5.0)])
+    gb = GBuffer(position=position.astype(np.float32).reshape(1, n, 3), normal=normal.astype(np.float32).reshape(1, n, 3),
+                 alpha=np.ones((1, n), np.float32), source="highlight sweep")
+    sc = ts.scene([{"type": "directional", "direction": [0.05, 0.02, -1]}, {"type": "point", "position": [0.3, 0.2, 0]}],
+                  specular=specular, camera={"position": [0, 0, 0], "look_at": [0, 0, -1]}, ambient=[0, 0, 0],
+                  materials=[{"ka": [0, 0, 0], "kd": [0, 0, 0], "ks": [1, 1, 1], "shininess": shininess}])
+    expected = reference.shade(sc, gb)
+    assert expected[..., 0].max() > 0.5                     # the sweep crosses the highlight
+    for engine, per_ns in SPECULAR_ERROR_PER_NS.items():
+        err = np.abs(shade_any(sc, gb, device=device, engine=engine) - expected).max()
+        assert err <= per_ns * shininess, (engine, err)

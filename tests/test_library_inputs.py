@@ -273,3 +273,34 @@ def test_array_like_passes_are_taken_as_arrays(device):
     gb = synthetic_gbuffer()
     listed = replace(gb, alpha=gb.alpha.tolist(), matid=None)
     np.testing.assert_array_equal(phongcl.shade(sc, listed, device=device), phongcl.shade(sc, gb, device=device))
+
+
+def test_a_python_made_goniometric_light_is_inverse_square(device):
+    """Light(type="goniometric") without attenuation gets the kind's default [0, 0, 1], as a file's
+    light does (it had been [1, 0, 0]: 16x too bright at 4 units); one given explicitly is kept."""
+    from phongcl.scene import Distribution, check_scene
+    table = Distribution(vertical=(0.0, 90.0), horizontal=(0.0,), candela=((100.0, 100.0),))
+    made = Light(type="goniometric", position=(0.0, 0.0, -1.0), direction=(0.0, 0.0, -1.0), up=(0.0, 1.0, 0.0),
+                 distribution=table)
+    assert made.attenuation == (0.0, 0.0, 1.0)
+    assert Light(type="goniometric", attenuation=(1.0, 0.0, 0.0)).attenuation == (1.0, 0.0, 0.0)
+    assert Light(type="point").attenuation == (1.0, 0.0, 0.0)
+    sc = parse_scene({"format": "phongcl/1", "gbuffer": {"procedural": "plane"}, "shading": {"ambient": [0, 0, 0]},
+                      "materials": [{"kd": [1, 1, 1], "ks": [0, 0, 0]}],
+                      "lights": [{"type": "point", "position": [0, 0, -1]}]})
+    sc = check_scene(replace(sc, lights=(made,)))
+    assert sc.lights[0].attenuation == (0.0, 0.0, 1.0)
+    gb = _three_pixels([1.0, 1.0, 1.0])                      # P (0, 0, -5): 4 units straight below the light
+    got = phongcl.shade(sc, gb, device=device)
+    np.testing.assert_allclose(got[0, 0, :3], 100.0 / 16.0, rtol=1e-4)   # E = I / d^2, N.L = 1, kd = 1
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+@pytest.mark.parametrize("length", [1e-25, 1e20])
+def test_normals_of_any_finite_nonzero_length_shade_as_unit_ones(device, engine, length):
+    """A hand-made normal of length 1e20 or 1e-25 is renormalised (the kernels' float32 |N|^2 had
+    overflowed to N = 0, shading ambient only, or flushed to background)."""
+    gb = _three_pixels([1.0, 1.0, 1.0])
+    big = replace(gb, normal=gb.normal * np.float32(length))
+    np.testing.assert_allclose(phongcl.shade(SUN, big, device=device, engine=engine),
+                               phongcl.reference.shade(SUN, gb), rtol=1e-5)

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from .colour import MAX_EXPOSURE_STOPS, check_exposure
-from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError
+from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError, check_options
 from .colour_reference import SPACES as COLOUR_SPACES
 from .benchmark.matrix import PRESETS
 from .benchmark.runner import DEFAULT_REPORT, DEFAULT_ROUNDS
@@ -109,6 +109,16 @@ def cmd_shade(args) -> int:
             raise OutputError(f"{args.output}: {', '.join(linear_only)} cannot be used with --space {space}: "
                               "layers and tone mapping are made of linear RGB, which --space converts away")
         check_space_output(Path(args.output), space, bits, options=given)
+    for name, value, needs in (("--gamma", args.gamma, "gamma"), ("--log-stops", args.log_stops, "log")):
+        if value is not None and space != needs:                # refused, not ignored
+            raise OutputError(f"{args.output}: {name} applies only with --space {needs}")
+    check_options(DEFAULT_GAMMA if args.gamma is None else args.gamma,   # before any work
+                  DEFAULT_LOG_STOPS if args.log_stops is None else args.log_stops)
+    colour_options = {"exposure": exposure}
+    if args.gamma is not None:
+        colour_options["gamma"] = args.gamma
+    if args.log_stops is not None:
+        colour_options["log_stops"] = tuple(args.log_stops)
     t_setup = time.perf_counter()
     rt = get_runtime(args.device)
     stats = ShadeStats()
@@ -132,10 +142,11 @@ def cmd_shade(args) -> int:
               file=sys.stderr)
     if space not in (None, "rgb"):                   # exposure: stops, applied before the encoding
         from .compositing import space_output
-        rgba = shade(scene, gbuffer, device=rt, stats=stats, space=space, colour_options={"exposure": exposure})
+        rgba = shade(scene, gbuffer, device=rt, stats=stats, space=space, colour_options=colour_options)
         t_write = time.perf_counter()
         space_output(args.output, rgba, space, scene=scene, gbuffer=gbuffer, exposure=exposure, bits=bits,
-                     half=args.half, compression=compression)
+                     half=args.half, compression=compression, gamma=args.gamma,
+                     log_stops=colour_options.get("log_stops"))
     else:                                            # coverage, AOVs, display encoding: phongcl.compositing
         from .compositing import light_band_seconds, render, write_output
         # light_bands: --per-light's layers are shaded band by band as the EXR takes them (one band
@@ -212,7 +223,8 @@ def cmd_convert(args) -> int:
     check_space_output(Path(args.output), args.to, bits, options=["--bits"] if args.bits else [])
     report = {}
     src, dst = convert_file(args.input, args.output, args.to, args.from_, device=args.device, bits=bits,
-                            exposure=args.exposure, gamma=args.gamma, log_stops=tuple(args.log_stops), report=report)
+                            exposure=args.exposure, gamma=args.gamma,
+                            log_stops=tuple(args.log_stops) if args.log_stops else None, report=report)
     if report["nan_pixels"]:
         print(f"phongcl: warning: {args.input}: {report['nan_pixels']} pixel(s) with NaN colour, kept as NaN "
               "(0 in an 8/16-bit file)", file=sys.stderr)
@@ -280,6 +292,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="convert the shaded image to this colour space on the device, as the last stage; alpha is "
                         "the coverage, straight (not premultiplied); not with --aovs, --per-light, --tonemap. "
                         "rgb: the default output (linear; the same as no --space)")
+    s.add_argument("--gamma", type=float,
+                   help=f"with --space gamma: the exponent of x^(1/gamma) (default {DEFAULT_GAMMA})")
+    s.add_argument("--log-stops", type=float, nargs=2, metavar=("MIN", "MAX"),
+                   help="with --space log: stops around mid grey 0.18 mapped to [0, 1] "
+                        f"(default {DEFAULT_LOG_STOPS[0]:g} {DEFAULT_LOG_STOPS[1]:g})")
     s.add_argument("--aovs", action="store_true",
                    help="EXR: also write layers ambient, emission, diffuse, specular (+ fog, background) that add up to RGB")
     s.add_argument("--per-light", action="store_true",
@@ -315,10 +332,12 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--exposure", type=parse_stops, default=0.0, metavar="STOPS",
                    help=f"stops applied to linear RGB before encoding, from {-MAX_EXPOSURE_STOPS:g} to "
                         f"{MAX_EXPOSURE_STOPS:g} (default 0)")
-    c.add_argument("--gamma", type=float, default=DEFAULT_GAMMA,
-                   help=f"exponent of the gamma encoding (default {DEFAULT_GAMMA})")
-    c.add_argument("--log-stops", type=float, nargs=2, default=DEFAULT_LOG_STOPS, metavar=("MIN", "MAX"),
-                   help="stops around mid grey 0.18 that the log encoding maps to [0, 1] (default %(default)s)")
+    c.add_argument("--gamma", type=float,
+                   help="exponent of the gamma encoding, with --to or --from gamma (default: the one the input "
+                        f"records, else {DEFAULT_GAMMA}; a given value is both sides')")
+    c.add_argument("--log-stops", type=float, nargs=2, metavar=("MIN", "MAX"),
+                   help="stops around mid grey 0.18 that the log encoding maps to [0, 1], with --to or --from log "
+                        f"(default: the input's recorded ones, else {DEFAULT_LOG_STOPS[0]:g} {DEFAULT_LOG_STOPS[1]:g})")
     c.add_argument("--bits", type=int, choices=(8, 16), help="bits per channel of .png output (default 8)")
     c.add_argument("--device", help="device index or name (see 'phongcl devices')")
     c.set_defaults(func=cmd_convert)

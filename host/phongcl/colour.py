@@ -225,6 +225,9 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
 FLOAT_FORMATS = {".exr", ".tif", ".tiff"}
 CODE_FORMATS = {".png", ".jpg", ".jpeg"}      # 8-bit (PNG: or 16-bit) code values in [0, 1]
 HUE_SCALE = 360.0                              # H is stored as H / 360 in integer files
+#: grey spaces: in 8/16-bit files Y is stored sRGB-encoded, as a grey display image (PNG's own
+#: reading, and what viewers show), and decoded on reading (linear Y codes had shown too dark)
+GREY_SPACES = ("y", "y709")
 
 
 #: TIFF and JPEG keep neither phongcl:colour_space nor channel names (OpenImageIO writes R G B A):
@@ -269,9 +272,14 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
         hint = " (a grey image converts with --from y)" if n == 3 and len(names) in (1, 2) else ""
         raise ColourError(f"{path}: has {len(names)} channel(s) ({' '.join(names)}), but colour space {space} "
                           f"needs {n} ({' '.join(want)}) or {n + 1} with alpha{hint}")
+    elif len(names) == n + 1 and "A" in names:      # by position, but alpha by its name (EXR sorts A first)
+        pixels = pixels[..., [k for k, name in enumerate(names) if name != "A"] + [names.index("A")]]
     if space == "hsv" and not is_float:
         pixels = pixels.copy()
         pixels[..., 0] *= HUE_SCALE
+    if space in GREY_SPACES and not is_float:       # a grey display file: sRGB codes, as an RGB one's
+        pixels = pixels.copy()
+        pixels[..., 0] = reference.srgb_decode(pixels[..., 0])
     pixels = np.ascontiguousarray(pixels)
     return (pixels, space, spec) if with_spec else (pixels, space)
 
@@ -310,6 +318,9 @@ def check_space_output(path, space: str, bits: int = 8, options=()) -> str:
         return space
     if space == "yiq":
         raise ColourError(f"{path}: yiq has signed I and Q channels, which {suffix} cannot hold: write .exr or .tif")
+    if space == "hsv" and suffix in (".jpg", ".jpeg"):
+        raise ColourError(f"{path}: hsv in a JPEG: its lossy chroma averages neighbouring hues across the "
+                          "0/360 wrap (a red comes back blue): write .png, .exr or .tif")
     if bits not in (8, 16) or (bits == 16 and suffix != ".png"):
         raise ColourError(f"{path}: {bits}-bit output: expected 8, or 16 for .png")
     return space
@@ -353,6 +364,8 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
         attrs["phongcl:colour_space"] = space = stored
     if space == "hsv":
         code[..., 0] /= HUE_SCALE
+    if space in GREY_SPACES:
+        code[..., 0] = reference.srgb_encode(code[..., 0])
     if suffix != ".png" and names[-1] == "A":           # JPEG has no alpha
         code, names = code[..., :-1], names[:-1]
     if space == "srgb":
@@ -363,7 +376,7 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
 
 
 def convert_file(input_path, output_path, dst: str, src: str | None = None, *, device=None, bits: int = 8,
-                 exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS,
+                 exposure: float = 0.0, gamma: float | None = None, log_stops=None,
                  report: dict | None = None) -> tuple[str, str]:
     """Read an image, convert it on the device, write it (see write_space_image). Returns (src, dst);
     `report` (a dict) gets "nan_pixels": the input's pixels with a NaN colour channel (they stay NaN,
@@ -373,12 +386,31 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     a linear rgb EXR holds premultiplied colour (OpenEXR's convention; a phongcl EXR with a non-black
     [shading].background, the colour composited over it: its phongcl:settings say which); every
     other file, and every other space (`phongcl shade --space`), straight colour. So converting out
-    of a linear rgb EXR un-premultiplies (compositing.unpremultiply), into one premultiplies, and a
-    JPEG (no alpha) keeps the composited colour, as `phongcl shade -o x.jpg` writes it."""
+    of a linear rgb EXR un-premultiplies (compositing.unpremultiply), into one premultiplies (over
+    black, where alpha > 0: a pixel of alpha <= 0 keeps its colour both ways, OpenEXR's additive
+    light), and a JPEG (no alpha) keeps the colour as the input holds it (from a linear EXR the
+    composited colour, as `phongcl shade -o x.jpg` writes it; from a straight-alpha file, the straight
+    colour).
+
+    gamma, log_stops: None takes the value the input records for its own space (phongcl:gamma,
+    phongcl:log_stops: a file this function wrote), else the default; a given value applies to both
+    sides. EXR to EXR keeps the input's header but not its phongcl: attributes, which describe the
+    input's pixels (its space, encoding settings and shading settings), not the output's."""
 
     dst = check_space(dst)
     pixels, src, spec = read_space_image(input_path, src, with_spec=True)
     in_suffix, out_suffix = Path(input_path).suffix.lower(), Path(output_path).suffix.lower()
+    for name, value, space in (("gamma", gamma, "gamma"), ("log_stops", log_stops, "log")):
+        if value is not None and space not in (src, dst):     # refused, not ignored
+            raise ColourError(f"{output_path}: {name} applies to the {space} space, not to {src} -> {dst}")
+    if gamma is None:
+        gamma = spec.get_float_attribute("phongcl:gamma", DEFAULT_GAMMA) if src == "gamma" else DEFAULT_GAMMA
+    if log_stops is None:
+        recorded = spec.get_string_attribute("phongcl:log_stops", "").split() if src == "log" else []
+        try:
+            log_stops = tuple(float(v) for v in recorded) if len(recorded) == 2 else DEFAULT_LOG_STOPS
+        except ValueError:
+            log_stops = DEFAULT_LOG_STOPS
     options = dict(exposure=exposure, gamma=gamma, log_stops=log_stops)
     if dst == "rgb" and out_suffix in CODE_FORMATS:
         dst = "srgb"          # a display file holds code values: encode on the device, not after
@@ -387,14 +419,23 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
         report["nan_pixels"] = int(np.isnan(pixels[..., :len(CHANNELS[src])]).any(axis=-1).sum())
     premultiplied_in = has_alpha and src == "rgb" and in_suffix == ".exr"
     premultiplied_out = has_alpha and dst == "rgb" and out_suffix == ".exr"
-    if premultiplied_in and not premultiplied_out and out_suffix not in (".jpg", ".jpeg"):
-        unpremultiply(pixels, file_background(spec))
+    background = file_background(spec) if premultiplied_in else (0.0, 0.0, 0.0)
+    # straight colour to convert: out of a premultiplied EXR, unless the output is one too over the
+    # same (black) background, where the exposure scales premultiplied colour alike
+    straight = premultiplied_in and (not premultiplied_out or any(background))
+    if straight and out_suffix not in (".jpg", ".jpeg"):
+        unpremultiply(pixels, background)
     out = convert(pixels, src, dst, device=device, **options)
-    if premultiplied_out and not premultiplied_in:
-        out[..., :3] *= out[..., 3:4]
+    if premultiplied_out and (straight or not premultiplied_in):
+        np.multiply(out[..., :3], out[..., 3:4], out=out[..., :3], where=out[..., 3:4] > 0)
     attrs = {"phongcl:source": str(input_path)}
     if has_alpha and out_suffix in (".png", ".tif", ".tiff"):
         attrs["oiio:UnassociatedAlpha"] = 1           # straight: OIIO must not un-premultiply it again
-    write_space_image(output_path, out, dst, bits=bits, attributes=attrs,
-                      source=spec if in_suffix == ".exr" and out_suffix == ".exr" else None, **options)
+    header = None
+    if in_suffix == ".exr" and out_suffix == ".exr":
+        import OpenImageIO as oiio
+        header = oiio.ImageSpec(spec)
+        for attr in [a.name for a in header.extra_attribs if a.name.startswith("phongcl:")]:
+            header.erase_attribute(attr)
+    write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header, **options)
     return src, dst

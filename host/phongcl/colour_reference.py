@@ -78,10 +78,15 @@ LOG_STOPS_LIMIT = 100.0
 LOG_MIN_SPAN = 0.01
 
 
+#: gamma's range: beyond, 1/gamma or x^(1/gamma) leave float32 for ordinary values (--gamma 1e-50 had
+#: turned every pixel into inf or NaN)
+GAMMA_LIMITS = (0.01, 100.0)
+
+
 def check_options(gamma: float, log_stops) -> tuple[float, float, float]:
     low, high = (float(v) for v in log_stops)
-    if not (gamma > 0.0 and math.isfinite(gamma)):
-        raise ColourError(f"gamma must be a positive number, got {gamma}")
+    if not (GAMMA_LIMITS[0] <= gamma <= GAMMA_LIMITS[1]):
+        raise ColourError(f"gamma: expected {GAMMA_LIMITS[0]:g} to {GAMMA_LIMITS[1]:g}, got {gamma:g}")
     if not (-LOG_STOPS_LIMIT <= low and high <= LOG_STOPS_LIMIT and high - low >= LOG_MIN_SPAN):
         raise ColourError(f"log stops: expected {-LOG_STOPS_LIMIT:g} <= MIN < MAX <= {LOG_STOPS_LIMIT:g}, "
                           f"at least {LOG_MIN_SPAN:g} apart, got {low:g}, {high:g}")

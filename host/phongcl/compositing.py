@@ -366,13 +366,15 @@ def file_background(spec) -> tuple:
 
 
 def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = None, gbuffer=None,
-                 exposure: float = 0.0, bits: int = 8, half: bool = False, compression: str = "zip") -> None:
+                 exposure: float = 0.0, bits: int = 8, half: bool = False, compression: str = "zip",
+                 gamma: float | None = None, log_stops=None) -> None:
     """Write a shading kernel's output converted to colour space `space` (shade(..., space=...)):
     its alpha (the kernel's hit mask) becomes the G-buffer's coverage, as render() does, and an EXR
     gets write_exr's header (the input's windows, pixel aspect and metadata; phongcl:settings and
     phongcl:sceneText). Straight alpha: the converted channels (H S V, sRGB codes ...) are not
-    linear RGB, so premultiplying them would mean nothing; each pixel holds its surface's colour."""
-    from .colour import write_space_image
+    linear RGB, so premultiplying them would mean nothing; each pixel holds its surface's colour.
+    gamma, log_stops: the shade's colour_options (None: the defaults), recorded in the file."""
+    from .colour import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, write_space_image
 
     path = Path(path)
     refuse_overwrite(path, input_files(scene, gbuffer))
@@ -387,6 +389,8 @@ def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = No
         attrs = {k: v for k, v in attrs.items() if k != "phongcl:sceneText"}
         attrs["oiio:UnassociatedAlpha"] = 1
     write_space_image(path, rgba, space, bits=bits, attributes=attrs, exposure=exposure,
+                      gamma=DEFAULT_GAMMA if gamma is None else gamma,
+                      log_stops=DEFAULT_LOG_STOPS if log_stops is None else log_stops,
                       source=image.spec if exr and image is not None else None, half=half, compression=compression)
 
 

@@ -308,19 +308,28 @@ def _background_rule(gb: GBuffer) -> GBuffer:
         if a is not None and a.dtype.kind == "f" and not _all_finite(a):
             nonfinite = ~np.isfinite(a)
             bad |= nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
-    bits = np.ascontiguousarray(gb.normal).view(np.uint32) & np.uint32(0x7FFFFFFF)   # -0.0 is 0 too
-    has_normal = (bits[..., 0] | bits[..., 1] | bits[..., 2]) != 0
+    bits = np.ascontiguousarray(gb.normal).view(np.uint32) & np.uint32(0x7FFFFFFF)   # |x| as ordered bits
+    largest = np.maximum(np.maximum(bits[..., 0], bits[..., 1]), bits[..., 2])
+    has_normal = largest != 0
     alpha = gb.alpha
     surface = has_normal & ~bad if alpha is None else has_normal & (alpha > 0) & ~bad
     change = ~surface & (has_normal if alpha is None else has_normal | (alpha != 0))
-    if not change.any():
+    # the kernels square N in float32: outside these lengths |N|^2 overflows or flushes to 0 there
+    odd = surface & ((largest < _NORMAL_TINY) | (largest > _NORMAL_HUGE))
+    if not change.any() and not odd.any():
         return gb
     normal = gb.normal.copy()
     normal[change] = 0.0
+    if odd.any():                                    # renormalised here, in float64, as finalize does
+        n = normal[odd].astype(np.float64)
+        normal[odd] = n / np.linalg.norm(n, axis=-1, keepdims=True)
     fixed = {"normal": normal, "nan_pixels": max(gb.nan_pixels, int(bad.sum()))}
-    if alpha is not None:
+    if alpha is not None and change.any():
         fixed["alpha"] = np.where(change, np.float32(0), alpha)
     return replace(gb, **fixed)
+
+
+_NORMAL_TINY, _NORMAL_HUGE = (int(np.float32(v).view(np.uint32)) for v in (1e-18, 1e18))   # |largest component|
 
 
 def _check_id_range(matid: np.ndarray, surface: np.ndarray, source) -> None:
@@ -360,15 +369,23 @@ class _BandScratch:
         self._c = np.empty((rows, w), np.float32)
 
     def n_len(self, n: np.ndarray) -> np.ndarray:
-        """|N| of a band: (x^2 + y^2) + z^2, then the square root, in buffer a (b is scratch)."""
+        """|N| of a band: (x^2 + y^2) + z^2, then the square root, in buffer a (b is scratch). A band
+        whose squares overflow float32 (|N| above ~1.8e19: finite, so a surface) is measured again
+        with hypot, 4x slower, so that such a normal is renormalised rather than made 0. (Below
+        ~1e-22 the squares underflow: such a normal counts as zero, background.)"""
         rows = n.shape[0]
         out, tmp = self._a[:rows], self._b[:rows]
-        np.square(n[..., 0], out=out)
-        np.square(n[..., 1], out=tmp)
-        out += tmp
-        np.square(n[..., 2], out=tmp)
-        out += tmp
-        return np.sqrt(out, out=out)
+        with np.errstate(over="ignore"):
+            np.square(n[..., 0], out=out)
+            np.square(n[..., 1], out=tmp)
+            out += tmp
+            np.square(n[..., 2], out=tmp)
+            out += tmp
+        np.sqrt(out, out=out)
+        if out.size and np.isinf(out.max()):
+            np.hypot(n[..., 0], n[..., 1], out=out)
+            np.hypot(out, n[..., 2], out=out)
+        return out
 
     def mask(self, surface: np.ndarray) -> np.ndarray:
         out = self._c[:surface.shape[0]]

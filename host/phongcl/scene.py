@@ -223,6 +223,15 @@ class Distribution:
     candela: tuple = _field((), "grid", "candela[h][v]: one row of len(vertical) values per horizontal angle")
 
 
+class _KindDefault(tuple):
+    """A field default that a light kind's own (metadata per_type) replaces when a Light is made
+    without that field: told apart from the same value given explicitly by identity."""
+
+
+#: Light.attenuation's default: [1, 0, 0], or for a kind with its own (goniometric) that one
+_ATTENUATION_DEFAULT = _KindDefault((1.0, 0.0, 0.0))
+
+
 @dataclass(frozen=True)
 class Light:
     type: str = _field("point", "choice", "light kind", choices=structs.LIGHT_KINDS)
@@ -234,7 +243,7 @@ class Light:
     position: tuple = _field((0.0, 0.0, 0.0), "vec3", "world position (point, spot, warn, goniometric)")
     direction: tuple = _field((0.0, 0.0, -1.0), "vec3", "the way the light travels, world (L = -direction); "
                               "goniometric: the photometric axis (nadir, vertical angle 0)", nonzero=True)
-    attenuation: tuple = _field((1.0, 0.0, 0.0), "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); goniometric "
+    attenuation: tuple = _field(_ATTENUATION_DEFAULT, "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); goniometric "
                                 "lights default to inverse square (candela already carries the intensity)",
                                 per_type={"goniometric": (0.0, 0.0, 1.0)})
     range: float = _field(UNBOUNDED, "float", "no light beyond this distance", gt=0.0)
@@ -253,6 +262,13 @@ class Light:
     # Not a file key: the checked, symmetry-expanded table of `ies` or `distribution` (set by the
     # parser; lights naming one file share one Photometry and so one device table).
     photometry: Any = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self):
+        # A kind's own defaults for fields left out, in Python as in a file: Light(type="goniometric")
+        # had been constant attenuation [1, 0, 0], 16x too bright at 4 units where a file's is inverse square.
+        for f in fields(self):
+            if getattr(self, f.name) is f.default and self.type in f.metadata.get("per_type", {}):
+                object.__setattr__(self, f.name, f.metadata["per_type"][self.type])
 
 
 # Keys each light kind accepts (besides type, color, intensity).
