@@ -272,3 +272,20 @@ def test_a_files_huge_normals_are_renormalised_not_zeroed():
         gb = finalize(np.zeros((4, 5, 3), np.float32), normal * np.float32(1e20), space="world")
     assert gb.hit.all()
     np.testing.assert_allclose(gb.normal, unit, atol=1e-6)
+
+
+def test_npz_values_beyond_float32_are_reported_once(tmp_path, capsys):
+    """A float64 position of 1e300 becomes inf in float32: the one warning is phongcl's count of
+    non-finite pixels (NumPy's overflow warning had been printed first)."""
+    import warnings
+
+    P, N = passes()
+    P = P.astype(np.float64)
+    P[0, 0] = 1e300
+    np.savez(tmp_path / "g.npz", P=P, N=N)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rc, out = run(tmp_path, scene_file(tmp_path, "g.npz"))
+    err = capsys.readouterr().err
+    assert rc == 0 and out.is_file() and "RuntimeWarning" not in err
+    assert "1 pixel(s) with NaN or inf" in err

@@ -315,3 +315,35 @@ def test_png_rows_use_the_sub_filter_unless_one_is_named(tmp_path):
         expected = (PNG_FILTER_SUB if name.endswith(".png") else None) if named is None else named
         assert spec.getattribute("png:filter") == expected, name
         np.testing.assert_array_equal(oiio.ImageBuf(str(tmp_path / name)).get_pixels(oiio.UINT8), pixels)
+
+
+def test_an_output_name_near_the_file_systems_limit_is_written(tmp_path):
+    """A 249-byte name the file system takes: its temporary sibling (mkstemp adds ~10 characters to
+    the stem) had been too long, failing after the shading."""
+    from phongcl.cli import main
+    out = tmp_path / ("a" * 245 + ".png")
+    assert main(["shade", str(SCENES / "spheres.toml"), "-o", str(out), "--size", "8x8"]) == 0
+    assert out.is_file() and [p.name for p in tmp_path.iterdir()] == [out.name]
+
+
+def test_an_output_ending_in_a_slash_is_refused(tmp_path, capsys):
+    """`-o out.png/` names a folder: refused (pathlib had dropped the slash and written out.png)."""
+    from phongcl.cli import main
+    out = str(tmp_path / "out.png") + "/"
+    assert main(["shade", str(SCENES / "spheres.toml"), "-o", out, "--size", "8x8"]) == 2
+    assert "expected a file name, not a folder" in capsys.readouterr().err and not list(tmp_path.iterdir())
+
+
+def test_a_gbuffer_with_no_surface_pixels_gets_a_warning(tmp_path, capsys):
+    """All-negative depth (an OpenGL signed view-z), all-zero normals: valid input, background only,
+    and most likely a mistake, so shade says so (it had been silent)."""
+    from phongcl.cli import main
+    from phongcl.images import write_channels
+    g = tmp_path / "g.exr"
+    write_channels(g, np.concatenate([np.zeros((4, 6, 3), np.float32), np.full((4, 6, 1), -3.0, np.float32)], -1),
+                   ["N.X", "N.Y", "N.Z", "Z"])
+    scene = tmp_path / "s.toml"
+    scene.write_text("[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, -1]\n[gbuffer]\npath = 'g.exr'\nspace = 'view'\n"
+                     "[[lights]]\ntype = 'point'\n")
+    assert main(["shade", str(scene), "-o", str(tmp_path / "o.exr")]) == 0
+    assert "no surface pixels" in capsys.readouterr().err

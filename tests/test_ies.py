@@ -593,3 +593,14 @@ def test_cli_errors(tmp_path, capsys):
     assert "refusing to overwrite" in capsys.readouterr().err and good.read_bytes() == before
     assert main(["light", "plot", str(bad), "-o", str(tmp_path / "x.png")]) == 2
     assert not (tmp_path / "x.png").exists() and not list(tmp_path.glob(".x-*"))
+
+
+def test_a_utf8_bom_is_not_header_text(tmp_path):
+    """A UTF-8 BOM before the format line (some exporters write one) had hidden it: the file read as
+    LM-63-1986 with the format line in its keywords."""
+    text = ies.format_ies([0, 45, 90], [0], [[3, 2, 1]], version="LM-63-2002", keywords={"TEST": "v"})
+    path = tmp_path / "bom.ies"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode("ascii"))
+    f = ies.read_ies(path)
+    assert f.version == "LM-63-2002"
+    np.testing.assert_array_equal(f.candela, [[3, 2, 1]])

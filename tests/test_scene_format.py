@@ -167,3 +167,38 @@ def test_a_scene_without_lights_is_shaded_with_a_warning(tmp_path, capsys):
     out = tmp_path / "out.exr"
     assert cli.main(["shade", str(write(tmp_path, text)), "-o", str(out)]) == 0 and out.exists()
     assert "no [[lights]]: the image is ambient and emission only" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("table, key", [
+    ({"mode": "linear", "density": 0.3}, "density"), ({"mode": "exp", "start": 5.0}, "start"),
+    ({"mode": "exp2", "end": 3.0}, "end"), ({"mode": "none", "density": 5.0}, "density"),
+    ({"mode": "none", "color": [1, 1, 1]}, "color")])
+def test_fog_keys_of_another_mode_are_refused(table, key):
+    """A [fog] key its mode does not read is an error, as a light's key its kind does not read (a
+    linear fog's density had been accepted and ignored)."""
+    from phongcl.scene import parse_scene
+    with pytest.raises(SceneError, match=rf"fog\.{key}: applies only to fog\.mode"):
+        parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"}, "fog": table})
+
+
+@pytest.mark.parametrize("key, value", [("sensor_width", 36.0), ("sensor_height", 10.0), ("sensor_fit", "VERTICAL")])
+def test_sensor_keys_without_a_focal_length_are_refused(key, value):
+    from phongcl.scene import parse_scene
+    with pytest.raises(SceneError, match=rf"camera\.{key}: applies only with camera\.focal_length"):
+        parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"}, "camera": {key: value}})
+    parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"}, "camera": {key: value, "focal_length": 50.0}})
+
+
+def test_a_scene_file_with_a_utf8_bom_reads(tmp_path):
+    """Windows editors write a BOM before UTF-8 text; it had been 'not valid TOML' at line 1."""
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + f'format = "{FORMAT}"\n[gbuffer]\nprocedural = "plane"\n'.encode())
+    assert load_scene(path).gbuffer.procedural == "plane"
+
+
+@pytest.mark.parametrize("camera, key", [({"focal_length": 1e-300}, "focal_length"), ({"fov_y": 1e-300}, "fov_y")])
+def test_a_field_of_view_float32_rays_cannot_hold_is_refused(camera, key):
+    """A focal length of 1e-300 had overflowed the rays (a blank image, a NumPy warning)."""
+    from phongcl.scene import parse_scene
+    with pytest.raises(SceneError, match=rf"camera\.{key}: expected a"):
+        parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"}, "camera": camera})

@@ -137,6 +137,9 @@ def cmd_shade(args) -> int:
         raise GBufferError(nan_message)
     if nan_message:
         print(f"phongcl: warning: {nan_message}", file=sys.stderr)
+    if not gbuffer.hit.any():                        # valid, but most likely a sign or channel mistake
+        print(f"phongcl: warning: {gbuffer.source}: no surface pixels (every pixel is background: alpha 0, N = 0, "
+              "depth <= 0 or >= 1e9, or NaN; see phongcl inspect): the image is the background alone", file=sys.stderr)
     if not scene.lights:                             # valid, but most likely a scene file missing its [[lights]]
         print(f"phongcl: warning: {args.scene}: no [[lights]]: the image is ambient and emission only",
               file=sys.stderr)
@@ -400,6 +403,9 @@ def main(argv: list[str] | None = None) -> int:
     installed = threading.current_thread() is threading.main_thread()   # signal.signal works there only
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if installed else None
     try:
+        output = getattr(args, "output", None)
+        if isinstance(output, str) and output.endswith(("/", os.sep)):   # Path() would drop the slash
+            raise OutputError(f"{output}: cannot write: expected a file name, not a folder")
         return args.func(args)
     except USER_ERRORS as exc:
         print(f"phongcl: error: {exc}", file=sys.stderr)

@@ -471,6 +471,7 @@ def read_ies(path: str | Path) -> IESFile:
         raw = path.read_bytes()
     except OSError as exc:
         raise IESError(f"{path}: cannot read the photometric file: {exc.strerror or exc}") from None
+    raw = raw.removeprefix(b"\xef\xbb\xbf")           # a UTF-8 BOM (some exporters write one) is no header text
     return parse_ies(raw.decode("latin-1"), str(path))   # LM-63 is ASCII; latin-1 never fails
 
 

@@ -417,7 +417,8 @@ def read_npz(path: Path, channels=None) -> tuple[dict, Layout]:
             continue
         if arr.dtype.kind not in "biuf":
             raise GBufferError(f"{path}: array {found[what][0]!r} ({what}) holds {arr.dtype} values: expected numbers")
-        passes[what] = np.asarray(arr, np.float32)
+        with np.errstate(over="ignore"):     # beyond float32: inf, counted and reported with the NaNs
+            passes[what] = np.asarray(arr, np.float32)
     return passes, Layout("npz", found, explicit=tuple(explicit))
 
 

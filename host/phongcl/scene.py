@@ -190,9 +190,9 @@ class Fog:
                        "table); 'exp': exp(-density r) (the default in one); 'exp2': exp(-(density r)^2); 'linear': "
                        "(end - r)/(end - start) clamped to [0, 1]",
                        choices=structs.FOG_MODES, table_default="exp")
-    density: float = _field(0.05, "float", "k, per distance unit (exp, exp2)", ge=0.0)
-    start: float = _field(0.0, "float", "linear: distance where fog begins", ge=0.0)
-    end: float = _field(100.0, "float", "linear: distance of full fog", gt=0.0)
+    density: float = _field(0.05, "float", "k, per world unit (exp, exp2)", ge=0.0)
+    start: float = _field(0.0, "float", "linear: distance where fog begins, world units", ge=0.0)
+    end: float = _field(100.0, "float", "linear: distance of full fog, world units", gt=0.0)
     color: tuple = _field((0.0, 0.0, 0.0), "rgb", "fog colour: C = f C + (1 - f) color")
     distance: str = _field("radial", "choice", "'radial': r = |P - eye|; 'planar': depth along the camera axis",
                            choices=("radial", "planar"))
@@ -209,9 +209,10 @@ class Material:
 
 @dataclass(frozen=True)
 class Flaps:
-    x: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light frame's x")
-    y: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light frame's y (toward up)")
-    z: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light's axis")
+    x: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light frame's x, world units")
+    y: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light frame's y (toward up), "
+                      "world units")
+    z: tuple = _field((-UNBOUNDED, UNBOUNDED), "interval", "[min, max] along the light's axis, world units")
 
 
 @dataclass(frozen=True)
@@ -246,7 +247,7 @@ class Light:
     attenuation: tuple = _field(_ATTENUATION_DEFAULT, "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); goniometric "
                                 "lights default to inverse square (candela already carries the intensity)",
                                 per_type={"goniometric": (0.0, 0.0, 1.0)})
-    range: float = _field(UNBOUNDED, "float", "no light beyond this distance", gt=0.0)
+    range: float = _field(UNBOUNDED, "float", "no light beyond this distance, world units", gt=0.0)
     exponent: float = _field(0.0, "float", "spot: a of cos^a; warn: concentration c", ge=0.0)
     cutoff: float = _field(90.0, "float", "spot: cone half-angle, degrees", gt=0.0, le=90.0)
     cone: float = _field(90.0, "float", "warn: cone half-angle, degrees", gt=0.0, le=90.0)
@@ -269,6 +270,16 @@ class Light:
         for f in fields(self):
             if getattr(self, f.name) is f.default and self.type in f.metadata.get("per_type", {}):
                 object.__setattr__(self, f.name, f.metadata["per_type"][self.type])
+
+
+#: tan(half the field of view) a camera may have: beyond, float32 ray directions lose the pixels
+#: apart (a focal_length of 1e-300 had overflowed them: a blank image)
+TAN_HALF_FOV_LIMITS = (1e-6, 1e6)
+#: camera keys of Blender's lens model, meaningful only with focal_length
+SENSOR_KEYS = ("sensor_width", "sensor_height", "sensor_fit")
+#: fog keys that only some modes read (color and distance: every mode but "none")
+FOG_MODE_KEYS = {"density": ("exp", "exp2"), "start": ("linear",), "end": ("linear",),
+                 "color": ("exp", "exp2", "linear"), "distance": ("exp", "exp2", "linear")}
 
 
 # Keys each light kind accepts (besides type, color, intensity).
@@ -458,6 +469,18 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         r.fail("camera.matrix", "either matrix or position/look_at/up, not both")
     if camera.focal_length is not None and "fov_y" in data.get("camera", {}):
         r.fail("camera.focal_length", "either focal_length (with sensor_width/sensor_fit) or fov_y, not both")
+    for key in ("sensor_width", "sensor_height"):      # the field's tangent as float32 rays can hold it
+        t = getattr(camera, key) / (2.0 * camera.focal_length) if camera.focal_length is not None else 1.0
+        if not TAN_HALF_FOV_LIMITS[0] <= t <= TAN_HALF_FOV_LIMITS[1]:
+            r.fail("camera.focal_length", f"a value giving {key} / (2 focal_length) from {TAN_HALF_FOV_LIMITS[0]:g} "
+                   f"to {TAN_HALF_FOV_LIMITS[1]:g} (a field of view the float32 rays can hold)", camera.focal_length)
+    if not TAN_HALF_FOV_LIMITS[0] <= math.tan(math.radians(camera.fov_y) / 2.0) <= TAN_HALF_FOV_LIMITS[1]:
+        r.fail("camera.fov_y", f"a field of view from {2 * math.degrees(math.atan(TAN_HALF_FOV_LIMITS[0])):.1e} "
+               f"to {2 * math.degrees(math.atan(TAN_HALF_FOV_LIMITS[1])):.4f} degrees (float32 rays)", camera.fov_y)
+    for key in SENSOR_KEYS:
+        if camera.focal_length is None and key in data.get("camera", {}):   # refused, not ignored
+            raise SceneError(f"{r.source}: camera.{key}: applies only with camera.focal_length (Blender's lens), "
+                             "not with fov_y")
     if camera.matrix is not None:
         m = camera.world_from_camera()
         rot = m[:3, :3]
@@ -491,6 +514,11 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
     fog = r.table("fog", Fog, data["fog"]) if "fog" in data else Fog()   # no table: Fog's defaults (no fog)
     if fog.mode == "linear" and not fog.end > fog.start:
         r.fail("fog.end", f"a value > fog.start ({fog.start})", fog.end)
+    for key in data.get("fog", {}):
+        modes = FOG_MODE_KEYS.get(key)
+        if modes is not None and fog.mode not in modes:      # refused, not ignored (as a light's keys)
+            raise SceneError(f"{r.source}: fog.{key}: applies only to fog.mode " + " or ".join(map(repr, modes))
+                             + f", not {fog.mode!r}")
 
     materials = None                                 # absent: the G-buffer's own table, or one default Material
     if "materials" in data:
@@ -639,12 +667,17 @@ def scene_document(scene: Scene) -> dict:
             camera["matrix"] = np.asarray(scene.camera.matrix, dtype=object).ravel().tolist()
         if scene.camera.focal_length is not None:    # focal_length replaces fov_y
             camera.pop("fov_y", None)
+        else:                                        # the lens model's keys mean nothing without it
+            for key in SENSOR_KEYS:
+                camera.pop(key, None)
         doc["camera"] = camera
     doc["gbuffer"] = (_document_table(scene.gbuffer) if scene.gbuffer.path is None
                       else {"procedural": "plane"})
     doc["shading"] = _document_table(scene.shading)
     if scene.fog.mode != "none":
-        doc["fog"] = _document_table(scene.fog, keep={"mode"})
+        # the keys its mode reads, as a light's are its kind's (a Python-made Fog may hold others)
+        doc["fog"] = _document_table(scene.fog, keep={"mode"}, keys={f.name for f in fields(Fog)
+                                     if scene.fog.mode in FOG_MODE_KEYS.get(f.name, (scene.fog.mode,))})
     if scene.materials is not None:
         doc["materials"] = [_document_table(m) for m in scene.materials]
     doc["lights"] = [_light_document(light) for light in scene.lights]
@@ -681,7 +714,7 @@ def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file; raises SceneError naming the file and key on bad input."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")     # a leading BOM (Windows editors write one) is no TOML
     except OSError as exc:
         raise SceneError(f"{path}: cannot read the scene file: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
