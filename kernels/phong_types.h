@@ -25,10 +25,13 @@
 #define FOG_LINEAR 3   /* f = (end - r) / (end - start), clamped to [0, 1] */
 
 typedef struct {
-    float4 position;     /* xyz: light position (point, spot, warn, goniometric); w: range, distance beyond which the light is 0 */
-    float4 direction;    /* xyz: unit vector the light travels along (directional, spot axis, warn axis = frame z) */
+    float4 position;     /* xyz: light position (point, spot, warn, goniometric), shading space; w: range, the
+                          * distance (shading-space units) beyond which the light is 0 */
+    float4 direction;    /* xyz: unit vector the light travels along, shading space (directional; spot axis; warn
+                          * axis = frame z; goniometric: the photometric axis, nadir) */
     float4 color;        /* xyz: I_l = colour * intensity, linear RGB */
-    float4 attenuation;  /* xyz: a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); directional lights carry (1, 0, 0) */
+    float4 attenuation;  /* xyz: a0, a1, a2 of 1/(a0 + a1 d + a2 d^2), d in shading-space units; directional
+                          * lights carry (1, 0, 0) */
     float4 halfway;      /* xyz: constant H = normalize(L + V) of a directional light seen by an infinite viewer */
     float4 frame_x;      /* xyz: Warn light frame x = y cross z (unit); goniometric: the C90 direction */
     float4 frame_y;      /* xyz: Warn light frame y, `up` made orthogonal to the axis (unit); goniometric: C0 */

@@ -78,7 +78,8 @@ __kernel void shade(__constant ShadeParams *params,
                     __global const float *planes,
                     __global const int *matid,
                     const int n_pixels,
-                    __global float *out        /* n_pixels x RGBA, interleaved */
+                    __global float *out        /* n_pixels x OUTPUT_CH, interleaved: RGBA, or with
+                                                  OUTPUT_SPACE that space's channels + alpha */
 #ifdef WRITE_AOVS
                     , __global float *aovs     /* 9 planes: ambient+emission RGB, diffuse RGB, specular RGB */
 #endif

@@ -85,6 +85,7 @@ def test_subsample_keeps_rows_and_shading(gbuffer):
     assert sub.shape == (len(range(0, H, 4)), W)
     scene = make_scene(Case(lights=2, width=W, height=H), gbuffer)
     np.testing.assert_allclose(shade(scene, sub), shade(scene, gbuffer)[::4], atol=1e-6)
+    np.testing.assert_allclose(shade(scene, sub), reference.shade(scene, sub), atol=1e-4, rtol=1e-4)
 
 
 @pytest.mark.parametrize("impl", matrix.POW_IMPLS)

@@ -127,6 +127,8 @@ def test_two_lights_are_the_sum_of_each(device):
     parts = [phongcl.shade(make_scene(ls, [shiny]), gb, device=device)[..., :3] for ls in ([a], [b], [a, b])]
     np.testing.assert_allclose(parts[2], parts[0] + parts[1], rtol=1e-5, atol=1e-7)
     assert np.abs(parts[0]).max() > 0.01 and np.abs(parts[1]).max() > 0.01
+    np.testing.assert_allclose(parts[2], phongcl.reference.shade(make_scene([a, b], [shiny]), gb)[..., :3],
+                               rtol=1e-4, atol=1e-4)            # and the sum is the model's
 
 
 @pytest.mark.parametrize("engine", ["fast", "simple"])

@@ -432,6 +432,7 @@ def test_work_group_shapes_do_not_change_the_image(device, size):
     for scene in (unbounded, ranged):
         gb = procedural("spheres", w, h, scene.camera, device=device)
         whole = run_fast(scene, gb, device, local_size=None)
+        assert_close(whole, reference.shade(scene, gb), atol=ATOL, rtol_above_one=RTOL)   # the baseline is right
         for shape in ("auto", (3, 2), (16, 4)):
             np.testing.assert_array_equal(run_fast(scene, gb, device, local_size=shape), whole, err_msg=str(shape))
 
@@ -440,6 +441,7 @@ def test_bands_and_copies_do_not_change_the_image(device):
     scene = ranged_scene(40, 45, 70)
     gb = procedural("spheres", 45, 70, scene.camera, device=device)
     whole = run_fast(scene, gb, device)
+    assert_close(whole, reference.shade(scene, gb), atol=ATOL, rtol_above_one=RTOL)       # the baseline is right
     for band_pixels, zero_copy in ((16 * 45, None), (32 * 45, False), (1 << 20, False)):
         np.testing.assert_array_equal(run_fast(scene, gb, device, band_pixels=band_pixels, zero_copy=zero_copy), whole)
 
@@ -479,6 +481,7 @@ def test_planar_and_interleaved_layouts_agree(device):
     assert fast._source(interleaved.position, np.float32)[1] == 0
     scene = replace(scene, materials=gb.materials)
     a = run_fast(scene, interleaved, device)
+    assert_close(a, reference.shade(scene, interleaved), atol=ATOL, rtol_above_one=RTOL)  # the baseline is right
     b = run_fast(scene, replace(planar_view, materials=gb.materials), device)
     np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6)   # same values; the compiler may fuse differently
 

@@ -25,6 +25,7 @@ def test_material_ids_of_any_number_type_shade_as_int32(device, ids_scene, dtype
     read past the material table (a segfault); int64 ones gave a wrong image."""
     gb = synthetic_gbuffer(matid=True)
     want = phongcl.shade(ids_scene, gb, device=device, engine=engine)
+    np.testing.assert_allclose(want, phongcl.reference.shade(ids_scene, gb), rtol=1e-4, atol=1e-4)   # the baseline
     got = phongcl.shade(ids_scene, replace(gb, matid=gb.matid.astype(dtype)), device=device, engine=engine)
     np.testing.assert_array_equal(got, want)
 
@@ -105,6 +106,8 @@ def test_float64_passes_shade_as_float32(device):
     wide = replace(gb, position=gb.position.astype(np.float64), normal=gb.normal.astype(np.float64),
                    albedo=gb.albedo.astype(np.float64))
     np.testing.assert_array_equal(phongcl.shade(sc, wide, device=device), phongcl.shade(sc, gb, device=device))
+    np.testing.assert_allclose(phongcl.shade(sc, wide, device=device), phongcl.reference.shade(sc, gb),
+                               rtol=1e-4, atol=1e-4)
 
 
 @pytest.mark.parametrize("change,fragment", [

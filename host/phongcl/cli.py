@@ -17,9 +17,9 @@ from .benchmark.runner import DEFAULT_REPORT, DEFAULT_ROUNDS
 from .compositing import EXR_COMPRESSIONS, OUTPUT_DEFAULTS, TONEMAPS
 from .gbuffer import GBufferError
 from .ies import IESError
-from .images import OutputError, check_output_size, output_folder, refuse_overwrite
+from .images import OutputError, check_output_size, refuse_overwrite
 from .runtime import DeviceError, KernelBuildError
-from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, GBufferSpec, SceneError, Shading, field_choices
+from .scene import IMAGE_SIZE_RULE, MAX_IMAGE_SIDE, GBufferSpec, image_size_ok, SceneError, Shading, field_choices
 
 USER_ERRORS = (SceneError, GBufferError, OutputError, DeviceError, KernelBuildError, ColourError, IESError)
 
@@ -32,12 +32,11 @@ GBUFFER_SIZE = (GBufferSpec.width, GBufferSpec.height)   # `phongcl gbuffer`'s d
 def parse_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
-        if not (0 < w <= MAX_SIDE and 0 < h <= MAX_SIDE and w * h <= MAX_IMAGE_PIXELS):
+        if not image_size_ok(w, h):
             raise ValueError
         return w, h
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (e.g. 1920x1080), each from 1 to {MAX_SIDE}, "
-                                         f"at most {MAX_IMAGE_PIXELS} pixels, "
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT (e.g. 1920x1080), {IMAGE_SIZE_RULE}, "
                                          f"got {text!r}") from None
 
 
@@ -203,13 +202,9 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_gbuffer(args) -> int:
-    from .gbuffer import procedural, write_gbuffer_exr
+    from .gbuffer import check_gbuffer_output, procedural, write_gbuffer_exr
 
-    output = Path(args.output)                       # checked before the ray casting, not after
-    if output.suffix.lower() != ".exr":
-        raise OutputError(f"{output}: -o: a G-buffer is written as OpenEXR: expected a .exr file, "
-                          f"got {output.suffix or 'no extension'}")
-    output_folder(output)
+    check_gbuffer_output(args.output)                # before the ray casting, not after
     w, h = args.size
     gb = procedural(args.name, w, h, seed=args.seed, device=args.device)
     write_gbuffer_exr(gb, args.output)

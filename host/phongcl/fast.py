@@ -2,7 +2,8 @@
 
 `shading.shade` uses this path when `unsupported(...)` returns None (engine "auto" or "fast") and
 the readable kernels/shade.cl otherwise (engine "simple", a pow implementation other than exp2, more
-than MAX_LIGHTS lights, a goniometric table with no even grid). Both compute the model of
+than MAX_LIGHTS lights, a goniometric table with no even grid, a device whose __constant memory
+cannot hold the light table). Both compute the model of
 phongcl.reference; the fast one
 uses the inline approximations of kernels/fast_math.h (error bounds stated there and tested in
 tests/test_fast.py).
@@ -91,8 +92,7 @@ def threshold_range(light, threshold: float) -> float:
     if threshold <= 0 or light.type not in ("point", "spot", "warn", "goniometric"):
         return UNBOUNDED                              # directional: no distance
     a0, a1, a2 = light.attenuation
-    peak = light.photometry.peak if light.type == "goniometric" else 1.0     # candela toward its brightest angle
-    k = max(light.color) * light.intensity * peak / threshold
+    k = light.peak_intensity / threshold
     if k <= a0:
         return 1e-6                                   # never as bright as the threshold
     if a2 > 0:
@@ -172,7 +172,7 @@ def pack(scene: Scene, gbuffer: GBuffer):
     from .shading import lights_in_kernel_order, pack_lights, pack_params, scene_materials
 
     materials = scene_materials(scene, gbuffer)
-    base_params, to_space = pack_params(scene, gbuffer, len(materials), [0] * len(structs.LIGHT_KINDS))
+    base_params, to_space = pack_params(scene, gbuffer, len(materials))
     view_dir = base_params["view_dir"][0, :3].astype(np.float64)
     records, kind_counts = pack_lights(scene, to_space, view_dir)
     counts = tuple(kind_counts[structs.LIGHT_KINDS.index(k)] for k in SUPPORTED_KINDS)
@@ -228,7 +228,8 @@ def pack(scene: Scene, gbuffer: GBuffer):
 
 
 def build_defines(scene: Scene, gbuffer: GBuffer, culled: bool) -> dict:
-    """-D options of kernels/shade_fast.cl: those shade.cl shares, and CULLED (use the tile lists)."""
+    """The scene's -D options of kernels/shade_fast.cl: those shade.cl shares, and CULLED (use the tile
+    lists). shade adds ATT_NO_LINEAR, GONIOMETRIC and WRITE_AOVS, and the output space's."""
     defines = model_defines(scene, gbuffer)
     if culled:
         defines["CULLED"] = None

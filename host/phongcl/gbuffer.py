@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import MAX_IMAGE_PIXELS, MAX_IMAGE_SIDE, MIN_VECTOR_LENGTH, Camera, GBufferSpec, Material, SceneError, parse_materials
+from .scene import IMAGE_SIZE_RULE, MAX_IMAGE_PIXELS, MIN_VECTOR_LENGTH, Camera, image_size_ok, GBufferSpec, Material, SceneError, parse_materials
 
 INT32_FLOAT_LIMIT = np.float32(2**31 - 128)   # the largest float32 below 2^31
 
@@ -538,11 +538,25 @@ def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera | None) -> 
     return gb
 
 
+def check_gbuffer_output(path: str | Path) -> Path:
+    """Fail before any work unless `path` can take a G-buffer: an .exr in an existing folder."""
+    from .images import OutputError, output_folder
+
+    path = Path(path)
+    if path.suffix.lower() != ".exr":
+        raise OutputError(f"{path}: -o: a G-buffer is written as OpenEXR: expected a .exr file, "
+                          f"got {path.suffix or 'no extension'}")
+    output_folder(path)
+    return path
+
+
 def write_gbuffer_exr(gb: GBuffer, path: str | Path) -> None:
-    """Write a G-buffer with canonical channel names (float32 EXR), atomically. Its own material
-    table (procedural G-buffers) goes into the header, so the file shades as the procedural one does."""
+    """Write a G-buffer with canonical channel names (float32 EXR), atomically (check_gbuffer_output's
+    rules). Its own material table (procedural G-buffers) goes into the header, so the file shades as
+    the procedural one does."""
     from .images import write_channels
 
+    check_gbuffer_output(path)
     h, w = gb.shape
     planes, names = [gb.position, gb.normal], list(CANONICAL["position"] + CANONICAL["normal"])
     for what in ("albedo", "specular"):
@@ -655,11 +669,8 @@ def load_gbuffer(scene, *, size: tuple[int, int] | None = None, device=None) -> 
     spec = scene.gbuffer
     if spec.procedural is not None:
         w, h = size or (spec.width, spec.height)
-        if size is not None and not (isinstance(w, (int, np.integer)) and isinstance(h, (int, np.integer))
-                                     and 0 < w <= MAX_IMAGE_SIDE and 0 < h <= MAX_IMAGE_SIDE
-                                     and w * h <= MAX_IMAGE_PIXELS):
-            raise GBufferError(f"size: expected (width, height), whole numbers from 1 to {MAX_IMAGE_SIDE}, at "
-                               f"most {MAX_IMAGE_PIXELS} pixels, got {size!r}")
+        if size is not None and not image_size_ok(w, h):
+            raise GBufferError(f"size: expected (width, height), {IMAGE_SIZE_RULE}, got {size!r}")
         return procedural(spec.procedural, int(w), int(h), scene.camera, spec.seed, device=device)
     gb = read_gbuffer(scene.resolve(spec.path), spec, scene.camera if getattr(scene, "has_camera", True) else None)
     if size is not None and tuple(size) != (gb.shape[1], gb.shape[0]):

@@ -70,9 +70,8 @@ def cone_factor(light, L):
     """Spot/Warn cone and falloff cos^a of the angle between -L and the light's axis."""
     axis = _normalize(np.asarray(light.direction, np.float64))
     cos_axis = _dot(-L, axis)
-    half_angle = light.cutoff if light.type == "spot" else light.cone
-    edge = smooth_edge(math.cos(math.radians(half_angle)), math.cos(math.radians(half_angle - light.softness)),
-                       cos_axis)
+    edge = smooth_edge(math.cos(math.radians(light.half_angle)),
+                       math.cos(math.radians(light.half_angle - light.softness)), cos_axis)
     falloff = np.power(np.maximum(cos_axis, 0.0), light.exponent) if light.exponent > 0 else 1.0
     return edge * falloff
 
@@ -83,10 +82,10 @@ def warn_flaps(light, P):
     up = np.asarray(light.up, np.float64)
     y = _normalize(up - np.dot(up, z) * z)
     x = np.cross(y, z)
-    q = P - np.asarray(light.position, np.float64)
-    s = light.flap_softness
-    return (flap_window(*light.flaps.x, s, q @ x) * flap_window(*light.flaps.y, s, q @ y)
-            * flap_window(*light.flaps.z, s, q @ z))
+    q = P - np.asarray(light.position, np.float64)     # the point in the light's frame, world units
+    softness = light.flap_softness
+    return (flap_window(*light.flaps.x, softness, q @ x) * flap_window(*light.flaps.y, softness, q @ y)
+            * flap_window(*light.flaps.z, softness, q @ z))
 
 
 def bilinear_candela(photometry, gamma, c):
@@ -109,9 +108,9 @@ def goniometric_factor(light, L):
     up = np.asarray(light.up, np.float64)
     e0 = _normalize(up - np.dot(up, axis) * axis)
     e90 = np.cross(e0, axis)
-    w = -L                                              # from the light toward the point
-    gamma = np.degrees(np.arccos(np.clip(_dot(w, axis), -1.0, 1.0)))
-    c = np.mod(np.degrees(np.arctan2(_dot(w, e90), _dot(w, e0))), 360.0)
+    toward_point = -L                                   # unit, from the light toward the point
+    gamma = np.degrees(np.arccos(np.clip(_dot(toward_point, axis), -1.0, 1.0)))
+    c = np.mod(np.degrees(np.arctan2(_dot(toward_point, e90), _dot(toward_point, e0))), 360.0)
     return bilinear_candela(light.photometry, gamma, c)
 
 
@@ -134,8 +133,7 @@ def light_terms(scene: Scene, light, P, N, V):
         factor = np.where((d > 0) & (d <= light.range), factor, 0.0)
         threshold = scene.shading.light_threshold
         if threshold > 0:     # [shading] light_threshold: the light ends where att * its peak falls below it
-            peak = max(light.color) * light.intensity * (light.photometry.peak if light.type == "goniometric" else 1.0)
-            factor = np.where(factor * peak >= threshold, factor, 0.0)
+            factor = np.where(factor * light.peak_intensity >= threshold, factor, 0.0)
         if light.type in ("spot", "warn"):
             factor = factor * cone_factor(light, L)
         if light.type == "warn":
@@ -183,9 +181,11 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, aovs: bo
     # background pixel's id is never used (material 0 there)
     mat_index = (np.where(hit, np.rint(gbuffer.matid), 0).astype(np.int64) if gbuffer.matid is not None
                  else np.zeros(gbuffer.shape, np.int64))
-    table = lambda attr: np.array([getattr(m, attr) for m in materials], np.float64)[mat_index]  # noqa: E731
-    ka, kd, ks, emission = table("ka"), table("kd"), table("ks"), table("emission")
-    ns = table("shininess")
+    def per_pixel(attr):                                 # a material value at every pixel
+        return np.array([getattr(m, attr) for m in materials], np.float64)[mat_index]
+
+    ka, kd, ks, emission = per_pixel("ka"), per_pixel("kd"), per_pixel("ks"), per_pixel("emission")
+    ns = per_pixel("shininess")
     if gbuffer.albedo is not None:
         kd = gbuffer.albedo.astype(np.float64)
     if gbuffer.specular is not None:

@@ -46,7 +46,24 @@ AOV_LAYERS = ("ambient", "emission", "diffuse", "specular", "fog", "background")
 # 32-bit element indices (3 floats per pixel of an interleaved pass) cannot overflow.
 MAX_IMAGE_SIDE = 65536
 MAX_IMAGE_PIXELS = (2**31 - 1) // 4
+#: what an image size must be, for the messages that refuse one
+IMAGE_SIZE_RULE = f"whole numbers from 1 to {MAX_IMAGE_SIDE} per side, at most {MAX_IMAGE_PIXELS} pixels"
+
+
+def image_size_ok(width, height) -> bool:
+    """An image size the kernels can index: whole numbers, 1..MAX_IMAGE_SIDE a side, at most
+    MAX_IMAGE_PIXELS pixels (the one test of a scene's gbuffer size, --size and shade's size=)."""
+    whole = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in (width, height))
+    return whole and 0 < width <= MAX_IMAGE_SIDE and 0 < height <= MAX_IMAGE_SIDE and width * height <= MAX_IMAGE_PIXELS
+
+
 MIN_VECTOR_LENGTH = 1e-30   # a direction shorter than this is taken as zero (its square underflows soon after)
+
+
+def _scene_folder(source) -> Path:
+    """The folder a scene's relative paths start from: its file's, or for a scene made in Python
+    (source "<scene>") the working directory."""
+    return Path.cwd() if str(source) == "<scene>" else Path(source).parent
 
 
 class SceneError(ValueError):
@@ -264,6 +281,18 @@ class Light:
     # parser; lights naming one file share one Photometry and so one device table).
     photometry: Any = field(default=None, compare=False, repr=False)
 
+    @property
+    def half_angle(self) -> float:
+        """The cone's half-angle in degrees: a spot light's cutoff, a Warn light's cone."""
+        return self.cutoff if self.type == "spot" else self.cone
+
+    @property
+    def peak_intensity(self) -> float:
+        """max(colour * intensity), times the table's peak candela for a goniometric light: the most
+        it gives at unit attenuation ([shading] light_threshold, float32 limits)."""
+        candela = self.photometry.peak if self.type == "goniometric" and self.photometry is not None else 1.0
+        return max(self.color) * self.intensity * candela
+
     def __post_init__(self):
         # A kind's own defaults for fields left out, in Python as in a file: Light(type="goniometric")
         # had been constant attenuation [1, 0, 0], 16x too bright at 4 units where a file's is inverse square.
@@ -317,8 +346,8 @@ class Scene:
     has_camera: bool = True             # False: the file had no [camera] (a world-space G-buffer file needs one)
 
     def resolve(self, relative: str) -> Path:
-        base = self.source.parent if self.source is not None else Path.cwd()
-        return (base / relative).resolve()
+        """A path the scene file names, relative to the file's folder (no file: the working directory)."""
+        return (_scene_folder(self.source if self.source is not None else "<scene>") / relative).resolve()
 
     def with_overrides(self, **shading_overrides) -> "Scene":
         """A copy with [shading] fields replaced (the CLI's --specular and friends)."""
@@ -495,12 +524,12 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             r.fail("camera.up", "a vector not parallel to the viewing direction", list(camera.up))
 
     gbuffer = r.table("gbuffer", GBufferSpec, data.get("gbuffer", {}))
-    if gbuffer.width * gbuffer.height > MAX_IMAGE_PIXELS:
-        r.fail("gbuffer.width", f"width x height <= {MAX_IMAGE_PIXELS} pixels", f"{gbuffer.width}x{gbuffer.height}")
+    if not image_size_ok(gbuffer.width, gbuffer.height):
+        r.fail("gbuffer.width", f"width x height {IMAGE_SIZE_RULE}", f"{gbuffer.width}x{gbuffer.height}")
     if (gbuffer.path is None) == (gbuffer.procedural is None):
         r.fail("gbuffer", "exactly one of gbuffer.path or gbuffer.procedural")
     if gbuffer.path is not None:
-        base = Path(source).parent if source != "<scene>" else Path.cwd()
+        base = _scene_folder(source)
         if not (base / gbuffer.path).is_file():
             r.fail("gbuffer.path", "an existing file", str(base / gbuffer.path))
     stray = GBUFFER_FILE_KEYS if gbuffer.procedural is not None else GBUFFER_PROCEDURAL_KEYS
@@ -553,13 +582,12 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             r.fail(f"lights[{k}].name", f"a name other than {label!r}, the default name of "
                    f"lights[{i}] (light<k>_<type>)", lights[k].name)
         light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items() if k not in raw})
-        limit = light.cutoff if kind == "spot" else light.cone
+        limit = light.half_angle
         if kind in ("spot", "warn") and light.softness > limit:
             r.fail(f"{where}.softness", f"at most the cone half-angle ({limit} degrees)", light.softness)
         if kind == "goniometric":
             light = replace(light, photometry=_load_photometry(r, where, light, source, photometries))
-        peak = max(light.color) * light.intensity * (light.photometry.peak if light.photometry is not None else 1.0)
-        if peak > FLOAT32_MAX:                       # the kernels' I_l (times the candela) is a float32
+        if light.peak_intensity > FLOAT32_MAX:                       # the kernels' I_l (times the candela) is a float32
             r.fail(f"{where}.intensity", f"color x intensity{' x the peak candela' if kind == 'goniometric' else ''} "
                    f"within float32 (<= {FLOAT32_MAX:.4g})", light.intensity)
         if kind in ("warn", "goniometric"):
@@ -591,8 +619,7 @@ def _load_photometry(r: _Reader, where: str, light: Light, source, cache: dict):
                                              where=f"{where}.distribution")
         except ies.IESError as exc:
             raise SceneError(str(exc)) from None
-    base = Path(source).parent if source != "<scene>" else Path.cwd()
-    path = (base / light.ies).resolve()
+    path = (_scene_folder(source) / light.ies).resolve()
     if not path.is_file():
         r.fail(f"{where}.ies", "an existing IES file", str(path))
     if path not in cache:

@@ -131,9 +131,8 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
     length = np.linalg.norm(l_plus_v, axis=-1, keepdims=True)
     halfway = np.divide(l_plus_v, length, out=np.zeros_like(l_plus_v), where=length > HALFWAY_MIN_LENGTH)
     out["halfway"][:n, :3] = np.where(directional[:, None], halfway, 0.0)
-    half_angle = [l.cutoff if l.type == "spot" else l.cone for l in ordered]
-    out["cone"][:n] = [(math.cos(math.radians(a)), math.cos(math.radians(a - l.softness)), l.exponent, l.flap_softness)
-                       for a, l in zip(half_angle, ordered)]
+    out["cone"][:n] = [(math.cos(math.radians(l.half_angle)), math.cos(math.radians(l.half_angle - l.softness)),
+                        l.exponent, l.flap_softness) for l in ordered]
     framed = np.flatnonzero((kinds == "warn") | (kinds == "goniometric"))   # goniometric: y = C0, x = C90
     if framed.size:
         up = column(lambda l: l.up)[framed] @ rot.T
@@ -152,8 +151,9 @@ def pack_lights(scene: Scene, to_space: np.ndarray, view_dir: np.ndarray) -> tup
     return out, counts
 
 
-def pack_params(scene: Scene, gbuffer: GBuffer, n_materials: int, counts: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """ShadeParams for the kernel, and the shading-from-world matrix used."""
+def pack_params(scene: Scene, gbuffer: GBuffer, n_materials: int) -> tuple[np.ndarray, np.ndarray]:
+    """ShadeParams for the kernel (n_lights left 0: pack_lights counts them), and the
+    shading-from-world matrix used."""
     to_space = shading_from_world(scene, gbuffer.space)
     cam = to_space @ scene.camera.world_from_camera()
     p = np.zeros(1, structs.shade_params_dtype)
@@ -164,7 +164,6 @@ def pack_params(scene: Scene, gbuffer: GBuffer, n_materials: int, counts: list[i
     p["background"][0, :3] = scene.shading.background
     p["fog_color"][0, :3] = scene.fog.color
     p["fog"][0, :3] = (scene.fog.density, scene.fog.start, scene.fog.end)
-    p["n_lights"][0, :len(counts)] = counts
     p["n_materials"] = n_materials
     p["fog_mode"] = structs.FOG_MODES.index(scene.fog.mode)
     p["fog_planar"] = int(scene.fog.distance == "planar")
@@ -291,11 +290,10 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, stats: S
                              "use engine 'auto' or 'simple'")
     stats.engine = "simple"
     materials = scene_materials(scene, gbuffer)
-    params, to_space = pack_params(scene, gbuffer, len(materials), [0, 0, 0, 0])
+    params, to_space = pack_params(scene, gbuffer, len(materials))
     lights, counts = pack_lights(scene, to_space, params["view_dir"][0, :3].astype(np.float64))
     params["n_lights"][0, :len(counts)] = counts
 
-    t0 = time.perf_counter()
     builds_before = rt.build_seconds
     colour_defines, out_channels, constants = output_space(space, colour_options)   # last stage, at the store
     params["output_encode"][0], params["output_toe"][0] = constants

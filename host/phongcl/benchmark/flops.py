@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 
 # Pieces, FLOPs each (see the module docstring).
-TO_LIGHT = 3 + 6 + 4            # Lv, d, L: point, spot and Warn
+TO_LIGHT = 3 + 6 + 4            # Lv, d, L: point, spot and Warn (goniometric lights are not counted)
 N_DOT_L = 5
 HALFWAY = 12 + 6                # H = normalize(L + V), then max(N.H, 0)
 HALFWAY_CONSTANT = 6            # N.H with the host's constant H, max
@@ -87,9 +87,3 @@ def arithmetic_intensity(flops_per_pl: int, lights: int) -> float:
     """FLOPs per byte of DRAM traffic for one frame (lights and materials sit in constant memory)."""
     return flops_per_pl * lights / BYTES_PER_PIXEL
 
-
-def roofline_pixel_lights(flops_per_pl: int, lights: int, peak_flops: float, bandwidth: float) -> float:
-    """Attainable pixel-lights per second: min(compute roof, memory roof)."""
-    compute = peak_flops / flops_per_pl
-    memory = bandwidth / BYTES_PER_PIXEL * lights
-    return min(compute, memory)

@@ -50,9 +50,8 @@ def pack_lights(scene: Scene) -> np.ndarray:
         row[L_COLOUR:L_COLOUR + 3] = np.asarray(light.color) * light.intensity
         row[L_ATT:L_ATT + 3] = light.attenuation
         row[L_RANGE] = light.range
-        half_angle = light.cutoff if light.type == "spot" else light.cone
-        row[L_COS_OUTER] = math.cos(math.radians(half_angle))
-        row[L_COS_INNER] = math.cos(math.radians(half_angle - light.softness))
+        row[L_COS_OUTER] = math.cos(math.radians(light.half_angle))
+        row[L_COS_INNER] = math.cos(math.radians(light.half_angle - light.softness))
         row[L_EXPONENT] = light.exponent
         row[L_FLAP_SOFT] = light.flap_softness
         if light.type == "warn":
