@@ -347,3 +347,24 @@ def test_a_gbuffer_with_no_surface_pixels_gets_a_warning(tmp_path, capsys):
                      "[[lights]]\ntype = 'point'\n")
     assert main(["shade", str(scene), "-o", str(tmp_path / "o.exr")]) == 0
     assert "no surface pixels" in capsys.readouterr().err
+
+
+def test_shade_file_is_the_command_as_a_library_call(tmp_path):
+    """phongcl.shade_file.shade_file does what `phongcl shade` does (the CLI only parses and prints):
+    the file, its time split, and warnings as Python warnings."""
+    import OpenImageIO as oiio
+
+    from phongcl import reference
+    from phongcl.scene import load_scene
+    from phongcl.shade_file import shade_file
+    out = tmp_path / "o.exr"
+    done = shade_file(SCENES / "spheres.toml", out, size=(24, 16))
+    assert out.is_file() and done.gbuffer.shape == (16, 24)
+    assert {"scene", "device", "read", "kernel", "write"} <= set(done.stats.as_dict())
+    image = oiio.ImageBuf(str(out)).get_pixels(oiio.FLOAT)
+    want = reference.shade(load_scene(SCENES / "spheres.toml"), size=(24, 16))
+    np.testing.assert_allclose(image[..., :3], want[..., :3] * want[..., 3:], atol=1e-4, rtol=1e-4)
+    dark = tmp_path / "dark.toml"
+    dark.write_text('format = "phongcl/1"\n[gbuffer]\nprocedural = "plane"\nwidth = 8\nheight = 6\n')
+    with pytest.warns(UserWarning, match="no \\[\\[lights\\]\\]"):
+        shade_file(dark, tmp_path / "dark.exr")

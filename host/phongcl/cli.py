@@ -6,18 +6,17 @@ import os
 import signal
 import sys
 import threading
-import time
 from pathlib import Path
 
 from .colour import MAX_EXPOSURE_STOPS, check_exposure
-from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError, check_options
+from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError
 from .colour_reference import SPACES as COLOUR_SPACES
 from .benchmark.matrix import PRESETS
 from .benchmark.runner import DEFAULT_REPORT, DEFAULT_ROUNDS
 from .compositing import EXR_COMPRESSIONS, OUTPUT_DEFAULTS, TONEMAPS
 from .gbuffer import GBufferError
 from .ies import IESError
-from .images import OutputError, check_output_size, refuse_overwrite
+from .images import OutputError, refuse_overwrite
 from .runtime import DeviceError, KernelBuildError
 from .scene import IMAGE_SIZE_RULE, MAX_IMAGE_SIDE, GBufferSpec, image_size_ok, SceneError, Shading, field_choices
 
@@ -79,105 +78,38 @@ def cmd_devices(args) -> int:
 
 
 def cmd_shade(args) -> int:
-    from .gbuffer import load_gbuffer
-    from .runtime import get_runtime
-    from .scene import load_scene
-    from .shading import ShadeStats, shade
+    from .shade_file import shade_file
 
-    t0 = time.perf_counter()
-    scene = load_scene(args.scene).with_overrides(specular=args.specular, viewer=args.viewer, pow=args.pow,
-                                                  engine=getattr(args, "engine", None))
-    inputs = [Path(args.scene)] + ([scene.resolve(scene.gbuffer.path)] if scene.gbuffer.path else [])
-    refuse_overwrite(Path(args.output), inputs)
-    # the output options given (default None / False): one that cannot apply is refused, not ignored
-    given = [name for name, value in (("--aovs", args.aovs), ("--per-light", args.per_light), ("--half", args.half),
-                                      ("--compression", args.compression), ("--exposure", args.exposure),
-                                      ("--tonemap", args.tonemap), ("--bits", args.bits))
-             if value is not None and value is not False]      # identity: --exposure 0 is given too
-    from .compositing import output_setting
-    exposure, tonemap, bits, compression = (output_setting(f"--{name}", getattr(args, name))
-                                            for name in ("exposure", "tonemap", "bits", "compression"))
-    space = getattr(args, "space", None)
-    if space in (None, "rgb"):                       # fail before shading if the output cannot be written
-        from .compositing import check_output
-        check_output(Path(args.output), bits=bits, layers=args.aovs or args.per_light, options=given)
-    else:
-        from .colour import check_space_output
-        linear_only = [name for name in ("--aovs", "--per-light", "--tonemap") if name in given]
-        if linear_only:
-            raise OutputError(f"{args.output}: {', '.join(linear_only)} cannot be used with --space {space}: "
-                              "layers and tone mapping are made of linear RGB, which --space converts away")
-        check_space_output(Path(args.output), space, bits, options=given)
-    for name, value, needs in (("--gamma", args.gamma, "gamma"), ("--log-stops", args.log_stops, "log")):
-        if value is not None and space != needs:                # refused, not ignored
-            raise OutputError(f"{args.output}: {name} applies only with --space {needs}")
-    check_options(DEFAULT_GAMMA if args.gamma is None else args.gamma,   # before any work
-                  DEFAULT_LOG_STOPS if args.log_stops is None else args.log_stops)
-    colour_options = {"exposure": exposure}
-    if args.gamma is not None:
-        colour_options["gamma"] = args.gamma
-    if args.log_stops is not None:
-        colour_options["log_stops"] = tuple(args.log_stops)
-    t_setup = time.perf_counter()
-    rt = get_runtime(args.device)
-    stats = ShadeStats()
-    stats.extra["scene"] = t_setup - t0
-    stats.extra["device"] = time.perf_counter() - t_setup   # platform and context (PoCL's first start)
-    t_read = time.perf_counter()
-    gbuffer = load_gbuffer(scene, size=args.size, device=rt)
-    stats.extra["read"] = time.perf_counter() - t_read
-    check_output_size(args.output, gbuffer.shape[1], gbuffer.shape[0])
-    if 0 in gbuffer.shape:                           # the library shades it to an empty array; no file holds one
-        raise GBufferError(f"{gbuffer.source}: the G-buffer has no pixels ({gbuffer.shape[1]}x{gbuffer.shape[0]}): "
-                           "expected at least 1x1")
-    from .gbuffer import nan_report
-    nan_message = nan_report(gbuffer, strict=args.strict)
-    if nan_message and args.strict:
-        raise GBufferError(nan_message)
-    if nan_message:
-        print(f"phongcl: warning: {nan_message}", file=sys.stderr)
-    if not gbuffer.hit.any():                        # valid, but most likely a sign or channel mistake
-        print(f"phongcl: warning: {gbuffer.source}: no surface pixels (every pixel is background: alpha 0, N = 0, "
-              "depth <= 0 or >= 1e9, or NaN; see phongcl inspect): the image is the background alone", file=sys.stderr)
-    if not scene.lights:                             # valid, but most likely a scene file missing its [[lights]]
-        print(f"phongcl: warning: {args.scene}: no [[lights]]: the image is ambient and emission only",
-              file=sys.stderr)
-    if space not in (None, "rgb"):                   # exposure: stops, applied before the encoding
-        from .compositing import space_output
-        rgba = shade(scene, gbuffer, device=rt, stats=stats, space=space, colour_options=colour_options)
-        t_write = time.perf_counter()
-        space_output(args.output, rgba, space, scene=scene, gbuffer=gbuffer, exposure=exposure, bits=bits,
-                     half=args.half, compression=compression, gamma=args.gamma,
-                     log_stops=colour_options.get("log_stops"))
-    else:                                            # coverage, AOVs, display encoding: phongcl.compositing
-        from .compositing import light_band_seconds, render, write_output
-        # light_bands: --per-light's layers are shaded band by band as the EXR takes them (one band
-        # of them at a time); that shading is counted as shading (kernel, ..., other), not as write.
-        result = render(scene, gbuffer, aovs=args.aovs, per_light=args.per_light, device=rt, stats=stats,
-                        light_bands=True)
-        t_write = time.perf_counter()
-        write_output(args.output, result, scene=scene, gbuffer=gbuffer, exposure=exposure, tonemap=tonemap,
-                     bits=bits, half=args.half, compression=compression, consume=True, device=rt)
-        t_write += light_band_seconds(result)
-    stats.extra["write"] = time.perf_counter() - t_write
+    def warn(message: str) -> None:
+        print(f"phongcl: warning: {message}", file=sys.stderr)
+
+    done = shade_file(args.scene, args.output, specular=args.specular, viewer=args.viewer, pow=args.pow,
+                      engine=args.engine, size=args.size, device=args.device, space=args.space, aovs=args.aovs,
+                      per_light=args.per_light, exposure=args.exposure, tonemap=args.tonemap, bits=args.bits,
+                      half=args.half, compression=args.compression, gamma=args.gamma,
+                      log_stops=args.log_stops, strict=args.strict, warn=warn)
     if args.verbose:
-        h, w = gbuffer.shape
-        print(f"device: {rt.info.label}", file=sys.stderr)
-        print(f"{w}x{h}, {len(scene.lights)} lights, specular {scene.shading.specular}, viewer {scene.shading.viewer}",
-              file=sys.stderr)
-        if stats.engine:
-            why = f" (the fast path cannot shade {stats.fallback})" if stats.fallback else ""
-            print(f"engine: {stats.engine}{why}", file=sys.stderr)
-        times = stats.as_dict()
-        order = ["scene", "device", "read", "build", "upload", "kernel", "cull (in kernel)", "download", "write"]
-        for key in [k for k in order if k in times] + [k for k in times if k not in order]:
-            print(f"  {key:16s} {times[key] * 1e3:9.2f} ms", file=sys.stderr)
-        total = time.perf_counter() - t0
-        listed = sum(v for k, v in times.items() if k != "cull (in kernel)")   # cull is inside kernel
-        print(f"  {'other':16s} {(total - listed) * 1e3:9.2f} ms", file=sys.stderr)   # shading host, checks
-        print(f"  {'total':16s} {total * 1e3:9.2f} ms", file=sys.stderr)
+        print_time_split(done)
     print(f"wrote {args.output}")
     return 0
+
+
+def print_time_split(done) -> None:
+    """`shade -v`: the device, the case, the engine and where the time went (stderr)."""
+    stats, (h, w) = done.stats, done.gbuffer.shape
+    print(f"device: {done.runtime.info.label}", file=sys.stderr)
+    print(f"{w}x{h}, {len(done.scene.lights)} lights, specular {done.scene.shading.specular}, "
+          f"viewer {done.scene.shading.viewer}", file=sys.stderr)
+    if stats.engine:
+        why = f" (the fast path cannot shade {stats.fallback})" if stats.fallback else ""
+        print(f"engine: {stats.engine}{why}", file=sys.stderr)
+    times = stats.as_dict()
+    order = ["scene", "device", "read", "build", "upload", "kernel", "cull (in kernel)", "download", "write"]
+    for key in [k for k in order if k in times] + [k for k in times if k not in order]:
+        print(f"  {key:16s} {times[key] * 1e3:9.2f} ms", file=sys.stderr)
+    listed = sum(v for k, v in times.items() if k != "cull (in kernel)")   # cull is inside kernel
+    print(f"  {'other':16s} {(done.seconds - listed) * 1e3:9.2f} ms", file=sys.stderr)   # shading host, checks
+    print(f"  {'total':16s} {done.seconds * 1e3:9.2f} ms", file=sys.stderr)
 
 
 def cmd_inspect(args) -> int:
