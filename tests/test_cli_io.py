@@ -1,4 +1,5 @@
 """The command line, files in and out, the program cache and build errors."""
+import os
 import numpy as np
 import pyopencl as cl
 import pytest
@@ -368,3 +369,13 @@ def test_shade_file_is_the_command_as_a_library_call(tmp_path):
     dark.write_text('format = "phongcl/1"\n[gbuffer]\nprocedural = "plane"\nwidth = 8\nheight = 6\n')
     with pytest.warns(UserWarning, match="no \\[\\[lights\\]\\]"):
         shade_file(dark, tmp_path / "dark.exr")
+
+
+def test_a_long_non_ascii_output_name_is_written(tmp_path):
+    """The temporary sibling's stem is cut by bytes, not characters: 83 CJK characters + .png is
+    253 bytes, which the file system takes."""
+    from phongcl.cli import main
+    out = tmp_path / ("\u6f22" * 83 + ".png")
+    assert len(os.fsencode(out.name)) == 253
+    assert main(["shade", str(SCENES / "spheres.toml"), "-o", str(out), "--size", "8x8"]) == 0
+    assert out.is_file()

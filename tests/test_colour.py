@@ -777,20 +777,6 @@ def test_grey_display_files_hold_srgb_codes(tmp_path):
     np.testing.assert_array_equal(stored[0, :, 0], codes[0, :, 0])     # the same codes: an identity
 
 
-@pytest.mark.parametrize("space, option, value", [("gamma", "--gamma", ["1.8"]), ("log", "--log-stops", ["-4", "4"])])
-def test_a_files_recorded_encoding_is_used_to_decode_it(tmp_path, space, option, value):
-    """An EXR written with --gamma 1.8 (or --log-stops -4 4) records it, and converting it back with no
-    option uses it (the default 2.2 had been used: 1.61 came back as 1.79, through log as 14.4)."""
-    from phongcl.cli import main
-    img = np.linspace(0.01, 1.61, 24, dtype=np.float32).reshape(2, 4, 3)
-    src, coded, back = tmp_path / "in.exr", tmp_path / f"{space}.exr", tmp_path / "back.exr"
-    _write(src, img, ["R", "G", "B"])
-    assert main(["convert", str(src), str(coded), "--to", space, option, *value]) == 0
-    assert main(["convert", str(coded), str(back), "--to", "rgb"]) == 0
-    data, names, _ = _read(back)
-    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGB"]], img, rtol=1e-5)
-
-
 def test_encoding_options_for_spaces_that_do_not_use_them_are_refused(tmp_path, capsys):
     from phongcl.cli import main
     src, out = tmp_path / "in.exr", tmp_path / "out.exr"
@@ -801,41 +787,99 @@ def test_encoding_options_for_spaces_that_do_not_use_them_are_refused(tmp_path, 
     assert "log_stops applies to the log space" in capsys.readouterr().err and not out.exists()
 
 
-def test_alpha_zero_colour_survives_a_round_trip_through_another_space(tmp_path):
-    """OpenEXR allows colour where alpha is 0 (additive light): un-premultiplying keeps it, and
-    premultiplying back now leaves it too (it had become 0; alpha -0.5 had scaled it)."""
+def test_straight_colour_at_alpha_zero_premultiplies_to_nothing(tmp_path):
+    """A straight-alpha PNG's transparent pixels (white at alpha 0, as editors leave them) hold no
+    light: into a premultiplied EXR they become 0 (keeping them had made them additive light)."""
     from phongcl.cli import main
-    img = np.float32([[[0.5, 0.3, 0.1, 0.0], [0.2, 0.4, 0.6, 1.0], [0.3, 0.3, 0.3, 0.5], [0.1, 0.2, 0.3, -0.5]]])
-    src, hsv, back = tmp_path / "in.exr", tmp_path / "hsv.exr", tmp_path / "back.exr"
-    _write(src, img, ["R", "G", "B", "A"])
-    assert main(["convert", str(src), str(hsv), "--to", "hsv"]) == 0
-    assert main(["convert", str(hsv), str(back), "--to", "rgb"]) == 0
-    data, names, _ = _read(back)
-    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGBA"]], img, rtol=1e-5, atol=1e-7)
+    src, out = tmp_path / "t.png", tmp_path / "t.exr"
+    _write(src, np.float32([[[1, 1, 1, 0], [1, 0, 0, 1]]]), ["R", "G", "B", "A"])
+    assert main(["convert", str(src), str(out), "--to", "rgb"]) == 0
+    data, names, _ = _read(out)
+    np.testing.assert_allclose(data[0][:, [names.index(c) for c in "RGBA"]], [[0, 0, 0, 0], [1, 0, 0, 1]],
+                               atol=1e-6)
 
 
-def test_exr_to_exr_drops_the_inputs_phongcl_attributes_and_exposes_straight_colour(tmp_path):
-    """An EXR composited over a background (its phongcl:settings say which): --exposure 1 to an rgb
-    EXR doubles the straight colour and premultiplies it over black, and the output carries none of
-    the input's phongcl: attributes (its stale background had been carried, and applied by the next
-    conversion; the background had been doubled with the colour)."""
+def _composited_exr(path, background, colour, alpha, extra=None):
+    """A phongcl-style rgb EXR: straight `colour` at coverage `alpha` composited over `background`,
+    which its phongcl:settings name."""
     import json
 
     from phongcl.images import write_channels
+    a = np.float32(alpha).reshape(1, -1, 1)
+    img = np.concatenate([np.float32(colour) * a + (1 - a) * np.float32(background), a], axis=-1)
+    write_channels(path, img, ["R", "G", "B", "A"],
+                   attributes={"phongcl:settings": json.dumps({"shading": {"background": list(background)}}),
+                               **(extra or {})})
+    return img
+
+
+def test_rgb_exr_to_rgb_exr_keeps_the_composite_and_exposes_straight_colour(tmp_path):
+    """Over a non-black background: without an exposure the EXR comes back as it was, settings kept;
+    --exposure 1 doubles the straight colour and composites it back over that background (the
+    background had been doubled with it); other phongcl: attributes are dropped."""
     from phongcl.cli import main
-    background = np.float32([0.2, 0.1, 0.05])
-    colour = np.float32([0.8, 0.4, 0.2])
-    alpha = np.float32([1.0, 0.5, 0.25]).reshape(1, 3, 1)
-    img = np.concatenate([colour * alpha + (1 - alpha) * background, alpha], axis=-1)
-    src, out = tmp_path / "bg.exr", tmp_path / "out.exr"
-    write_channels(src, img, ["R", "G", "B", "A"],
-                   attributes={"phongcl:settings": json.dumps({"shading": {"background": background.tolist()}}),
-                               "phongcl:gamma": 1.8})
-    assert main(["convert", str(src), str(out), "--to", "rgb", "--exposure", "1"]) == 0
-    data, names, spec = _read(out)
-    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGB"]], 2 * colour * alpha, rtol=1e-5)
-    carried = [a.name for a in spec.extra_attribs if a.name.startswith("phongcl:")]
-    assert "phongcl:settings" not in carried and "phongcl:gamma" not in carried
+    background, colour, alpha = (0.2, 0.1, 0.05), (0.8, 0.4, 0.2), (1.0, 0.5, 0.0)
+    src = tmp_path / "bg.exr"
+    img = _composited_exr(src, background, colour, alpha, {"phongcl:gamma": "1.8"})
+    same, exposed = tmp_path / "same.exr", tmp_path / "exposed.exr"
+    assert main(["convert", str(src), str(same), "--to", "rgb"]) == 0
+    data, names, spec = _read(same)
+    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGBA"]], img, rtol=1e-6)
+    assert spec.getattribute("phongcl:settings") and spec.getattribute("phongcl:gamma") is None
+    assert main(["convert", str(src), str(exposed), "--to", "rgb", "--exposure", "1"]) == 0
+    data, names, _ = _read(exposed)
+    a = np.float32(alpha)[:, None]
+    want = 2 * np.float32(colour) * a + (1 - a) * np.float32(background)
+    np.testing.assert_allclose(data[0][:, [names.index(c) for c in "RGB"]], want, rtol=1e-5)
+
+
+def test_a_composited_exr_through_another_space_loses_its_background(tmp_path):
+    """rgb EXR over a background -> hsv -> rgb EXR: straight colour, premultiplied over black, and
+    no phongcl:settings to name a background that the pixels no longer hold."""
+    from phongcl.cli import main
+    background, colour, alpha = (0.2, 0.1, 0.05), (0.8, 0.4, 0.2), (1.0, 0.5, 0.25)
+    src, hsv, back = tmp_path / "bg.exr", tmp_path / "hsv.exr", tmp_path / "back.exr"
+    _composited_exr(src, background, colour, alpha)
+    assert main(["convert", str(src), str(hsv), "--to", "hsv"]) == 0
+    assert main(["convert", str(hsv), str(back), "--to", "rgb"]) == 0
+    data, names, spec = _read(back)
+    np.testing.assert_allclose(data[0][:, [names.index(c) for c in "RGB"]],
+                               np.float32(colour) * np.float32(alpha)[:, None], rtol=1e-5)
+    assert spec.getattribute("phongcl:settings") is None
+
+
+@pytest.mark.parametrize("suffix", [".exr", ".png", ".tif", ".jpg"])
+@pytest.mark.parametrize("space, option, value", [("gamma", "--gamma", ["1.61"]), ("log", "--log-stops", ["-4", "4"])])
+def test_every_format_records_the_encoding_it_was_written_with(tmp_path, suffix, space, option, value):
+    """A file written with --gamma 1.61 (or --log-stops -4 4) records it, and converting it back with
+    no option uses it (the default had been used: 1.61 came back as 1.79, through log as 14.4). PNG
+    keeps only text attributes, TIFF and JPEG only their description: the values go in as text."""
+    from phongcl.cli import main
+    img = np.linspace(0.05, 0.9, 48, dtype=np.float32).reshape(4, 4, 3)
+    src, coded, back = tmp_path / "in.exr", tmp_path / f"coded{suffix}", tmp_path / "back.exr"
+    _write(src, img, ["R", "G", "B"])
+    assert main(["convert", str(src), str(coded), "--to", space, option, *value]) == 0
+    assert main(["convert", str(coded), str(back), "--to", "rgb"]) == 0
+    data, names, _ = _read(back)
+    got = data[..., [names.index(c) for c in "RGB"]]
+    if suffix == ".exr":
+        np.testing.assert_allclose(got, img, rtol=1e-5)
+    else:                                                    # 8-bit codes
+        assert abs(np.median(got / img) - 1) < (0.05 if suffix == ".jpg" else 0.01)
+
+
+def test_an_earlier_phongcl_grey_png_keeps_its_linear_codes(tmp_path):
+    """A grey PNG that phongcl wrote before grey files held sRGB codes (phongcl:colour_space y, no
+    phongcl:grey_transfer) is read as the linear Y it holds; any other grey file as sRGB codes."""
+    from phongcl.cli import main
+    from phongcl.images import write_channels
+    codes = np.float32([[[0.2], [0.6]]])
+    old = tmp_path / "old.png"
+    write_channels(old, codes, ["Y"], attributes={"phongcl:colour_space": "y"}, pixel_type="uint8")
+    back = tmp_path / "back.exr"
+    assert main(["convert", str(old), str(back), "--to", "rgb"]) == 0
+    data, names, _ = _read(back)
+    np.testing.assert_allclose(data[0, :, names.index("R")], np.round(codes[0, :, 0] * 255) / 255, atol=1e-6)
 
 
 def test_positional_channels_take_alpha_by_its_name(tmp_path):
@@ -848,3 +892,9 @@ def test_positional_channels_take_alpha_by_its_name(tmp_path):
     assert main(["convert", str(src), str(out), "--from", "cmy", "--to", "cmy"]) == 0
     data, names, _ = _read(out)
     np.testing.assert_allclose(data[0, 0, [names.index(c) for c in "CMYA"]], img[0, 0], rtol=1e-6)
+
+
+def test_integer_images_are_refused(device):
+    """uint8 codes had been converted as values up to 255 (255 as srgb decoded to ~5e5)."""
+    with pytest.raises(ColourError, match="holds uint8 values: expected floats"):
+        colour.convert(np.full((2, 2, 3), 255, np.uint8), "srgb", "rgb", device=device)

@@ -95,6 +95,11 @@ def test_check_gbuffer_checks_a_gbuffer_once_per_set_of_passes():
     from phongcl.gbuffer import check_gbuffer
     gb = _three_pixels([1.0, 1.0, 1.0])
     assert check_gbuffer(gb) is gb and check_gbuffer(gb) is gb
+    same_passes = replace(gb, source="another name")
+    assert check_gbuffer(same_passes) is same_passes
+    with_float64 = replace(gb, position=gb.position.astype(np.float64))
+    converted = check_gbuffer(with_float64)
+    assert converted is not with_float64 and check_gbuffer(converted) is converted   # kept: checked once
     gb.alpha = np.float32([[1.0, 0.0, 1.0]])                   # the middle pixel's normal now disagrees
     fixed = check_gbuffer(gb)
     assert fixed is not gb and not fixed.normal[0, 1].any() and fixed.alpha[0, 1] == 0
@@ -307,3 +312,24 @@ def test_normals_of_any_finite_nonzero_length_shade_as_unit_ones(device, engine,
     big = replace(gb, normal=gb.normal * np.float32(length))
     np.testing.assert_allclose(phongcl.shade(SUN, big, device=device, engine=engine),
                                phongcl.reference.shade(SUN, gb), rtol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["spheres", "plane", "studio"])
+def test_procedural_gbuffers_keep_the_background_rule_they_are_marked_with(device, name):
+    """procedural() marks its G-buffers checked (check_gbuffer then skips them): the rule would
+    indeed change nothing."""
+    from phongcl.gbuffer import _background_rule, procedural
+    gb = procedural(name, 64, 40, device=device)
+    assert gb.hit.any()
+    assert _background_rule(gb) is gb
+
+
+def test_a_lights_attenuation_given_to_another_is_kept():
+    """Light's kind defaults apply to a Light made without the field: one light's value handed to
+    another (replace, or a copy) is an explicit value, kept; pickles keep them too."""
+    import pickle
+    point = Light(type="point")
+    gonio = Light(type="goniometric")
+    assert replace(gonio, attenuation=point.attenuation).attenuation == (1.0, 0.0, 0.0)
+    assert pickle.loads(pickle.dumps(gonio)).attenuation == (0.0, 0.0, 1.0)
+    assert type(point.attenuation) is tuple and type(gonio.attenuation) is tuple

@@ -202,3 +202,21 @@ def test_a_field_of_view_float32_rays_cannot_hold_is_refused(camera, key):
     from phongcl.scene import parse_scene
     with pytest.raises(SceneError, match=rf"camera\.{key}: expected a"):
         parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"}, "camera": camera})
+
+
+def test_a_huge_value_is_not_echoed_whole():
+    from phongcl.scene import parse_scene
+    with pytest.raises(SceneError) as info:
+        parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"},
+                     "materials": [{"shininess": -int("9" * 400)}]})
+    assert "materials[0].shininess" in str(info.value) and "(401 characters)" in str(info.value)
+    assert len(str(info.value)) < 300
+
+
+def test_the_field_of_view_check_reads_the_sensor_dimension_the_fit_uses():
+    from phongcl.scene import parse_scene
+    parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"},
+                 "camera": {"focal_length": 50.0, "sensor_fit": "HORIZONTAL", "sensor_height": 1e-5}})
+    with pytest.raises(SceneError, match="sensor_height / \\(2 focal_length\\)"):
+        parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"},
+                     "camera": {"focal_length": 50.0, "sensor_fit": "VERTICAL", "sensor_height": 1e-5}})

@@ -198,7 +198,11 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
     out: a writable C-contiguous float32 array of the result's shape to convert into (returned), as
     OpenCV's dst: for converting frame after frame (runtime.output_array)."""
     src, dst = check_space(src), check_space(dst)
-    image = np.asarray(image, dtype=np.float32)
+    given = np.asarray(image)
+    if given.dtype.kind in "biu":          # 8-bit codes would be taken as values up to 255 (255 srgb -> 5e5)
+        raise ColourError(f"convert: the image holds {given.dtype} values: expected floats (an 8-bit image's "
+                          "codes / 255; read_space_image reads a file so)")
+    image = np.asarray(given, dtype=np.float32)
     colour, alpha = reference.split_alpha(image, src)          # validates the channel count
     conv = Converter(src, dst, alpha=alpha is not None, device=device, exposure=exposure, gamma=gamma,
                      log_stops=log_stops, kernel=kernel)
@@ -277,19 +281,56 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     if space == "hsv" and not is_float:
         pixels = pixels.copy()
         pixels[..., 0] *= HUE_SCALE
-    if space in GREY_SPACES and not is_float:       # a grey display file: sRGB codes, as an RGB one's
+    if space in GREY_SPACES and not is_float and grey_codes_are_srgb(spec):   # as an RGB display file's
         pixels = pixels.copy()
         pixels[..., 0] = reference.srgb_decode(pixels[..., 0])
     pixels = np.ascontiguousarray(pixels)
     return (pixels, space, spec) if with_spec else (pixels, space)
 
 
+def recorded(spec) -> dict:
+    """The phongcl: values a file records (phongcl:colour_space, phongcl:gamma, phongcl:log_stops,
+    phongcl:grey_transfer), as text: its attributes (EXR; PNG keeps the text ones), else the
+    key=value words of its ImageDescription (TIFF and JPEG keep no other attribute)."""
+    words = (spec.getattribute("ImageDescription") or "") if spec is not None else ""
+    found = dict(w.split("=", 1) for w in str(words).split() if w.startswith("phongcl:") and "=" in w)
+    for name in ("phongcl:colour_space", "phongcl:gamma", "phongcl:log_stops", "phongcl:grey_transfer"):
+        value = spec.getattribute(name) if spec is not None else None
+        if value is not None:
+            found[name] = str(value)
+    return found
+
+
+def grey_codes_are_srgb(spec) -> bool:
+    """Whether an 8/16-bit grey file holds sRGB codes: yes, as display files do (and phongcl writes,
+    phongcl:grey_transfer=srgb), except a phongcl grey file from before that rule (its colour space
+    recorded, no transfer): linear Y codes."""
+    found = recorded(spec)
+    return found.get("phongcl:grey_transfer") == "srgb" or found.get("phongcl:colour_space") not in GREY_SPACES
+
+
+def recorded_options(spec, space: str) -> dict:
+    """gamma / log_stops that a file in `space` records (see recorded), for decoding it."""
+    found, out = recorded(spec), {}
+    try:
+        if space == "gamma" and "phongcl:gamma" in found:
+            out["gamma"] = float(found["phongcl:gamma"])
+        if space == "log" and "phongcl:log_stops" in found:
+            low, high = (float(v) for v in found["phongcl:log_stops"].replace(",", " ").split())
+            out["log_stops"] = (low, high)
+    except ValueError:
+        pass                                     # unreadable: the defaults
+    return out
+
+
 def _attributes(space: str, exposure: float, gamma: float, log_stops) -> dict:
+    """The phongcl: attributes of an image in `space`, as text where a reader needs them back (PNG
+    keeps text attributes only; recorded reads them)."""
     attrs = {"phongcl:colour_space": space, "phongcl:exposure": float(exposure)}
     if space == "gamma":
-        attrs["phongcl:gamma"] = float(gamma)
+        attrs["phongcl:gamma"] = repr(float(gamma))
     if space == "log":
-        attrs["phongcl:log_stops"] = f"{float(log_stops[0])} {float(log_stops[1])}"
+        attrs["phongcl:log_stops"] = f"{float(log_stops[0])!r} {float(log_stops[1])!r}"
     return attrs
 
 
@@ -348,8 +389,12 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     names = list(CHANNELS[space]) + (["A"] if pixels.shape[-1] == len(CHANNELS[space]) + 1 else [])
     attrs = {**_attributes(space, exposure, gamma, log_stops), **(attributes or {})}
     stored = "srgb" if space == "rgb" and suffix in CODE_FORMATS else space   # linear rgb is no code value
+    if space in GREY_SPACES and suffix in CODE_FORMATS:
+        attrs["phongcl:grey_transfer"] = "srgb"          # Y as sRGB codes (grey_codes_are_srgb)
     if suffix in DESCRIBED_FORMATS:          # TIFF, JPEG: no custom attributes survive (DESCRIBED_FORMATS)
-        attrs["ImageDescription"] = SPACE_DESCRIPTION + stored
+        words = [f"{name}={str(attrs[name]).replace(' ', ',')}" for name in
+                 ("phongcl:gamma", "phongcl:log_stops", "phongcl:grey_transfer") if name in attrs]
+        attrs["ImageDescription"] = " ".join([SPACE_DESCRIPTION + stored, *words])
     if suffix in FLOAT_FORMATS:
         if suffix == ".exr":
             check_compression(path, compression)
@@ -387,15 +432,17 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     [shading].background, the colour composited over it: its phongcl:settings say which); every
     other file, and every other space (`phongcl shade --space`), straight colour. So converting out
     of a linear rgb EXR un-premultiplies (compositing.unpremultiply), into one premultiplies (over
-    black, where alpha > 0: a pixel of alpha <= 0 keeps its colour both ways, OpenEXR's additive
-    light), and a JPEG (no alpha) keeps the colour as the input holds it (from a linear EXR the
-    composited colour, as `phongcl shade -o x.jpg` writes it; from a straight-alpha file, the straight
-    colour).
+    black: straight colour at alpha 0 is no light, so additive light at alpha 0 does not survive a
+    trip through a straight space), and a JPEG (no alpha) keeps the colour as the input holds it
+    (from a linear EXR the composited colour, as `phongcl shade -o x.jpg` writes it; from a
+    straight-alpha file, the straight colour). rgb EXR to rgb EXR keeps the composite and the
+    input's phongcl:settings; with an exposure and a non-black background, the straight colour is
+    exposed and composited back over that background.
 
-    gamma, log_stops: None takes the value the input records for its own space (phongcl:gamma,
-    phongcl:log_stops: a file this function wrote), else the default; a given value applies to both
-    sides. EXR to EXR keeps the input's header but not its phongcl: attributes, which describe the
-    input's pixels (its space, encoding settings and shading settings), not the output's."""
+    gamma, log_stops: None takes the value the input records for its own space (recorded_options:
+    a file this module wrote, any format), else the default; a given value applies to both sides.
+    EXR to EXR keeps the input's header but not its phongcl: attributes (but for rgb to rgb its
+    settings), which describe the input's pixels, not the output's."""
 
     dst = check_space(dst)
     pixels, src, spec = read_space_image(input_path, src, with_spec=True)
@@ -403,14 +450,9 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     for name, value, space in (("gamma", gamma, "gamma"), ("log_stops", log_stops, "log")):
         if value is not None and space not in (src, dst):     # refused, not ignored
             raise ColourError(f"{output_path}: {name} applies to the {space} space, not to {src} -> {dst}")
-    if gamma is None:
-        gamma = spec.get_float_attribute("phongcl:gamma", DEFAULT_GAMMA) if src == "gamma" else DEFAULT_GAMMA
-    if log_stops is None:
-        recorded = spec.get_string_attribute("phongcl:log_stops", "").split() if src == "log" else []
-        try:
-            log_stops = tuple(float(v) for v in recorded) if len(recorded) == 2 else DEFAULT_LOG_STOPS
-        except ValueError:
-            log_stops = DEFAULT_LOG_STOPS
+    stored = recorded_options(spec, src)
+    gamma = stored.get("gamma", DEFAULT_GAMMA) if gamma is None else gamma
+    log_stops = stored.get("log_stops", DEFAULT_LOG_STOPS) if log_stops is None else log_stops
     options = dict(exposure=exposure, gamma=gamma, log_stops=log_stops)
     if dst == "rgb" and out_suffix in CODE_FORMATS:
         dst = "srgb"          # a display file holds code values: encode on the device, not after
@@ -420,14 +462,17 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     premultiplied_in = has_alpha and src == "rgb" and in_suffix == ".exr"
     premultiplied_out = has_alpha and dst == "rgb" and out_suffix == ".exr"
     background = file_background(spec) if premultiplied_in else (0.0, 0.0, 0.0)
-    # straight colour to convert: out of a premultiplied EXR, unless the output is one too over the
-    # same (black) background, where the exposure scales premultiplied colour alike
-    straight = premultiplied_in and (not premultiplied_out or any(background))
-    if straight and out_suffix not in (".jpg", ".jpeg"):
+    # rgb EXR to rgb EXR keeps the composite (over the file's background, which its phongcl:settings
+    # go on naming); an exposure then scales the straight colour, composited back over that background
+    recomposite = premultiplied_in and premultiplied_out and any(background) and exposure != 0
+    if (premultiplied_in and not premultiplied_out and out_suffix not in (".jpg", ".jpeg")) or recomposite:
         unpremultiply(pixels, background)
     out = convert(pixels, src, dst, device=device, **options)
-    if premultiplied_out and (straight or not premultiplied_in):
-        np.multiply(out[..., :3], out[..., 3:4], out=out[..., :3], where=out[..., 3:4] > 0)
+    if recomposite:
+        alpha = out[..., 3:4]
+        out[..., :3] = out[..., :3] * alpha + (1.0 - alpha) * np.asarray(background, np.float32)
+    elif premultiplied_out and not premultiplied_in:
+        out[..., :3] *= out[..., 3:4]           # straight colour at alpha 0 is no light: 0
     attrs = {"phongcl:source": str(input_path)}
     if has_alpha and out_suffix in (".png", ".tif", ".tiff"):
         attrs["oiio:UnassociatedAlpha"] = 1           # straight: OIIO must not un-premultiply it again
@@ -435,7 +480,8 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     if in_suffix == ".exr" and out_suffix == ".exr":
         import OpenImageIO as oiio
         header = oiio.ImageSpec(spec)
-        for attr in [a.name for a in header.extra_attribs if a.name.startswith("phongcl:")]:
+        keep = ("phongcl:settings", "phongcl:sceneText") if premultiplied_in and premultiplied_out else ()
+        for attr in [a.name for a in header.extra_attribs if a.name.startswith("phongcl:") and a.name not in keep]:
             header.erase_attribute(attr)
     write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header, **options)
     return src, dst

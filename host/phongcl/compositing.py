@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from .colour_reference import LUMA_709
-from .gbuffer import PASS_TAILS
+from .gbuffer import PASS_TAILS, mark_checked
 from .images import (DISPLAY_FORMATS, OutputError, carry_header, input_files, output_folder, refuse_overwrite,
                      write_image_spec)
 from .scene import Fog, Scene, light_name
@@ -198,9 +198,11 @@ class LightBands:
 
         # Passes that are not interleaved float32 (procedural ones are planar) are made so once:
         # their bands would otherwise be copied for every light of every band.
+        from .gbuffer import check_gbuffer
+
         interleaved = {name: np.ascontiguousarray(a, np.float32) for name in ("position", "normal", "albedo", "specular")
                        if (a := getattr(gbuffer, name)) is not None}
-        gbuffer = replace(gbuffer, **interleaved)
+        gbuffer = check_gbuffer(replace(gbuffer, **interleaved))     # checked once here, not per band and light
         self.gbuffer, self.weight = gbuffer, weight                     # weight: (H, W) alpha f
         self.scenes = [replace(alone, lights=(light,)) for light in alone.lights]   # each light alone, made once
         self.device, self.stats = device, stats
@@ -228,7 +230,9 @@ class LightBands:
 
         t0 = time.perf_counter()
         gb, n = self.gbuffer, r1 - r0
-        band = replace(gb, **{name: getattr(gb, name)[r0:r1] for name in PASS_TAILS if getattr(gb, name) is not None})
+        # rows of a checked G-buffer keep its rules (they are per pixel): marked, so no light's shade checks it
+        band = mark_checked(replace(gb, **{name: getattr(gb, name)[r0:r1] for name in PASS_TAILS
+                                           if getattr(gb, name) is not None}))
         w = self.shape[1]
         if self._scratch is None or self._scratch[0].shape[0] != n:
             self._scratch = (np.empty((n, w, 4), np.float32), np.empty((9, n, w), np.float32))

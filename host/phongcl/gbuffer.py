@@ -19,6 +19,7 @@ specular.R/G/B, matid, A. Half or float. Coverage and real-data rules: see final
 from __future__ import annotations
 
 import json
+import weakref
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -226,7 +227,7 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
             ids[rows][band_bad] = 0
     meta = dict(meta or {})
     meta.update(nan_by_pass=nan_by_pass, edge_filled=edge_filled, fractional_pixels=int(fractional.sum()))
-    return _mark_checked(GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=albedo,
+    return mark_checked(GBuffer(position=position, normal=normal, alpha=cover, space=space, albedo=albedo,
                                  specular=specular, matid=ids, materials=materials, source=str(source),
                                  nan_pixels=nan_pixels, meta=meta))
 
@@ -235,18 +236,33 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
 PASS_TAILS = {"position": (3,), "normal": (3,), "alpha": (), "albedo": (3,), "specular": (3,), "matid": ()}
 
 
-_CHECKED = "_phongcl_checked_passes"     # instance attribute: the pass arrays check_gbuffer found clean
+#: sets of pass arrays check_gbuffer found clean: the ids of a G-buffer's passes (PASS_TAILS order)
+#: -> weak references to those arrays; an entry goes when one of its arrays does. Keyed by the
+#: arrays, not the GBuffer object, so that dataclasses.replace(gb, ...) keeping the passes keeps the
+#: verdict too.
+_CHECKED_PASSES: dict[tuple, tuple] = {}
 
 
 def _passes(gb: GBuffer) -> tuple:
     return tuple(getattr(gb, name) for name in PASS_TAILS)
 
 
-def _mark_checked(gb: GBuffer) -> GBuffer:
-    """Record that gb's passes, these very arrays, keep check_gbuffer's rules (finalize's output does by
-    construction), so shading the same GBuffer again checks nothing (a relighting loop's second call)."""
-    gb.__dict__[_CHECKED] = _passes(gb)
+def mark_checked(gb: GBuffer) -> GBuffer:
+    """Record that gb's passes, these very arrays, keep check_gbuffer's rules (finalize's and
+    procedural's output does by construction, and so do rows of a checked G-buffer, the rules being
+    per pixel), so shading them again checks nothing (a relighting loop's second call, a new
+    GBuffer of the same passes)."""
+    arrays = _passes(gb)
+    key = tuple(id(a) for a in arrays)
+    drop = lambda _ref, key=key: _CHECKED_PASSES.pop(key, None)     # noqa: E731
+    _CHECKED_PASSES[key] = tuple(None if a is None else weakref.ref(a, drop) for a in arrays)
     return gb
+
+
+def _is_checked(gb: GBuffer) -> bool:
+    arrays = _passes(gb)
+    refs = _CHECKED_PASSES.get(tuple(id(a) for a in arrays))
+    return refs is not None and all(a is None if r is None else r() is a for r, a in zip(refs, arrays))
 
 
 def check_gbuffer(gb: GBuffer) -> GBuffer:
@@ -256,10 +272,11 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
     id pass uploaded as int32 bytes, or a position pass smaller than the image, had the kernels read
     garbage or past the arrays), and the files' background rule (_background_rule). Returns gb
     itself when nothing needs changing, else a GBuffer of new arrays (the caller's are never
-    written); GBufferError names the pass. Checked once per GBuffer and set of pass arrays: values
-    changed in place inside a pass already shaded are not checked again."""
-    checked = gb.__dict__.get(_CHECKED)
-    if checked is not None and all(a is b for a, b in zip(checked, _passes(gb))):
+    written); GBufferError names the pass. Checked once per set of pass arrays (mark_checked; a
+    GBuffer made by replace() keeping them is not checked again): values changed in place inside a
+    pass already shaded are not checked again. A G-buffer that needs converting or fixing is checked
+    on each call: keep the returned one, `gb = check_gbuffer(gb)`, to check it once."""
+    if _is_checked(gb):
         return gb
     changes = {name: np.asarray(getattr(gb, name)) for name in PASS_TAILS    # lists and other array-likes
                if getattr(gb, name) is not None and not isinstance(getattr(gb, name), np.ndarray)}
@@ -290,8 +307,8 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
             ids = np.rint(ids)
         _check_id_range(ids, gb.alpha > 0 if gb.alpha is not None else np.ones(ids.shape, bool), gb.source)
         changes["matid"] = ids.astype(np.int32)
-    checked = _background_rule(replace(gb, **changes) if changes else gb)
-    return checked if checked is not gb else _mark_checked(gb)
+    # the result is clean either way: a caller that keeps a fixed or converted one checks it no more
+    return mark_checked(_background_rule(replace(gb, **changes) if changes else gb))
 
 
 def _background_rule(gb: GBuffer) -> GBuffer:
@@ -300,7 +317,11 @@ def _background_rule(gb: GBuffer) -> GBuffer:
     kernels' one background test is N = 0 and the reference's is alpha = 0 (a pixel with alpha 0 and a
     normal had been shaded by the kernels, with its unchecked material id read past the table, and
     left as background by the reference). N and alpha are copied where a pixel changes; nan_pixels
-    counts the pixels with a non-finite value (their number for --strict, as a file's)."""
+    counts the pixels with a non-finite value (their number for --strict, as a file's).
+    The usual G-buffer needs no change, which a few whole-array passes settle (|N|^2 as the kernels
+    square it, against the coverage); only one that fails them is looked at pixel by pixel."""
+    if _keeps_background_rule(gb):
+        return gb
     h, w = gb.shape
     bad = np.zeros((h, w), bool)
     for name in PASS_TAILS:
@@ -330,6 +351,25 @@ def _background_rule(gb: GBuffer) -> GBuffer:
 
 
 _NORMAL_TINY, _NORMAL_HUGE = (int(np.float32(v).view(np.uint32)) for v in (1e-18, 1e18))   # |largest component|
+
+
+def _keeps_background_rule(gb: GBuffer) -> bool:
+    """True when gb certainly needs no change from _background_rule: every float pass finite, |N|^2
+    (float32, as the kernels form it) finite and within (1e-36, 1e36] exactly where alpha > 0, 0
+    elsewhere. False sends it to the pixel-by-pixel look (NaN or inf, disagreeing passes, extreme
+    lengths, or no alpha)."""
+    if gb.alpha is None or gb.normal.size == 0:
+        return False
+    n = gb.normal
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        n2 = n[..., 0] * n[..., 0]
+        n2 += n[..., 1] * n[..., 1]
+        n2 += n[..., 2] * n[..., 2]
+        if not n2.max() <= 1e36:                     # NaN, inf or huge normals
+            return False
+        if not np.array_equal(n2 > 1e-36, gb.alpha > 0):
+            return False
+    return all(_all_finite(a) for a in (gb.position, gb.alpha, gb.albedo, gb.specular) if a is not None)
 
 
 def _check_id_range(matid: np.ndarray, surface: np.ndarray, source) -> None:
@@ -658,10 +698,11 @@ def procedural(name: str, width: int, height: int, camera: Camera | None = None,
         rt.queue.finish()
     normal = np.moveaxis(planes[3:], 0, -1)
     # The ray caster already follows the background rule (misses: P = N = 0, everything finite),
-    # so finalize()'s clean-up passes over the arrays are skipped: they cost more than the kernel.
-    return GBuffer(position=np.moveaxis(planes[:3], 0, -1), normal=normal,
-                   alpha=(normal != 0).any(-1).astype(np.float32), space="world", matid=matid,
-                   materials=layout.materials, source=f"procedural:{name}")
+    # so finalize()'s clean-up passes over the arrays are skipped: they cost more than the kernel;
+    # and check_gbuffer's too (tests/test_library_inputs.py checks that it would change nothing).
+    return mark_checked(GBuffer(position=np.moveaxis(planes[:3], 0, -1), normal=normal,
+                                 alpha=(normal != 0).any(-1).astype(np.float32), space="world", matid=matid,
+                                 materials=layout.materials, source=f"procedural:{name}"))
 
 
 def load_gbuffer(scene, *, size: tuple[int, int] | None = None, device=None) -> GBuffer:

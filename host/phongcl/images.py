@@ -71,9 +71,10 @@ def atomic_write(path, write) -> None:
     directory = output_folder(path)
     tmp = None
     try:
-        # the stem cut to 100 characters: mkstemp adds ~10, and a name the file system takes as the
-        # output (up to 255 bytes) had been too long as the temporary one
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem[:100]}.", suffix=path.suffix, dir=directory)
+        # the stem cut to 100 bytes: mkstemp adds ~10, and a name the file system takes as the output
+        # (up to 255 bytes) had been too long as the temporary one
+        stem = os.fsencode(path.stem)[:100].decode(errors="ignore") if os.name == "posix" else path.stem[:100]
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=path.suffix, dir=directory)
         os.close(fd)
         write(tmp)
         umask = os.umask(0)

@@ -243,7 +243,9 @@ class Distribution:
 
 class _KindDefault(tuple):
     """A field default that a light kind's own (metadata per_type) replaces when a Light is made
-    without that field: told apart from the same value given explicitly by identity."""
+    without that field, told apart from the same value given explicitly by identity. Light's
+    __post_init__ replaces it with a plain tuple in every Light, so no Light holds it (a copy of one
+    light's value given to another is then an explicit value, and copies or pickles keep it)."""
 
 
 #: Light.attenuation's default: [1, 0, 0], or for a kind with its own (goniometric) that one
@@ -297,8 +299,8 @@ class Light:
         # A kind's own defaults for fields left out, in Python as in a file: Light(type="goniometric")
         # had been constant attenuation [1, 0, 0], 16x too bright at 4 units where a file's is inverse square.
         for f in fields(self):
-            if getattr(self, f.name) is f.default and self.type in f.metadata.get("per_type", {}):
-                object.__setattr__(self, f.name, f.metadata["per_type"][self.type])
+            if isinstance(f.default, _KindDefault) and getattr(self, f.name) is f.default:
+                object.__setattr__(self, f.name, tuple(f.metadata.get("per_type", {}).get(self.type, f.default)))
 
 
 #: tan(half the field of view) a camera may have: beyond, float32 ray directions lose the pixels
@@ -363,7 +365,10 @@ class _Reader:
         self.source = source
 
     def fail(self, where: str, expected: str, got: Any = MISSING) -> None:
-        tail = "" if got is MISSING else f", got {got!r}"
+        shown = "" if got is MISSING else repr(got)
+        if len(shown) > 80:                          # a 400-digit number had been echoed whole
+            shown = shown[:60] + f"... ({len(shown)} characters)"
+        tail = "" if got is MISSING else f", got {shown}"
         raise SceneError(f"{self.source}: {where}: expected {expected}{tail}")
 
     def unknown(self, where: str, key: str, names) -> None:
@@ -498,7 +503,8 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
         r.fail("camera.matrix", "either matrix or position/look_at/up, not both")
     if camera.focal_length is not None and "fov_y" in data.get("camera", {}):
         r.fail("camera.focal_length", "either focal_length (with sensor_width/sensor_fit) or fov_y, not both")
-    for key in ("sensor_width", "sensor_height"):      # the field's tangent as float32 rays can hold it
+    # the field's tangent as float32 rays can hold it, along the sensor dimension the fit uses
+    for key in (("sensor_height",) if camera.sensor_fit == "VERTICAL" else ("sensor_width",)):
         t = getattr(camera, key) / (2.0 * camera.focal_length) if camera.focal_length is not None else 1.0
         if not TAN_HALF_FOV_LIMITS[0] <= t <= TAN_HALF_FOV_LIMITS[1]:
             r.fail("camera.focal_length", f"a value giving {key} / (2 focal_length) from {TAN_HALF_FOV_LIMITS[0]:g} "
