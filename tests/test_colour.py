@@ -813,11 +813,14 @@ def _composited_exr(path, background, colour, alpha, extra=None):
     return img
 
 
-def test_rgb_exr_to_rgb_exr_keeps_the_composite_and_exposes_straight_colour(tmp_path):
+def test_rgb_exr_to_rgb_exr_keeps_the_composite_and_exposes_it_whole(tmp_path):
     """Over a non-black background: without an exposure the EXR comes back as it was, settings kept;
-    --exposure 1 doubles the straight colour and composites it back over that background (the
-    background had been doubled with it); other phongcl: attributes are dropped."""
+    --exposure 1 doubles the whole composite, as a JPEG of it shows it, and the kept settings name the
+    doubled background (the old background had been kept beside the doubled pixels); other phongcl:
+    attributes are dropped. Converted on, the exposed EXR gives the same straight colour as exposing
+    its straight colour would."""
     from phongcl.cli import main
+    from phongcl.compositing import file_background
     background, colour, alpha = (0.2, 0.1, 0.05), (0.8, 0.4, 0.2), (1.0, 0.5, 0.0)
     src = tmp_path / "bg.exr"
     img = _composited_exr(src, background, colour, alpha, {"phongcl:gamma": "1.8"})
@@ -827,10 +830,14 @@ def test_rgb_exr_to_rgb_exr_keeps_the_composite_and_exposes_straight_colour(tmp_
     np.testing.assert_allclose(data[..., [names.index(c) for c in "RGBA"]], img, rtol=1e-6)
     assert spec.getattribute("phongcl:settings") and spec.getattribute("phongcl:gamma") is None
     assert main(["convert", str(src), str(exposed), "--to", "rgb", "--exposure", "1"]) == 0
-    data, names, _ = _read(exposed)
-    a = np.float32(alpha)[:, None]
-    want = 2 * np.float32(colour) * a + (1 - a) * np.float32(background)
-    np.testing.assert_allclose(data[0][:, [names.index(c) for c in "RGB"]], want, rtol=1e-5)
+    data, names, spec = _read(exposed)
+    np.testing.assert_allclose(data[..., [names.index(c) for c in "RGB"]], 2 * img[..., :3], rtol=1e-5)
+    np.testing.assert_allclose(file_background(spec), 2 * np.float32(background), rtol=1e-6)
+    straight = tmp_path / "straight.tif"
+    assert main(["convert", str(exposed), str(straight), "--to", "rgb"]) == 0
+    data, names, _ = _read(straight)
+    np.testing.assert_allclose(data[0, :2][:, [names.index(c) for c in "RGB"]], 2 * np.float32([colour] * 2),
+                               rtol=1e-5)
 
 
 def test_a_composited_exr_through_another_space_loses_its_background(tmp_path):

@@ -318,18 +318,41 @@ def test_normals_of_any_finite_nonzero_length_shade_as_unit_ones(device, engine,
 def test_procedural_gbuffers_keep_the_background_rule_they_are_marked_with(device, name):
     """procedural() marks its G-buffers checked (check_gbuffer then skips them): the rule would
     indeed change nothing."""
-    from phongcl.gbuffer import _background_rule, procedural
+    from phongcl.gbuffer import _apply_background_rule, procedural
     gb = procedural(name, 64, 40, device=device)
     assert gb.hit.any()
-    assert _background_rule(gb) is gb
+    assert _apply_background_rule(gb) is gb                  # the per-pixel look, not the whole-array test
 
 
-def test_a_lights_attenuation_given_to_another_is_kept():
-    """Light's kind defaults apply to a Light made without the field: one light's value handed to
-    another (replace, or a copy) is an explicit value, kept; pickles keep them too."""
+def test_a_light_that_never_gave_attenuation_takes_its_kinds_default():
+    """Light's kind default applies to a Light made without attenuation, also through replace(...,
+    type=) and after copies, pickles or asdict (the default is one instance); a value written out is
+    kept."""
+    import copy
     import pickle
+    from dataclasses import asdict
     point = Light(type="point")
-    gonio = Light(type="goniometric")
-    assert replace(gonio, attenuation=point.attenuation).attenuation == (1.0, 0.0, 0.0)
-    assert pickle.loads(pickle.dumps(gonio)).attenuation == (0.0, 0.0, 1.0)
-    assert type(point.attenuation) is tuple and type(gonio.attenuation) is tuple
+    for same in (copy.deepcopy(point), pickle.loads(pickle.dumps(point)), Light(**asdict(point))):
+        assert replace(same, type="goniometric").attenuation == (0.0, 0.0, 1.0)
+    assert replace(point, type="goniometric").attenuation == (0.0, 0.0, 1.0)
+    written = Light(type="point", attenuation=(1.0, 0.0, 0.0))
+    assert replace(written, type="goniometric").attenuation == (1.0, 0.0, 0.0)
+    assert pickle.loads(pickle.dumps(Light(type="goniometric"))).attenuation == (0.0, 0.0, 1.0)
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+@pytest.mark.parametrize("component", [1e-15, 1e-16, 1e-17, 9e-19])
+def test_short_normals_the_fast_kernels_rsqrt_cannot_take_are_renormalised(device, engine, component):
+    """The fast kernel's rsqrt_accurate needs |N|^2 >= 1e-30: hand-made normals with components of
+    1e-16 .. 9e-19 had been mis-shaded by up to 1.45 (the host renormalised below 1e-18 only)."""
+    gb = _three_pixels([1.0, 1.0, 1.0])
+    short = replace(gb, normal=np.full_like(gb.normal, np.float32(component)))
+    unit = replace(gb, normal=np.full_like(gb.normal, np.float32(1 / np.sqrt(3))))
+    np.testing.assert_allclose(phongcl.shade(SUN, short, device=device, engine=engine),
+                               phongcl.reference.shade(SUN, unit), rtol=1e-5, atol=1e-6)
+
+
+def test_negative_alpha_on_background_becomes_zero():
+    from phongcl.gbuffer import check_gbuffer
+    gb = _three_pixels([1.0, -0.5, 1.0], [1.0, 0.0, 1.0])
+    assert check_gbuffer(gb).alpha[0, 1] == 0

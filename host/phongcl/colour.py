@@ -420,6 +420,16 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
                    pixel_type="uint8" if bits == 8 else "uint16")
 
 
+def exposed_settings(spec, scale: float) -> str:
+    """A phongcl EXR's phongcl:settings JSON with its [shading].background times `scale`: what the
+    composite's background is after an exposure scaled the whole image."""
+    import json
+    settings = json.loads(spec.get_string_attribute("phongcl:settings", "{}"))
+    shading = settings.setdefault("shading", {})
+    shading["background"] = [float(v) * scale for v in file_background(spec)]
+    return json.dumps(settings)
+
+
 def convert_file(input_path, output_path, dst: str, src: str | None = None, *, device=None, bits: int = 8,
                  exposure: float = 0.0, gamma: float | None = None, log_stops=None,
                  report: dict | None = None) -> tuple[str, str]:
@@ -436,8 +446,8 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     trip through a straight space), and a JPEG (no alpha) keeps the colour as the input holds it
     (from a linear EXR the composited colour, as `phongcl shade -o x.jpg` writes it; from a
     straight-alpha file, the straight colour). rgb EXR to rgb EXR keeps the composite and the
-    input's phongcl:settings; with an exposure and a non-black background, the straight colour is
-    exposed and composited back over that background.
+    input's phongcl:settings and sceneText; an exposure scales the whole composite, background
+    included (as a JPEG of it shows it), and the settings' background with it.
 
     gamma, log_stops: None takes the value the input records for its own space (recorded_options:
     a file this module wrote, any format), else the default; a given value applies to both sides.
@@ -462,16 +472,12 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     premultiplied_in = has_alpha and src == "rgb" and in_suffix == ".exr"
     premultiplied_out = has_alpha and dst == "rgb" and out_suffix == ".exr"
     background = file_background(spec) if premultiplied_in else (0.0, 0.0, 0.0)
-    # rgb EXR to rgb EXR keeps the composite (over the file's background, which its phongcl:settings
-    # go on naming); an exposure then scales the straight colour, composited back over that background
-    recomposite = premultiplied_in and premultiplied_out and any(background) and exposure != 0
-    if (premultiplied_in and not premultiplied_out and out_suffix not in (".jpg", ".jpeg")) or recomposite:
+    # rgb EXR to rgb EXR keeps the composite (an exposure scales it whole, background included, as
+    # for a JPEG of it; the kept phongcl:settings then name the exposed background)
+    if premultiplied_in and not premultiplied_out and out_suffix not in (".jpg", ".jpeg"):
         unpremultiply(pixels, background)
     out = convert(pixels, src, dst, device=device, **options)
-    if recomposite:
-        alpha = out[..., 3:4]
-        out[..., :3] = out[..., :3] * alpha + (1.0 - alpha) * np.asarray(background, np.float32)
-    elif premultiplied_out and not premultiplied_in:
+    if premultiplied_out and not premultiplied_in:
         out[..., :3] *= out[..., 3:4]           # straight colour at alpha 0 is no light: 0
     attrs = {"phongcl:source": str(input_path)}
     if has_alpha and out_suffix in (".png", ".tif", ".tiff"):
@@ -483,5 +489,7 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
         keep = ("phongcl:settings", "phongcl:sceneText") if premultiplied_in and premultiplied_out else ()
         for attr in [a.name for a in header.extra_attribs if a.name.startswith("phongcl:") and a.name not in keep]:
             header.erase_attribute(attr)
+        if keep and exposure and any(background):
+            header.attribute("phongcl:settings", exposed_settings(spec, 2.0 ** exposure))
     write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header, **options)
     return src, dst

@@ -124,8 +124,10 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
     light_bands: the per-light layers are LightLayer objects, shaded a band of rows at a time (every
     light) as write_exr asks for the rows, so that only one band of them exists at once; for a
     caller that writes the Render once (the CLI). Otherwise they are (H, W, 3) arrays."""
+    from .gbuffer import check_gbuffer
     from .shading import scene_materials, shade
 
+    gbuffer = check_gbuffer(gbuffer)                 # as shade sees it (a no-op for a checked one)
     want_passes = aovs or per_light
     result = shade(scene, gbuffer, device=device, stats=stats, aovs=aovs)    # per_light needs no passes of it
     rgba, kernel_passes = result if aovs else (result, None)
@@ -144,7 +146,9 @@ def render(scene: Scene, gbuffer, *, aovs: bool = False, per_light: bool = False
     af = a * f
     if aovs:
         materials = scene_materials(scene, gbuffer)
-        index = gbuffer.matid if gbuffer.matid is not None else np.zeros(gbuffer.shape, np.int32)
+        # a background pixel's id is never checked (nor used: af is 0 there), so it is clipped into the table
+        index = (np.clip(gbuffer.matid, 0, len(materials) - 1) if gbuffer.matid is not None
+                 else np.zeros(gbuffer.shape, np.int32))
         ambient = np.array([m.ka for m in materials], np.float32)[index]
         ambient *= np.asarray(scene.shading.ambient, np.float32)
         ambient *= af

@@ -320,8 +320,11 @@ def _background_rule(gb: GBuffer) -> GBuffer:
     counts the pixels with a non-finite value (their number for --strict, as a file's).
     The usual G-buffer needs no change, which a few whole-array passes settle (|N|^2 as the kernels
     square it, against the coverage); only one that fails them is looked at pixel by pixel."""
-    if _keeps_background_rule(gb):
-        return gb
+    return gb if _keeps_background_rule(gb) else _apply_background_rule(gb)
+
+
+def _apply_background_rule(gb: GBuffer) -> GBuffer:
+    """_background_rule pixel by pixel (gb itself where no pixel changes)."""
     h, w = gb.shape
     bad = np.zeros((h, w), bool)
     for name in PASS_TAILS:
@@ -350,14 +353,19 @@ def _background_rule(gb: GBuffer) -> GBuffer:
     return replace(gb, **fixed)
 
 
-_NORMAL_TINY, _NORMAL_HUGE = (int(np.float32(v).view(np.uint32)) for v in (1e-18, 1e18))   # |largest component|
+#: the largest |component| of a normal the kernels take as it is: the fast kernel's rsqrt_accurate
+#: needs |N|^2 >= 1e-30 (kernels/fast_math.h), float32 |N|^2 overflows above ~1.8e19; outside,
+#: the host renormalises it (1e-17 had been mis-shaded by the fast kernel)
+NORMAL_COMPONENT_RANGE = (1e-14, 1e18)
+_NORMAL_TINY, _NORMAL_HUGE = (int(np.float32(v).view(np.uint32)) for v in NORMAL_COMPONENT_RANGE)
 
 
 def _keeps_background_rule(gb: GBuffer) -> bool:
     """True when gb certainly needs no change from _background_rule: every float pass finite, |N|^2
-    (float32, as the kernels form it) finite and within (1e-36, 1e36] exactly where alpha > 0, 0
-    elsewhere. False sends it to the pixel-by-pixel look (NaN or inf, disagreeing passes, extreme
-    lengths, or no alpha)."""
+    (float32, as the kernels form it) finite and within [3e-28, 1e36] (NORMAL_COMPONENT_RANGE: a
+    normal below it has every component under 1e-14) exactly where alpha > 0 and 0 elsewhere, alpha
+    >= 0. False sends it to the pixel-by-pixel look (NaN or inf, disagreeing passes, extreme
+    lengths, negative alpha, or no alpha)."""
     if gb.alpha is None or gb.normal.size == 0:
         return False
     n = gb.normal
@@ -367,7 +375,10 @@ def _keeps_background_rule(gb: GBuffer) -> bool:
         n2 += n[..., 2] * n[..., 2]
         if not n2.max() <= 1e36:                     # NaN, inf or huge normals
             return False
-        if not np.array_equal(n2 > 1e-36, gb.alpha > 0):
+        has_normal = n2 > 0                          # (a normal so short that n2 underflows: per pixel)
+        if not np.array_equal(has_normal, gb.alpha > 0) or not gb.alpha.min() >= 0:
+            return False
+        if not n2.min(where=has_normal, initial=np.inf) >= 3e-28:   # short normals: renormalised
             return False
     return all(_all_finite(a) for a in (gb.position, gb.alpha, gb.albedo, gb.specular) if a is not None)
 

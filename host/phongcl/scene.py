@@ -242,14 +242,28 @@ class Distribution:
 
 
 class _KindDefault(tuple):
-    """A field default that a light kind's own (metadata per_type) replaces when a Light is made
-    without that field, told apart from the same value given explicitly by identity. Light's
-    __post_init__ replaces it with a plain tuple in every Light, so no Light holds it (a copy of one
-    light's value given to another is then an explicit value, and copies or pickles keep it)."""
+    """Light.attenuation's default, [1, 0, 0]: the one instance, told apart from the same value given
+    explicitly by identity, so that a kind with its own default (metadata per_type: goniometric,
+    inverse square) takes that one instead, also through dataclasses.replace(light, type=...) of a
+    light that never gave it. Copies, pickles and dataclasses.asdict give back the same instance."""
+    _instance = None
+
+    def __new__(cls, values=(1.0, 0.0, 0.0)):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls, values)
+        return cls._instance
+
+    def __reduce__(self):
+        return (_KindDefault, ())
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
 
 
-#: Light.attenuation's default: [1, 0, 0], or for a kind with its own (goniometric) that one
-_ATTENUATION_DEFAULT = _KindDefault((1.0, 0.0, 0.0))
+_ATTENUATION_DEFAULT = _KindDefault()
 
 
 @dataclass(frozen=True)
@@ -297,10 +311,12 @@ class Light:
 
     def __post_init__(self):
         # A kind's own defaults for fields left out, in Python as in a file: Light(type="goniometric")
-        # had been constant attenuation [1, 0, 0], 16x too bright at 4 units where a file's is inverse square.
+        # had been constant attenuation [1, 0, 0], 16x too bright at 4 units where a file's is inverse
+        # square. (Another light's default value handed over as it is counts as left out too; write
+        # (1.0, 0.0, 0.0) to give it.)
         for f in fields(self):
-            if isinstance(f.default, _KindDefault) and getattr(self, f.name) is f.default:
-                object.__setattr__(self, f.name, tuple(f.metadata.get("per_type", {}).get(self.type, f.default)))
+            if getattr(self, f.name) is f.default and self.type in f.metadata.get("per_type", {}):
+                object.__setattr__(self, f.name, tuple(f.metadata["per_type"][self.type]))
 
 
 #: tan(half the field of view) a camera may have: beyond, float32 ray directions lose the pixels
