@@ -351,3 +351,20 @@ def test_bad_light_names(tmp_path, names, expected):
     lights = [dict(LIGHTS[1], name=n) for n in names]
     with pytest.raises(SceneError, match=rf"lights\[{len(names) - 1}\]\.name: expected .*{expected}"):
         studio_scene(tmp_path, lights=lights)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.int32])
+def test_an_edge_pixel_whose_sample_missed_takes_its_neighbours_material_id(dtype):
+    """Blender's IndexMA is single-sample like P: where the centre sample missed, the edge pixel's
+    id is the miss's 0. It takes its id with its P from the neighbour it borrows P from (it had kept
+    material 0: up to 80 8-bit codes off its neighbours on Suzanne)."""
+    h, w = 2, 3
+    P = np.zeros((h, w, 3), np.float32); P[..., 2] = -5.0
+    N = np.zeros((h, w, 3), np.float32); N[..., 2] = 1.0
+    alpha = np.ones((h, w), np.float32); depth = np.full((h, w), 5.0)
+    ids = np.full((h, w), 2, dtype)
+    alpha[:, 2] = 0.5; N[:, 2] *= 0.5; P[:, 2] = 0; depth[:, 2] = 1e10; ids[:, 2] = 0     # the missed edge
+    gb = finalize(P, N, space="view", alpha=alpha, depth=depth, matid=ids)
+    assert gb.meta["edge_filled"] == h
+    np.testing.assert_array_equal(gb.matid[:, 2], [2, 2])
+    np.testing.assert_array_equal(ids[:, 2], [0, 0])                 # the caller's pass is left as it was

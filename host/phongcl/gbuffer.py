@@ -80,7 +80,8 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
     - 0 < alpha < 1: N is renormalised (every surface N is made unit), albedo and specular are
       divided by alpha (un-premultiplied); the shaded colour is composited with alpha at output.
     - such an edge pixel whose single-sample P/depth missed (depth >= 1e9, or <= 0 without a P pass, or P = 0 with no depth
-      pass) takes P from its 8-neighbour surface pixel with the largest alpha (none: background).
+      pass) takes P, and its material id, from its 8-neighbour surface pixel with the largest alpha
+      (none: background).
     Non-finite values are counted per pass in meta["nan_by_pass"] (depth: NaN only; an infinite
     depth is a background sentinel) and those pixels become background.
 
@@ -169,11 +170,14 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
         position[bad] = 0
     edge = surface & missed & (cover < 1)
     edge_filled = 0
-    if edge.any():                                   # take P from the best 8-neighbour
+    if edge.any():                                   # take P (and the id) from the best 8-neighbour
         donor = surface & ~missed
         best = np.full((h, w), -1.0, np.float32)
         pad_cover = np.pad(np.where(donor, cover, -1.0), 1, constant_values=-1.0)
         pad_pos = np.pad(position, ((1, 1), (1, 1), (0, 0)))
+        # the material id is a single-sample pass too (Blender's IndexMA): a missed centre sample's
+        # 0 had shaded such edge pixels with material 0, up to 80 8-bit codes off their neighbours
+        pad_id = np.pad(matid, 1) if matid is not None else None
         for dy in (-1, 0, 1):
             for dx in (-1, 0, 1):
                 if dy == dx == 0:
@@ -182,6 +186,8 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
                 take = edge & (c > best)
                 best = np.where(take, c, best)
                 position[take] = pad_pos[1 + dy:1 + dy + h, 1 + dx:1 + dx + w][take]
+                if pad_id is not None:
+                    matid[take] = pad_id[1 + dy:1 + dy + h, 1 + dx:1 + dx + w][take]
         edge_filled = int((edge & (best > 0)).sum())
         missed = missed & ~(edge & (best > 0))
     surface &= ~missed
