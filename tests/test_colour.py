@@ -905,3 +905,15 @@ def test_integer_images_are_refused(device):
     """uint8 codes had been converted as values up to 255 (255 as srgb decoded to ~5e5)."""
     with pytest.raises(ColourError, match="holds uint8 values: expected floats"):
         colour.convert(np.full((2, 2, 3), 255, np.uint8), "srgb", "rgb", device=device)
+
+
+def test_another_programs_description_is_not_read_as_ours(tmp_path):
+    """Free text that merely contains phongcl words (not a phongcl description, which starts with
+    phongcl:colour_space=) is not read: an 8-bit grey TIFF from another tool is sRGB codes."""
+    from phongcl.colour import read_space_image
+    from phongcl.images import write_channels
+    path = tmp_path / "scan.tif"
+    write_channels(path, np.float32([[[128 / 255]]]), ["Y"], pixel_type="uint8",
+                   attributes={"ImageDescription": "scanned phongcl:colour_space=y by foo"})
+    pixels, space = read_space_image(path, "y")
+    np.testing.assert_allclose(pixels[0, 0, 0], reference.srgb_decode(128 / 255), rtol=1e-5)

@@ -95,8 +95,10 @@ def test_check_gbuffer_checks_a_gbuffer_once_per_set_of_passes():
     from phongcl.gbuffer import check_gbuffer
     gb = _three_pixels([1.0, 1.0, 1.0])
     assert check_gbuffer(gb) is gb and check_gbuffer(gb) is gb
-    same_passes = replace(gb, source="another name")
-    assert check_gbuffer(same_passes) is same_passes
+    gb.alpha[0, 1] = 0.0                                       # changed in place, then a new GBuffer:
+    fresh = check_gbuffer(replace(gb, source="another name"))     # checked afresh, the pixel made background
+    assert not fresh.normal[0, 1].any()
+    gb.alpha[0, 1] = 1.0
     with_float64 = replace(gb, position=gb.position.astype(np.float64))
     converted = check_gbuffer(with_float64)
     assert converted is not with_float64 and check_gbuffer(converted) is converted   # kept: checked once
@@ -356,3 +358,10 @@ def test_negative_alpha_on_background_becomes_zero():
     from phongcl.gbuffer import check_gbuffer
     gb = _three_pixels([1.0, -0.5, 1.0], [1.0, 0.0, 1.0])
     assert check_gbuffer(gb).alpha[0, 1] == 0
+
+
+def test_a_default_attenuation_follows_the_lights_kind_both_ways():
+    gonio = Light(type="goniometric")
+    assert replace(gonio, type="point").attenuation == (1.0, 0.0, 0.0)
+    assert replace(replace(gonio, type="point"), type="goniometric").attenuation == (0.0, 0.0, 1.0)
+    assert Light(type="goniometric", attenuation=(1.0, 0.0, 0.0)).attenuation == (1.0, 0.0, 0.0)

@@ -245,7 +245,7 @@ def guess_space(names: list[str], stored: str | None, is_float: bool, descriptio
     """A file's colour space: its phongcl:colour_space attribute (or, in TIFF and JPEG, its
     description's phongcl:colour_space=...), else its channel names (H S V, Y I Q, C M Y), else
     linear rgb for float files and sRGB for integer (display) files."""
-    if not stored and description and description.startswith(SPACE_DESCRIPTION):
+    if not stored and description and description.startswith(SPACE_DESCRIPTION):   # as recorded() reads it
         stored = (description[len(SPACE_DESCRIPTION):].split() or [None])[0]
     if stored and stored.lower() in CHANNELS:
         return stored.lower()
@@ -281,7 +281,7 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     if space == "hsv" and not is_float:
         pixels = pixels.copy()
         pixels[..., 0] *= HUE_SCALE
-    if space in GREY_SPACES and not is_float and grey_codes_are_srgb(spec):   # as an RGB display file's
+    if space in GREY_SPACES and not is_float and grey_codes_are_srgb(spec, Path(path).suffix):   # as RGB ones
         pixels = pixels.copy()
         pixels[..., 0] = reference.srgb_decode(pixels[..., 0])
     pixels = np.ascontiguousarray(pixels)
@@ -292,8 +292,10 @@ def recorded(spec) -> dict:
     """The phongcl: values a file records (phongcl:colour_space, phongcl:gamma, phongcl:log_stops,
     phongcl:grey_transfer), as text: its attributes (EXR; PNG keeps the text ones), else the
     key=value words of its ImageDescription (TIFF and JPEG keep no other attribute)."""
-    words = (spec.getattribute("ImageDescription") or "") if spec is not None else ""
-    found = dict(w.split("=", 1) for w in str(words).split() if w.startswith("phongcl:") and "=" in w)
+    words = str((spec.getattribute("ImageDescription") or "") if spec is not None else "")
+    if not words.startswith(SPACE_DESCRIPTION):      # another program's free text: not ours to read
+        words = ""
+    found = dict(w.split("=", 1) for w in words.split() if w.startswith("phongcl:") and "=" in w)
     for name in ("phongcl:colour_space", "phongcl:gamma", "phongcl:log_stops", "phongcl:grey_transfer"):
         value = spec.getattribute(name) if spec is not None else None
         if value is not None:
@@ -301,12 +303,13 @@ def recorded(spec) -> dict:
     return found
 
 
-def grey_codes_are_srgb(spec) -> bool:
+def grey_codes_are_srgb(spec, suffix: str = ".png") -> bool:
     """Whether an 8/16-bit grey file holds sRGB codes: yes, as display files do (and phongcl writes,
-    phongcl:grey_transfer=srgb), except a phongcl grey file from before that rule (its colour space
-    recorded, no transfer): linear Y codes."""
+    phongcl:grey_transfer=srgb), except a phongcl grey PNG or JPEG from before that rule (its colour
+    space recorded, no transfer): linear Y codes. (phongcl never wrote integer TIFFs.)"""
     found = recorded(spec)
-    return found.get("phongcl:grey_transfer") == "srgb" or found.get("phongcl:colour_space") not in GREY_SPACES
+    legacy = suffix.lower() in CODE_FORMATS and found.get("phongcl:colour_space") in GREY_SPACES
+    return found.get("phongcl:grey_transfer") == "srgb" or not legacy
 
 
 def recorded_options(spec, space: str) -> dict:

@@ -19,7 +19,6 @@ specular.R/G/B, matid, A. Half or float. Coverage and real-data rules: see final
 from __future__ import annotations
 
 import json
-import weakref
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -242,11 +241,11 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
 PASS_TAILS = {"position": (3,), "normal": (3,), "alpha": (), "albedo": (3,), "specular": (3,), "matid": ()}
 
 
-#: sets of pass arrays check_gbuffer found clean: the ids of a G-buffer's passes (PASS_TAILS order)
-#: -> weak references to those arrays; an entry goes when one of its arrays does. Keyed by the
-#: arrays, not the GBuffer object, so that dataclasses.replace(gb, ...) keeping the passes keeps the
-#: verdict too.
-_CHECKED_PASSES: dict[tuple, tuple] = {}
+#: instance attribute of a GBuffer that check_gbuffer found clean: its pass arrays then (a pass
+#: assigned since makes it look again). Per object, not per set of arrays: a new GBuffer made after
+#: its caller changed the arrays in place is checked afresh (a registry keyed by the arrays had let
+#: such a pixel through, shaded by the kernels and background in the reference).
+_CHECKED = "_phongcl_checked_passes"
 
 
 def _passes(gb: GBuffer) -> tuple:
@@ -256,19 +255,14 @@ def _passes(gb: GBuffer) -> tuple:
 def mark_checked(gb: GBuffer) -> GBuffer:
     """Record that gb's passes, these very arrays, keep check_gbuffer's rules (finalize's and
     procedural's output does by construction, and so do rows of a checked G-buffer, the rules being
-    per pixel), so shading them again checks nothing (a relighting loop's second call, a new
-    GBuffer of the same passes)."""
-    arrays = _passes(gb)
-    key = tuple(id(a) for a in arrays)
-    drop = lambda _ref, key=key: _CHECKED_PASSES.pop(key, None)     # noqa: E731
-    _CHECKED_PASSES[key] = tuple(None if a is None else weakref.ref(a, drop) for a in arrays)
+    per pixel), so shading this GBuffer again checks nothing (a relighting loop's second call)."""
+    gb.__dict__[_CHECKED] = _passes(gb)
     return gb
 
 
 def _is_checked(gb: GBuffer) -> bool:
-    arrays = _passes(gb)
-    refs = _CHECKED_PASSES.get(tuple(id(a) for a in arrays))
-    return refs is not None and all(a is None if r is None else r() is a for r, a in zip(refs, arrays))
+    checked = gb.__dict__.get(_CHECKED)
+    return checked is not None and all(a is b for a, b in zip(checked, _passes(gb)))
 
 
 def check_gbuffer(gb: GBuffer) -> GBuffer:
@@ -278,10 +272,10 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
     id pass uploaded as int32 bytes, or a position pass smaller than the image, had the kernels read
     garbage or past the arrays), and the files' background rule (_background_rule). Returns gb
     itself when nothing needs changing, else a GBuffer of new arrays (the caller's are never
-    written); GBufferError names the pass. Checked once per set of pass arrays (mark_checked; a
-    GBuffer made by replace() keeping them is not checked again): values changed in place inside a
-    pass already shaded are not checked again. A G-buffer that needs converting or fixing is checked
-    on each call: keep the returned one, `gb = check_gbuffer(gb)`, to check it once."""
+    written); GBufferError names the pass. Checked once per GBuffer object (mark_checked): values
+    changed in place inside a GBuffer already shaded are not checked again, and a new GBuffer
+    (dataclasses.replace) is checked afresh, ~12 ms at 1080p. A G-buffer that needs converting or
+    fixing is checked on each call: keep the returned one, `gb = check_gbuffer(gb)`, to check it once."""
     if _is_checked(gb):
         return gb
     changes = {name: np.asarray(getattr(gb, name)) for name in PASS_TAILS    # lists and other array-likes
@@ -311,7 +305,8 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
             if ids.size and not np.isfinite(ids).all():
                 raise GBufferError(f"{gb.source}: pass matid has NaN or infinite values, expected material indices")
             ids = np.rint(ids)
-        _check_id_range(ids, gb.alpha > 0 if gb.alpha is not None else np.ones(ids.shape, bool), gb.source)
+        if ids.size:
+            _check_id_range(ids, gb.alpha > 0 if gb.alpha is not None else np.ones(ids.shape, bool), gb.source)
         changes["matid"] = ids.astype(np.int32)
     # the result is clean either way: a caller that keeps a fixed or converted one checks it no more
     return mark_checked(_background_rule(replace(gb, **changes) if changes else gb))
@@ -371,7 +366,8 @@ def _keeps_background_rule(gb: GBuffer) -> bool:
     (float32, as the kernels form it) finite and within [3e-28, 1e36] (NORMAL_COMPONENT_RANGE: a
     normal below it has every component under 1e-14) exactly where alpha > 0 and 0 elsewhere, alpha
     >= 0. False sends it to the pixel-by-pixel look (NaN or inf, disagreeing passes, extreme
-    lengths, negative alpha, or no alpha)."""
+    lengths, negative alpha, or no alpha). (A background pixel whose N is so short that |N|^2
+    underflows to 0 passes with its N: the kernels see |N|^2 = 0 too, and the reference alpha 0.)"""
     if gb.alpha is None or gb.normal.size == 0:
         return False
     n = gb.normal

@@ -242,19 +242,27 @@ class Distribution:
 
 
 class _KindDefault(tuple):
-    """Light.attenuation's default, [1, 0, 0]: the one instance, told apart from the same value given
-    explicitly by identity, so that a kind with its own default (metadata per_type: goniometric,
-    inverse square) takes that one instead, also through dataclasses.replace(light, type=...) of a
-    light that never gave it. Copies, pickles and dataclasses.asdict give back the same instance."""
-    _instance = None
+    """Light.attenuation's default, one instance per light kind ("*": every kind without its own):
+    told apart from the same value given explicitly by identity, so that a Light made without the
+    field holds its kind's default and keeps following its kind, also through
+    dataclasses.replace(light, type=...) (a goniometric light's inverse square, [1, 0, 0] for the
+    others). Copies, pickles and dataclasses.asdict give back the instances."""
+    _instances: dict = {}
 
-    def __new__(cls, values=(1.0, 0.0, 0.0)):
-        if cls._instance is None:
-            cls._instance = super().__new__(cls, values)
-        return cls._instance
+    def __new__(cls, kind="*"):
+        if not isinstance(kind, str):                # dataclasses.asdict rebuilds it from its items
+            values = tuple(kind)
+            kind = next((k for k, v in cls._instances.items() if tuple(v) == values), "*")
+        return cls._instances[kind]
+
+    @classmethod
+    def define(cls, kind: str, values: tuple) -> "_KindDefault":
+        instance = cls._instances[kind] = tuple.__new__(cls, values)
+        instance.kind = kind
+        return instance
 
     def __reduce__(self):
-        return (_KindDefault, ())
+        return (_KindDefault, (self.kind,))
 
     def __copy__(self):
         return self
@@ -263,7 +271,7 @@ class _KindDefault(tuple):
         return self
 
 
-_ATTENUATION_DEFAULT = _KindDefault()
+_ATTENUATION_DEFAULT = _KindDefault.define("*", (1.0, 0.0, 0.0))   # the kinds' own: after Light
 
 
 @dataclass(frozen=True)
@@ -277,8 +285,9 @@ class Light:
     position: tuple = _field((0.0, 0.0, 0.0), "vec3", "world position (point, spot, warn, goniometric)")
     direction: tuple = _field((0.0, 0.0, -1.0), "vec3", "the way the light travels, world (L = -direction); "
                               "goniometric: the photometric axis (nadir, vertical angle 0)", nonzero=True)
-    attenuation: tuple = _field(_ATTENUATION_DEFAULT, "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2); goniometric "
-                                "lights default to inverse square (candela already carries the intensity)",
+    attenuation: tuple = _field(_ATTENUATION_DEFAULT, "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2), d in world units; "
+                                "goniometric lights default to inverse square (candela already carries the intensity; "
+                                "in Python too, also for a Light whose type replace() changes)",
                                 per_type={"goniometric": (0.0, 0.0, 1.0)})
     range: float = _field(UNBOUNDED, "float", "no light beyond this distance, world units", gt=0.0)
     exponent: float = _field(0.0, "float", "spot: a of cos^a; warn: concentration c", ge=0.0)
@@ -312,11 +321,16 @@ class Light:
     def __post_init__(self):
         # A kind's own defaults for fields left out, in Python as in a file: Light(type="goniometric")
         # had been constant attenuation [1, 0, 0], 16x too bright at 4 units where a file's is inverse
-        # square. (Another light's default value handed over as it is counts as left out too; write
-        # (1.0, 0.0, 0.0) to give it.)
+        # square. (Another light's default handed over as it is counts as left out too: write the
+        # numbers to give them.)
         for f in fields(self):
-            if getattr(self, f.name) is f.default and self.type in f.metadata.get("per_type", {}):
-                object.__setattr__(self, f.name, tuple(f.metadata["per_type"][self.type]))
+            if isinstance(getattr(self, f.name), _KindDefault):      # a default: this kind's own
+                object.__setattr__(self, f.name, _KindDefault(self.type if self.type in f.metadata.get(
+                    "per_type", {}) else "*"))
+
+
+for _kind, _values in next(f for f in fields(Light) if f.name == "attenuation").metadata["per_type"].items():
+    _KindDefault.define(_kind, _values)              # a kind's own attenuation default (goniometric)
 
 
 #: tan(half the field of view) a camera may have: beyond, float32 ray directions lose the pixels
