@@ -118,6 +118,23 @@ def test_light_bands_hold_one_band(tmp_path, monkeypatch, device):
         assert bands._layers.nbytes <= 4 * 48 * 40 * 3 * 4
 
 
+def test_per_light_bands_of_a_loaded_gbuffer_check_nothing(tmp_path, monkeypatch, device):
+    """A loaded G-buffer is clean by construction, and so are its interleaved copy and its bands:
+    render(per_light, light_bands) runs no background check (one per render had cost ~24 ms at
+    1080p, one per band and light more)."""
+    import phongcl.gbuffer as gbuffer_module
+
+    scene = studio_scene(tmp_path)
+    gb = load_gbuffer(scene, size=(40, 200), device=device)
+    calls = []
+    keeps = gbuffer_module._keeps_background_rule
+    monkeypatch.setattr(gbuffer_module, "_keeps_background_rule", lambda g: calls.append(1) or keeps(g))
+    r = render(scene, gb, per_light=True, device=device, light_bands=True)
+    for layer in r.lights.values():
+        layer[0:200]
+    assert calls == []
+
+
 @pytest.mark.parametrize("band_bytes", [1, 700, 1 << 20], ids=["one-row-bands", "odd-rows", "one-band"])
 def test_exr_layers_interleave_like_concatenate(monkeypatch, band_bytes):
     """exr_layers fills its (H, W, C) array in row bands from planar and interleaved layers: the

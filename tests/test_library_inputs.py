@@ -365,3 +365,26 @@ def test_a_default_attenuation_follows_the_lights_kind_both_ways():
     assert replace(gonio, type="point").attenuation == (1.0, 0.0, 0.0)
     assert replace(replace(gonio, type="point"), type="goniometric").attenuation == (0.0, 0.0, 1.0)
     assert Light(type="goniometric", attenuation=(1.0, 0.0, 0.0)).attenuation == (1.0, 0.0, 0.0)
+
+
+def test_a_file_lights_default_attenuation_follows_its_type_as_a_python_ones():
+    """A goniometric light parsed without attenuation holds the same kind default as Light(type=
+    "goniometric"): replace(type="point") gives [1, 0, 0] for both (the parser's plain (0, 0, 1) had
+    stayed inverse square)."""
+    sc = parse_scene({"format": "phongcl/1", "gbuffer": {"procedural": "plane"},
+                      "lights": [{"type": "goniometric", "distribution": {"vertical": [0, 90], "candela": [[1, 1]]}}]})
+    assert sc.lights[0].attenuation == (0.0, 0.0, 1.0)
+    assert replace(sc.lights[0], type="point").attenuation == (1.0, 0.0, 0.0)
+
+
+def test_copies_of_a_gbuffer_are_checked_afresh():
+    """The verdict is kept outside the GBuffer: a copy made after its arrays were changed in place is
+    checked again, and GBuffer(**vars(gb)) still works."""
+    import copy
+
+    from phongcl.gbuffer import GBuffer, check_gbuffer
+    gb = _three_pixels([1.0, 1.0, 1.0])
+    assert check_gbuffer(gb) is gb
+    gb.alpha[0, 1] = 0.0
+    assert not check_gbuffer(copy.copy(gb)).normal[0, 1].any()
+    assert isinstance(GBuffer(**vars(gb)), GBuffer)

@@ -204,9 +204,10 @@ class LightBands:
         # their bands would otherwise be copied for every light of every band.
         from .gbuffer import check_gbuffer
 
+        gbuffer = check_gbuffer(gbuffer)             # (nothing to do for a read or procedural one)
         interleaved = {name: np.ascontiguousarray(a, np.float32) for name in ("position", "normal", "albedo", "specular")
                        if (a := getattr(gbuffer, name)) is not None}
-        gbuffer = check_gbuffer(replace(gbuffer, **interleaved))     # checked once here, not per band and light
+        gbuffer = mark_checked(replace(gbuffer, **interleaved))     # the same values, interleaved: clean too
         self.gbuffer, self.weight = gbuffer, weight                     # weight: (H, W) alpha f
         self.scenes = [replace(alone, lights=(light,)) for light in alone.lights]   # each light alone, made once
         self.device, self.stats = device, stats

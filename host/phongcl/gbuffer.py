@@ -19,6 +19,7 @@ specular.R/G/B, matid, A. Half or float. Coverage and real-data rules: see final
 from __future__ import annotations
 
 import json
+import weakref
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -241,11 +242,12 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
 PASS_TAILS = {"position": (3,), "normal": (3,), "alpha": (), "albedo": (3,), "specular": (3,), "matid": ()}
 
 
-#: instance attribute of a GBuffer that check_gbuffer found clean: its pass arrays then (a pass
-#: assigned since makes it look again). Per object, not per set of arrays: a new GBuffer made after
-#: its caller changed the arrays in place is checked afresh (a registry keyed by the arrays had let
-#: such a pixel through, shaded by the kernels and background in the reference).
-_CHECKED = "_phongcl_checked_passes"
+#: GBuffers check_gbuffer found clean: id(gb) -> (a weak reference to it, its pass arrays then; a
+#: pass assigned since makes it look again); an entry goes with its GBuffer. Per object, not per
+#: set of arrays (a registry keyed by the arrays had let a new GBuffer of arrays changed in place
+#: through: a pixel shaded by the kernels and background in the reference), and outside the object
+#: (in its __dict__ the mark had travelled with copies and broken GBuffer(**vars(gb))).
+_CHECKED: dict[int, tuple] = {}
 
 
 def _passes(gb: GBuffer) -> tuple:
@@ -256,13 +258,14 @@ def mark_checked(gb: GBuffer) -> GBuffer:
     """Record that gb's passes, these very arrays, keep check_gbuffer's rules (finalize's and
     procedural's output does by construction, and so do rows of a checked G-buffer, the rules being
     per pixel), so shading this GBuffer again checks nothing (a relighting loop's second call)."""
-    gb.__dict__[_CHECKED] = _passes(gb)
+    key = id(gb)
+    _CHECKED[key] = (weakref.ref(gb, lambda _ref, key=key: _CHECKED.pop(key, None)), _passes(gb))
     return gb
 
 
 def _is_checked(gb: GBuffer) -> bool:
-    checked = gb.__dict__.get(_CHECKED)
-    return checked is not None and all(a is b for a, b in zip(checked, _passes(gb)))
+    entry = _CHECKED.get(id(gb))
+    return entry is not None and entry[0]() is gb and all(a is b for a, b in zip(entry[1], _passes(gb)))
 
 
 def check_gbuffer(gb: GBuffer) -> GBuffer:
@@ -274,7 +277,7 @@ def check_gbuffer(gb: GBuffer) -> GBuffer:
     itself when nothing needs changing, else a GBuffer of new arrays (the caller's are never
     written); GBufferError names the pass. Checked once per GBuffer object (mark_checked): values
     changed in place inside a GBuffer already shaded are not checked again, and a new GBuffer
-    (dataclasses.replace) is checked afresh, ~12 ms at 1080p. A G-buffer that needs converting or
+    (dataclasses.replace, copy.copy) is checked afresh, ~10-20 ms at 1080p. A G-buffer that needs converting or
     fixing is checked on each call: keep the returned one, `gb = check_gbuffer(gb)`, to check it once."""
     if _is_checked(gb):
         return gb

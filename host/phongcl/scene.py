@@ -617,7 +617,10 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             # this light's default name is an earlier light's explicit one: that name must change
             r.fail(f"lights[{k}].name", f"a name other than {label!r}, the default name of "
                    f"lights[{i}] (light<k>_<type>)", lights[k].name)
-        light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items() if k not in raw})
+        # (a _KindDefault field already holds its kind's own: kept, so it follows replace(type=) as
+        # a Light made in Python does)
+        light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items()
+                                  if k not in raw and not isinstance(getattr(light, k), _KindDefault)})
         limit = light.half_angle
         if kind in ("spot", "warn") and light.softness > limit:
             r.fail(f"{where}.softness", f"at most the cone half-angle ({limit} degrees)", light.softness)
@@ -683,7 +686,8 @@ def _is_default(value, default) -> bool:
     if default is MISSING:
         return False
     try:
-        return bool(value == default) and type(value) is type(default)
+        same_type = type(value) is type(default) or (isinstance(value, tuple) and isinstance(default, tuple))
+        return bool(value == default) and same_type
     except (ValueError, TypeError):                  # an array: compared element by element
         return False
 
