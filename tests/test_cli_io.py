@@ -379,3 +379,13 @@ def test_a_long_non_ascii_output_name_is_written(tmp_path):
     assert len(os.fsencode(out.name)) == 253
     assert main(["shade", str(SCENES / "spheres.toml"), "-o", str(out), "--size", "8x8"]) == 0
     assert out.is_file()
+
+
+def test_import_phongcl_reaches_the_modules_the_readme_names():
+    """In a fresh process (here other tests have imported them already): `import phongcl` is enough
+    for phongcl.shade_file.shade_file and phongcl.fast.MAX_LIGHTS, as the README writes them."""
+    import subprocess
+    import sys
+    code = "import phongcl; assert callable(phongcl.shade_file.shade_file) and phongcl.fast.MAX_LIGHTS > 0"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr

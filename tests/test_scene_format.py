@@ -220,3 +220,15 @@ def test_the_field_of_view_check_reads_the_sensor_dimension_the_fit_uses():
     with pytest.raises(SceneError, match="sensor_height / \\(2 focal_length\\)"):
         parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"},
                      "camera": {"focal_length": 50.0, "sensor_fit": "VERTICAL", "sensor_height": 1e-5}})
+
+
+def test_the_field_of_view_message_states_a_bound_it_accepts():
+    """The stated limits are rounded inwards (179.9999 had been refused by a message saying 179.9999)."""
+    import re
+
+    from phongcl.scene import parse_scene
+    with pytest.raises(SceneError) as info:
+        parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"}, "camera": {"fov_y": 179.9999}})
+    low, high = (float(v) for v in re.search(r"from ([\d.]+) to ([\d.]+) degrees", str(info.value)).groups())
+    for fov in (low, high):
+        parse_scene({"format": FORMAT, "gbuffer": {"procedural": "plane"}, "camera": {"fov_y": fov}})

@@ -240,7 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="PNG/JPEG/TIFF: Reinhard's global operator on luminance, L/(1+L) "
                         f"(default {OUTPUT_DEFAULTS['--tonemap']}: clip)")
     s.add_argument("--bits", type=int, choices=(8, 16),
-                   help=f"PNG/JPEG/TIFF: bits per channel (default {OUTPUT_DEFAULTS['--bits']})")
+                   help=f"PNG/JPEG/TIFF: bits per channel (default {OUTPUT_DEFAULTS['--bits']}; with --space: PNG/JPEG "
+                        "only, a colour-space TIFF holds floats)")
     s.add_argument("--half", action="store_true", help="EXR: half-float channels (default float)")
     s.add_argument("--compression", choices=EXR_COMPRESSIONS,
                    help=f"EXR compression (default {OUTPUT_DEFAULTS['--compression']})")

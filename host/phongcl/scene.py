@@ -540,8 +540,9 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             r.fail("camera.focal_length", f"a value giving {key} / (2 focal_length) from {TAN_HALF_FOV_LIMITS[0]:g} "
                    f"to {TAN_HALF_FOV_LIMITS[1]:g} (a field of view the float32 rays can hold)", camera.focal_length)
     if not TAN_HALF_FOV_LIMITS[0] <= math.tan(math.radians(camera.fov_y) / 2.0) <= TAN_HALF_FOV_LIMITS[1]:
-        r.fail("camera.fov_y", f"a field of view from {2 * math.degrees(math.atan(TAN_HALF_FOV_LIMITS[0])):.1e} "
-               f"to {2 * math.degrees(math.atan(TAN_HALF_FOV_LIMITS[1])):.4f} degrees (float32 rays)", camera.fov_y)
+        low, high = (2 * math.degrees(math.atan(t)) for t in TAN_HALF_FOV_LIMITS)   # stated inside the limits
+        r.fail("camera.fov_y", f"a field of view from {math.ceil(low * 1e6) / 1e6:.6f} to {math.floor(high * 1e4) / 1e4:.4f} "
+               "degrees (float32 rays)", camera.fov_y)
     for key in SENSOR_KEYS:
         if camera.focal_length is None and key in data.get("camera", {}):   # refused, not ignored
             raise SceneError(f"{r.source}: camera.{key}: applies only with camera.focal_length (Blender's lens), "
