@@ -389,3 +389,27 @@ def test_import_phongcl_reaches_the_modules_the_readme_names():
     code = "import phongcl; assert callable(phongcl.shade_file.shade_file) and phongcl.fast.MAX_LIGHTS > 0"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+def test_a_child_forked_after_opencl_started_is_refused_not_hung():
+    """A forked child inherits PoCL's state without its threads: its first kernel had waited forever.
+    get_runtime now says so at once (DeviceError), in a process that forks after listing devices."""
+    import subprocess
+    import sys
+    code = """
+import os, sys
+import phongcl
+from phongcl.runtime import DeviceError, get_runtime, list_devices
+list_devices()
+pid = os.fork()
+if pid == 0:
+    try:
+        get_runtime()
+    except DeviceError as exc:
+        os._exit(0 if "spawn" in str(exc) else 3)
+    os._exit(4)
+_, status = os.waitpid(pid, 0)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, (done.returncode, done.stderr)

@@ -779,3 +779,25 @@ def test_a_sharp_highlights_error_grows_with_shininess_as_stated(device, specula
     for engine, per_ns in SPECULAR_ERROR_PER_NS.items():
         err = np.abs(shade_any(sc, gb, device=device, engine=engine) - expected).max()
         assert err <= per_ns * shininess, (engine, err)
+
+
+def test_an_exception_after_a_launch_waits_for_the_kernel(device, monkeypatch):
+    """The fast kernel writes into the caller's arrays in place: an exception between its launch and
+    the wait (Ctrl-C, a timeout's signal) now finishes the queue before unwinding (the freed output
+    had been reused while the kernel still wrote into it)."""
+    import pyopencl as cl
+
+    class Interrupted(Exception):
+        pass
+
+    def interrupt(event):
+        raise Interrupted
+
+    finished = []
+    real_finish = cl.CommandQueue.finish
+    monkeypatch.setattr(fast, "event_seconds", interrupt)
+    scene, gb = ts.scene(LIGHTS[:4]), ts.synthetic_gbuffer(33, 17)
+    monkeypatch.setattr(cl.CommandQueue, "finish", lambda queue: (finished.append(queue), real_finish(queue))[1])
+    with pytest.raises(Interrupted):
+        run_fast(scene, gb, device)
+    assert device.queue in finished, "the queue was not finished before the exception left shade"

@@ -214,8 +214,12 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
     pixels = np.ascontiguousarray(image.reshape(n, conv.in_channels))
     if rt.shares_host_memory if zero_copy is None else zero_copy:      # CPU devices: in place, no copies
         dst_buf = rt.wrap(out, writable=True)
-        conv(rt.wrap(pixels), dst_buf, n)
-        rt.sync(dst_buf, out)
+        try:
+            conv(rt.wrap(pixels), dst_buf, n)
+            rt.sync(dst_buf, out)
+        except BaseException:              # the kernel works in place: finish before the arrays go
+            rt.queue.finish()
+            raise
         return out
     dst_buf = rt.empty(out.nbytes)
     conv(rt.buffer(pixels), dst_buf, n)

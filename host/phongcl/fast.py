@@ -386,49 +386,55 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
                   shade_kernel.get_work_group_info(cl.kernel_work_group_info.WORK_GROUP_SIZE, rt.device))
                  if local_size == "auto" and rt.device.type & cl.device_type.CPU else None)
     kernel_s = cull_s = 0.0
-    for r0 in range(0, h, band_rows):
-        r1 = min(h, r0 + band_rows)
-        rows = r1 - r0
-        t0 = time.perf_counter()
-        params["rows"] = rows
-        if zero_copy:
-            params["row0"] = r0
-            ins = whole
-        else:
-            params["row0"] = 0
-            ins = []
-            for k in names:
-                a, stride = sources[k]
-                params[f"stride_{k}"] = rows * w if stride else 0
-                ins.append(dummy if a is None else rt.buffer(_band(a, stride, r0, r1)))
-            ins.append(dummy if matid is None else rt.buffer(matid[r0:r1]))
-        params_buf = rt.buffer(params)
-        stats.upload += time.perf_counter() - t0
-
-        if culled:
-            tiles_y = -(-rows // FAST_TILE)
-            bounds_kernel.set_args(params_buf, ins[0], ins[1], bounds_buf)
-            cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, bounds_kernel, (packs_x, rows), None))
-            cull_kernel.set_args(params_buf, bounds_buf, soa_buf, np.int32(padded), counts_buf, lists_buf)
-            cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, cull_kernel, (tiles_x, tiles_y), None))
-        aov_plane = (h if zero_copy else rows) * w         # the whole image's planes, or the band's
-        shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf, aov_buf,
-                              np.int32(aov_plane), gonio_buf, gonio_quads_buf)
-        global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
-        shape = local_size
-        if local_size == "auto":
-            shape = cpu_local_size(packs_x, global_size[1], *cpu_units) if cpu_units else None
-        if shape is not None:              # whole groups: the work-items past the row's end return at once
-            global_size = (-(-packs_x // shape[0]) * shape[0], -(-global_size[1] // shape[1]) * shape[1])
-        kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, shape))
-
-        if not zero_copy:
+    try:
+        for r0 in range(0, h, band_rows):
+            r1 = min(h, r0 + band_rows)
+            rows = r1 - r0
             t0 = time.perf_counter()
-            cl.enqueue_copy(rt.queue, out[r0:r1], out_buf)
-            for k in range(9 if aovs else 0):            # plane k of the band -> rows r0..r1 of plane k
-                cl.enqueue_copy(rt.queue, aov[k, r0:r1], aov_buf, src_offset=4 * k * aov_plane)
-            rt.queue.finish()
-            stats.download += time.perf_counter() - t0
+            params["rows"] = rows
+            if zero_copy:
+                params["row0"] = r0
+                ins = whole
+            else:
+                params["row0"] = 0
+                ins = []
+                for k in names:
+                    a, stride = sources[k]
+                    params[f"stride_{k}"] = rows * w if stride else 0
+                    ins.append(dummy if a is None else rt.buffer(_band(a, stride, r0, r1)))
+                ins.append(dummy if matid is None else rt.buffer(matid[r0:r1]))
+            params_buf = rt.buffer(params)
+            stats.upload += time.perf_counter() - t0
+
+            if culled:
+                tiles_y = -(-rows // FAST_TILE)
+                bounds_kernel.set_args(params_buf, ins[0], ins[1], bounds_buf)
+                cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, bounds_kernel, (packs_x, rows), None))
+                cull_kernel.set_args(params_buf, bounds_buf, soa_buf, np.int32(padded), counts_buf, lists_buf)
+                cull_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, cull_kernel, (tiles_x, tiles_y), None))
+            aov_plane = (h if zero_copy else rows) * w         # the whole image's planes, or the band's
+            shade_kernel.set_args(params_buf, lights_buf, mats_buf, *ins, counts_buf, lists_buf, out_buf, aov_buf,
+                                  np.int32(aov_plane), gonio_buf, gonio_quads_buf)
+            global_size = (packs_x, -(-rows // FAST_TILE) * FAST_TILE)
+            shape = local_size
+            if local_size == "auto":
+                shape = cpu_local_size(packs_x, global_size[1], *cpu_units) if cpu_units else None
+            if shape is not None:              # whole groups: the work-items past the row's end return at once
+                global_size = (-(-packs_x // shape[0]) * shape[0], -(-global_size[1] // shape[1]) * shape[1])
+            kernel_s += event_seconds(cl.enqueue_nd_range_kernel(rt.queue, shade_kernel, global_size, shape))
+
+            if not zero_copy:
+                t0 = time.perf_counter()
+                cl.enqueue_copy(rt.queue, out[r0:r1], out_buf)
+                for k in range(9 if aovs else 0):            # plane k of the band -> rows r0..r1 of plane k
+                    cl.enqueue_copy(rt.queue, aov[k, r0:r1], aov_buf, src_offset=4 * k * aov_plane)
+                rt.queue.finish()
+                stats.download += time.perf_counter() - t0
+    except BaseException:
+        # an exception between a launch and its wait (Ctrl-C, a timeout's signal) must not free the
+        # arrays a running kernel reads and writes in place: they had been reused while it wrote
+        rt.queue.finish()
+        raise
     if zero_copy:
         t0 = time.perf_counter()
         rt.sync(out_buf, out)                          # the kernel wrote into `out`; the map makes it visible

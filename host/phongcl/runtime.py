@@ -136,8 +136,24 @@ class DeviceInfo:
         return f"{self.platform}: {self.name}"
 
 
+#: the process that started OpenCL (first device query): a child forked after that inherits PoCL's
+#: state without its worker threads, and its first kernel waited forever
+_OPENCL_PID: int | None = None
+
+
+def _refuse_forked_child() -> None:
+    global _OPENCL_PID
+    if _OPENCL_PID is None:
+        _OPENCL_PID = os.getpid()
+    elif _OPENCL_PID != os.getpid():
+        raise DeviceError("OpenCL was started in the parent of this forked process, where it cannot "
+                          "run (a kernel would wait forever): start worker processes with 'spawn' "
+                          "(multiprocessing.get_context('spawn')), or use OpenCL in the children only")
+
+
 def list_devices() -> list[DeviceInfo]:
     """Every OpenCL device of every platform, in a stable order (platform, then device)."""
+    _refuse_forked_child()
     out: list[DeviceInfo] = []
     try:
         platforms = cl.get_platforms()
@@ -226,6 +242,9 @@ class Runtime:
         opts = compile_options(defines, options)
         source = load_source(source_name)
         key = hashlib.sha256((source + "\0" + "\0".join(opts)).encode()).hexdigest()
+        prog = self._programs.get(key)     # built: no lock (a build in progress had held every lookup)
+        if prog is not None:
+            return prog, key
         with self._lock:                   # one build per program, also when threads ask at once
             prog = self._programs.get(key)
             if prog is not None:
@@ -320,17 +339,23 @@ class Runtime:
 
 
 _RUNTIMES: dict[int, Runtime] = {}
+_RUNTIMES_LOCK = threading.Lock()
 
 
 def get_runtime(device: "str | int | DeviceInfo | Runtime | None" = None) -> Runtime:
-    """The process-wide Runtime for a device (created on first use)."""
+    """The process-wide Runtime for a device (created on first use, once also when threads ask at
+    once: unlocked, 16 first calls had made 2-3 contexts)."""
+    _refuse_forked_child()
     if isinstance(device, Runtime):
         return device
     info = device if isinstance(device, DeviceInfo) else select_device(device)
     key = int(info.device.int_ptr)
     rt = _RUNTIMES.get(key)
     if rt is None:
-        rt = _RUNTIMES[key] = Runtime(info)
+        with _RUNTIMES_LOCK:
+            rt = _RUNTIMES.get(key)
+            if rt is None:
+                rt = _RUNTIMES[key] = Runtime(info)
     return rt
 
 
