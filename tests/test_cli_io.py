@@ -393,23 +393,32 @@ def test_import_phongcl_reaches_the_modules_the_readme_names():
 
 def test_a_child_forked_after_opencl_started_is_refused_not_hung():
     """A forked child inherits PoCL's state without its threads: its first kernel had waited forever.
-    get_runtime now says so at once (DeviceError), in a process that forks after listing devices."""
+    phongcl now says so at once (DeviceError): from get_runtime, and from a Runtime the parent made
+    and the child uses (fast.shade takes one)."""
     import subprocess
     import sys
     code = """
 import os, sys
 import phongcl
 from phongcl.runtime import DeviceError, get_runtime, list_devices
+from phongcl import fast
+from phongcl.shading import ShadeStats
 list_devices()
-pid = os.fork()
-if pid == 0:
-    try:
-        get_runtime()
-    except DeviceError as exc:
-        os._exit(0 if "spawn" in str(exc) else 3)
-    os._exit(4)
-_, status = os.waitpid(pid, 0)
-sys.exit(os.waitstatus_to_exitcode(status))
+rt = get_runtime()
+scene = phongcl.load_scene(sys.argv[1])
+gb = phongcl.load_gbuffer(scene, size=(16, 8))
+for use in ("get_runtime", "a Runtime made in the parent"):
+    pid = os.fork()
+    if pid == 0:
+        try:
+            get_runtime() if use == "get_runtime" else fast.shade(scene, gb, rt, ShadeStats())
+        except DeviceError as exc:
+            os._exit(0 if "spawn" in str(exc) else 3)
+        os._exit(4)
+    _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status):
+        sys.exit(f"{use}: {os.waitstatus_to_exitcode(status)}")
 """
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    done = subprocess.run([sys.executable, "-c", code, str(SCENES / "spheres.toml")], capture_output=True,
+                          text=True, timeout=60)
     assert done.returncode == 0, (done.returncode, done.stderr)

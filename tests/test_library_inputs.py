@@ -388,3 +388,23 @@ def test_copies_of_a_gbuffer_are_checked_afresh():
     gb.alpha[0, 1] = 0.0
     assert not check_gbuffer(copy.copy(gb)).normal[0, 1].any()
     assert isinstance(GBuffer(**vars(gb)), GBuffer)
+
+
+def test_a_gbuffer_like_object_without_weak_references_still_shades(device):
+    """The check's verdict is kept by weak reference; an object that has none (a SimpleNamespace
+    with a GBuffer's fields) is checked each time instead of failing with TypeError."""
+    from types import SimpleNamespace
+    gb = _three_pixels([1.0, 1.0, 1.0])
+    duck = SimpleNamespace(**vars(gb), shape=gb.shape, hit=gb.hit)
+    np.testing.assert_allclose(phongcl.shade(SUN, duck, device=device), phongcl.shade(SUN, gb, device=device))
+
+
+def test_an_explicit_attenuation_survives_the_scene_check():
+    """scene_document writes an attenuation given explicitly, equal to the default or not, so the
+    checked scene's light keeps it (a kind default would follow a later change of type)."""
+    from phongcl.scene import check_scene, scene_document
+    sc = parse_scene({"format": "phongcl/1", "gbuffer": {"procedural": "plane"}, "lights": [{"type": "point"}]})
+    sc = replace(sc, lights=(Light(type="point", attenuation=(1.0, 0.0, 0.0)),))
+    assert scene_document(sc)["lights"][0]["attenuation"] == [1.0, 0.0, 0.0]
+    assert "attenuation" not in scene_document(replace(sc, lights=(Light(type="point"),)))["lights"][0]
+    assert check_scene(sc).lights[0].attenuation == (1.0, 0.0, 0.0)

@@ -218,7 +218,10 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
             conv(rt.wrap(pixels), dst_buf, n)
             rt.sync(dst_buf, out)
         except BaseException:              # the kernel works in place: finish before the arrays go
-            rt.queue.finish()
+            try:
+                rt.queue.finish()
+            except Exception:              # (a failing device): the exception that came is reported
+                pass
             raise
         return out
     dst_buf = rt.empty(out.nbytes)

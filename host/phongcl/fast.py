@@ -433,7 +433,10 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     except BaseException:
         # an exception between a launch and its wait (Ctrl-C, a timeout's signal) must not free the
         # arrays a running kernel reads and writes in place: they had been reused while it wrote
-        rt.queue.finish()
+        try:
+            rt.queue.finish()
+        except Exception:        # (a failing device): the exception that came is the one to report
+            pass
         raise
     if zero_copy:
         t0 = time.perf_counter()

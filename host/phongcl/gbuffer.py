@@ -259,7 +259,11 @@ def mark_checked(gb: GBuffer) -> GBuffer:
     procedural's output does by construction, and so do rows of a checked G-buffer, the rules being
     per pixel), so shading this GBuffer again checks nothing (a relighting loop's second call)."""
     key = id(gb)
-    _CHECKED[key] = (weakref.ref(gb, lambda _ref, key=key: _CHECKED.pop(key, None)), _passes(gb))
+    try:
+        ref = weakref.ref(gb, lambda _ref, key=key: _CHECKED.pop(key, None))
+    except TypeError:                                # an object without weak references: not kept
+        return gb
+    _CHECKED[key] = (ref, _passes(gb))
     return gb
 
 

@@ -141,14 +141,19 @@ class DeviceInfo:
 _OPENCL_PID: int | None = None
 
 
+def _forked_child_error() -> DeviceError:
+    return DeviceError("OpenCL was started in the parent of this forked process, where it cannot run "
+                       "(a kernel would wait forever): start worker processes with 'spawn' or "
+                       "'forkserver' (multiprocessing.get_context), or use OpenCL in the children only")
+
+
 def _refuse_forked_child() -> None:
+    """DeviceError in a process forked after OpenCL started in its parent."""
     global _OPENCL_PID
     if _OPENCL_PID is None:
         _OPENCL_PID = os.getpid()
     elif _OPENCL_PID != os.getpid():
-        raise DeviceError("OpenCL was started in the parent of this forked process, where it cannot "
-                          "run (a kernel would wait forever): start worker processes with 'spawn' "
-                          "(multiprocessing.get_context('spawn')), or use OpenCL in the children only")
+        raise _forked_child_error()
 
 
 def list_devices() -> list[DeviceInfo]:
@@ -220,6 +225,7 @@ class Runtime:
 
     def __init__(self, info: DeviceInfo):
         self.info = info
+        self.pid = os.getpid()                       # the process it works in (a fork child's hangs)
         self.device = info.device
         self.context = cl.Context([self.device])
         self.queue = cl.CommandQueue(self.context, properties=cl.command_queue_properties.PROFILING_ENABLE)
@@ -239,6 +245,8 @@ class Runtime:
     def program_and_key(self, source_name: str, defines: dict | None = None,
                         options: tuple[str, ...] = ()) -> tuple[cl.Program, str]:
         """`program`, and the key it is cached under (the hash of its source text and options)."""
+        if os.getpid() != self.pid:                  # made in a parent process, used in a forked child
+            raise _forked_child_error()
         opts = compile_options(defines, options)
         source = load_source(source_name)
         key = hashlib.sha256((source + "\0" + "\0".join(opts)).encode()).hexdigest()
@@ -279,6 +287,8 @@ class Runtime:
         caller that keeps a kernel across threads must ask again on each (colour.Converter does).
         Keyed by the program's key, not its id(), which a later program could reuse. scalar_dtypes:
         set on the kernel when it is made (all its callers pass the same)."""
+        if os.getpid() != self.pid:
+            raise _forked_child_error()
         cached = self._thread.__dict__.setdefault("kernels", {}).setdefault(key, {})
         kernel = cached.get(name)
         if kernel is None:

@@ -687,7 +687,8 @@ def _is_default(value, default) -> bool:
     if default is MISSING:
         return False
     try:
-        same_type = type(value) is type(default) or (isinstance(value, tuple) and isinstance(default, tuple))
+        # a kind default matches its plain value (an explicit tuple stays written: it is no default)
+        same_type = type(value) is type(default) or (isinstance(value, _KindDefault) and isinstance(default, tuple))
         return bool(value == default) and same_type
     except (ValueError, TypeError):                  # an array: compared element by element
         return False
