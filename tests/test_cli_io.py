@@ -407,11 +407,20 @@ list_devices()
 rt = get_runtime()
 scene = phongcl.load_scene(sys.argv[1])
 gb = phongcl.load_gbuffer(scene, size=(16, 8))
-for use in ("get_runtime", "a Runtime made in the parent"):
+from phongcl import colour
+import numpy as np
+converter = colour.Converter("rgb", "hsv", device=rt)
+image = np.zeros((4, 3), np.float32)
+uses = {"get_runtime": get_runtime, "a Runtime made in the parent": lambda: fast.shade(scene, gb, rt, ShadeStats()),
+        "sync": lambda: rt.sync(rt.wrap(image, writable=True), image),
+        "a Converter of no pixels": lambda: converter(rt.empty(16), rt.empty(16), 0).wait()}
+for use, call in uses.items():
     pid = os.fork()
     if pid == 0:
+        import signal
+        signal.alarm(20)                      # a hang ends the child (and fails the test)
         try:
-            get_runtime() if use == "get_runtime" else fast.shade(scene, gb, rt, ShadeStats())
+            call()
         except DeviceError as exc:
             os._exit(0 if "spawn" in str(exc) else 3)
         os._exit(4)

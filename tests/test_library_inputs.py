@@ -408,3 +408,8 @@ def test_an_explicit_attenuation_survives_the_scene_check():
     assert scene_document(sc)["lights"][0]["attenuation"] == [1.0, 0.0, 0.0]
     assert "attenuation" not in scene_document(replace(sc, lights=(Light(type="point"),)))["lights"][0]
     assert check_scene(sc).lights[0].attenuation == (1.0, 0.0, 0.0)
+    gonio = parse_scene({"format": "phongcl/1", "gbuffer": {"procedural": "plane"},
+                         "lights": [{"type": "goniometric", "attenuation": [0, 0, 1],
+                                     "distribution": {"vertical": [0, 90], "candela": [[1, 1]]}}]})
+    assert scene_document(gonio)["lights"][0]["attenuation"] == [0.0, 0.0, 1.0]       # given: written
+    assert replace(gonio.lights[0], type="point").attenuation == (0.0, 0.0, 1.0)

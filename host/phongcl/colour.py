@@ -154,6 +154,7 @@ class Converter:
                         1.0 / slope)
 
     def __call__(self, src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, wait_for=None) -> cl.Event:
+        self.runtime.check_process()
         queue = self.runtime.queue
         if n_pixels <= 0:
             return cl.enqueue_marker(queue, wait_for=wait_for)

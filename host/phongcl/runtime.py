@@ -245,8 +245,7 @@ class Runtime:
     def program_and_key(self, source_name: str, defines: dict | None = None,
                         options: tuple[str, ...] = ()) -> tuple[cl.Program, str]:
         """`program`, and the key it is cached under (the hash of its source text and options)."""
-        if os.getpid() != self.pid:                  # made in a parent process, used in a forked child
-            raise _forked_child_error()
+        self.check_process()
         opts = compile_options(defines, options)
         source = load_source(source_name)
         key = hashlib.sha256((source + "\0" + "\0".join(opts)).encode()).hexdigest()
@@ -287,8 +286,7 @@ class Runtime:
         caller that keeps a kernel across threads must ask again on each (colour.Converter does).
         Keyed by the program's key, not its id(), which a later program could reuse. scalar_dtypes:
         set on the kernel when it is made (all its callers pass the same)."""
-        if os.getpid() != self.pid:
-            raise _forked_child_error()
+        self.check_process()
         cached = self._thread.__dict__.setdefault("kernels", {}).setdefault(key, {})
         kernel = cached.get(name)
         if kernel is None:
@@ -296,6 +294,12 @@ class Runtime:
             if scalar_dtypes is not None:
                 kernel.set_scalar_arg_dtypes(scalar_dtypes)
         return kernel
+
+    def check_process(self) -> None:
+        """DeviceError when this Runtime, made in a parent process, is used in a forked child, where
+        its queue would wait forever (every path that enqueues work or builds asks)."""
+        if os.getpid() != self.pid:
+            raise _forked_child_error()
 
     @property
     def build_seconds(self) -> float:
@@ -343,6 +347,7 @@ class Runtime:
     def sync(self, buf: cl.Buffer, array: np.ndarray) -> None:
         """Make what the device wrote into a `wrap`ped buffer visible in its array (a map and unmap:
         no copy where the device shares host memory), and wait for the queue."""
+        self.check_process()
         mapped, _ = cl.enqueue_map_buffer(self.queue, buf, cl.map_flags.READ, 0, array.shape, array.dtype)
         mapped.base.release(self.queue)
         self.queue.finish()

@@ -363,7 +363,8 @@ def light_name(index: int, light: "Light") -> str:
 def per_type_defaults(cls, kind: str) -> dict:
     """Fields whose default differs for this light kind (metadata per_type), e.g. the inverse-square
     attenuation of goniometric lights; the parser applies them to keys the file leaves out."""
-    return {f.name: f.metadata["per_type"][kind] for f in fields(cls) if kind in f.metadata.get("per_type", {})}
+    return {f.name: (_KindDefault(kind) if isinstance(f.default, _KindDefault) else f.metadata["per_type"][kind])
+            for f in fields(cls) if kind in f.metadata.get("per_type", {})}
 
 
 @dataclass(frozen=True)
