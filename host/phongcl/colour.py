@@ -249,12 +249,10 @@ DESCRIBED_FORMATS = (".tif", ".tiff", ".jpg", ".jpeg")
 SPACE_DESCRIPTION = "phongcl:colour_space="
 
 
-def guess_space(names: list[str], stored: str | None, is_float: bool, description: str | None = None) -> str:
-    """A file's colour space: its phongcl:colour_space attribute (or, in TIFF and JPEG, its
-    description's phongcl:colour_space=...), else its channel names (H S V, Y I Q, C M Y), else
-    linear rgb for float files and sRGB for integer (display) files."""
-    if not stored and description and description.startswith(SPACE_DESCRIPTION):   # as recorded() reads it
-        stored = (description[len(SPACE_DESCRIPTION):].split() or [None])[0]
+def guess_space(names: list[str], stored: str | None, is_float: bool) -> str:
+    """A file's colour space: the one it records (`stored`: recorded()'s phongcl:colour_space, an
+    attribute or, in TIFF and JPEG, a description's word), else its channel names (H S V, Y I Q,
+    C M Y), else linear rgb for float files and sRGB for integer (display) files."""
     if stored and stored.lower() in CHANNELS:
         return stored.lower()
     have = set(names)
@@ -273,8 +271,7 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     else by position; H is rescaled from [0, 1] to degrees in integer files."""
     pixels, names, spec = read_image(path, with_spec=True)
     is_float = str(spec.format) in ("float", "half", "double")
-    space = check_space(src) if src else guess_space(names, spec.getattribute("phongcl:colour_space"), is_float,
-                                                     spec.getattribute("ImageDescription"))
+    space = check_space(src) if src else guess_space(names, recorded(spec).get("phongcl:colour_space"), is_float)
     want = CHANNELS[space]
     n = len(want)
     if all(w in names for w in want):

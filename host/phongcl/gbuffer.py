@@ -71,6 +71,16 @@ def _all_finite(a: np.ndarray) -> bool:
     return bool(np.isfinite(total)) or bool(np.isfinite(a).all())
 
 
+def _nonfinite_pixels(a: np.ndarray, nan_only: bool = False) -> np.ndarray | None:
+    """Per pixel, whether a pass holds a NaN (nan_only: a depth's inf is its background sentinel) or
+    another non-finite value; None when it holds none, which one read-only pass settles (_all_finite:
+    the usual case; a per-pixel .any(-1) is slow)."""
+    if _all_finite(a):
+        return None
+    nonfinite = np.isnan(a) if nan_only else ~np.isfinite(a)
+    return nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
+
+
 def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, specular=None, matid=None,
              materials=None, source="<memory>", meta=None, inplace=False, depth_gives_position=False) -> GBuffer:
     """Apply the background and coverage rules and return a GBuffer of float32/int32 arrays.
@@ -130,11 +140,10 @@ def finalize(position, normal, *, space, alpha=None, depth=None, albedo=None, sp
                       ("matid", matid), ("alpha", alpha), ("depth", depth)):
         if arr is None:
             continue
-        arr = np.asarray(arr)                        # as stored: a float64 copy of each pass cost ~0.1 s at 1080p
-        if _all_finite(arr):                         # the usual case, one fast pass (per-pixel .any(-1) is slow)
+        # as stored: a float64 copy of each pass cost ~0.1 s at 1080p
+        nonfinite = _nonfinite_pixels(np.asarray(arr), nan_only=name == "depth")
+        if nonfinite is None:
             continue
-        nonfinite = np.isnan(arr) if name == "depth" else ~np.isfinite(arr)
-        nonfinite = nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
         if nonfinite.any():
             nan_by_pass[name] = int(nonfinite.sum())
         bad |= nonfinite
@@ -336,10 +345,9 @@ def _apply_background_rule(gb: GBuffer) -> GBuffer:
     h, w = gb.shape
     bad = np.zeros((h, w), bool)
     for name in PASS_TAILS:
-        a = getattr(gb, name)
-        if a is not None and a.dtype.kind == "f" and not _all_finite(a):
-            nonfinite = ~np.isfinite(a)
-            bad |= nonfinite.any(-1) if nonfinite.ndim == 3 else nonfinite
+        nonfinite = _nonfinite_pixels(getattr(gb, name)) if getattr(gb, name) is not None else None
+        if nonfinite is not None:
+            bad |= nonfinite
     bits = np.ascontiguousarray(gb.normal).view(np.uint32) & np.uint32(0x7FFFFFFF)   # |x| as ordered bits
     largest = np.maximum(np.maximum(bits[..., 0], bits[..., 1]), bits[..., 2])
     has_normal = largest != 0

@@ -362,7 +362,8 @@ def light_name(index: int, light: "Light") -> str:
 
 def per_type_defaults(cls, kind: str) -> dict:
     """Fields whose default differs for this light kind (metadata per_type), e.g. the inverse-square
-    attenuation of goniometric lights; the parser applies them to keys the file leaves out."""
+    attenuation of goniometric lights, as a Light left without them holds them (_KindDefault:
+    Light.__post_init__ puts them in); scene_document compares with them."""
     return {f.name: (_KindDefault(kind) if isinstance(f.default, _KindDefault) else f.metadata["per_type"][kind])
             for f in fields(cls) if kind in f.metadata.get("per_type", {})}
 
@@ -619,10 +620,6 @@ def parse_scene(data: dict, source: str | Path = "<scene>") -> Scene:
             # this light's default name is an earlier light's explicit one: that name must change
             r.fail(f"lights[{k}].name", f"a name other than {label!r}, the default name of "
                    f"lights[{i}] (light<k>_<type>)", lights[k].name)
-        # (a _KindDefault field already holds its kind's own: kept, so it follows replace(type=) as
-        # a Light made in Python does)
-        light = replace(light, **{k: v for k, v in per_type_defaults(Light, kind).items()
-                                  if k not in raw and not isinstance(getattr(light, k), _KindDefault)})
         limit = light.half_angle
         if kind in ("spot", "warn") and light.softness > limit:
             r.fail(f"{where}.softness", f"at most the cone half-angle ({limit} degrees)", light.softness)
@@ -688,9 +685,8 @@ def _is_default(value, default) -> bool:
     if default is MISSING:
         return False
     try:
-        # a kind default matches its plain value (an explicit tuple stays written: it is no default)
-        same_type = type(value) is type(default) or (isinstance(value, _KindDefault) and isinstance(default, tuple))
-        return bool(value == default) and same_type
+        # same type too: an explicit tuple equal to a kind default (_KindDefault) stays written
+        return bool(value == default) and type(value) is type(default)
     except (ValueError, TypeError):                  # an array: compared element by element
         return False
 
