@@ -10,7 +10,8 @@
  *   SRGB_*           the sRGB constants; LOG_MID_GREY
  * No branches, selects only (the HSV hue sector too); no inf or NaN is formed for finite inputs, and
  * NaN propagates (colour_reference's rule): a NaN channel stays NaN through the per-channel encodings
- * (and CMY, YIQ, luma by their arithmetic), and makes the whole pixel NaN through HSV either way.
+ * (and CMY, YIQ, luma by their arithmetic), and makes the whole pixel NaN through HSV either way
+ * (as an infinite channel does from HSV into RGB).
  * pow() is avoided: PoCL's pow/powr were slow (see pow.h); exp2(e * log2 a) is used for a > 0.
  */
 #ifndef PHONG_COLOUR_H
@@ -21,6 +22,9 @@
 #define ISNAN3(c) ((as_int3(c) & 0x7fffffff) > 0x7f800000)
 #define KEEP_NAN3(c, y) select((y), (c), ISNAN3(c))
 #define NAN_PIXEL3(c, y) (any(ISNAN3(c)) ? (float3)(as_float(0x7fc00000)) : (y))
+/* HSV -> RGB: any channel NaN or infinite makes the pixel NaN (an infinite H is no angle, and an
+ * infinite S or V meets 0 in the hexcone's products) */
+#define NAN_PIXEL_HSV(c, y) (any((as_int3(c) & 0x7fffffff) >= 0x7f800000) ? (float3)(as_float(0x7fc00000)) : (y))
 
 /* |x|^e for e > 0, 0 at x = 0 (the log2 argument is kept >= FLT_MIN so no -inf appears). */
 inline float3 abs_pow3(float3 x, float e)
@@ -91,7 +95,12 @@ inline float3 gamma_decode(float3 code, float gamma) { return copysign(abs_pow3(
  * tangent line (slope at x0) below, so black and negatives stay finite and invertible. ---- */
 inline float3 log_encode(float3 x, float low, float inv_span, float x0, float slope)
 {
-    float3 stops = log2(fmax(x, x0) * (1.0f / LOG_MID_GREY));
+    /* x / mid grey overflows above 6e37: there, x * (2^-8 / mid grey) and 8 stops back (elsewhere
+     * not, to keep log2's small absolute error near mid grey) */
+    const float3 m = fmax(x, x0);
+    const int3 huge = m > 0x1p100f;
+    float3 stops = log2(m * select((float3)(1.0f / LOG_MID_GREY), (float3)(0x1p-8f / LOG_MID_GREY), huge))
+                   + select((float3)0.0f, (float3)8.0f, huge);
     return (stops - low) * inv_span + fmin(x - x0, 0.0f) * slope;
 }
 
@@ -108,7 +117,7 @@ inline float3 decode_to_rgb(float3 c, float gamma, float log_low, float log_span
 #if defined(DECODE_CMY)
     c = cmy_to_rgb(c);
 #elif defined(DECODE_HSV)
-    c = NAN_PIXEL3(c, hsv_to_rgb(c));
+    c = NAN_PIXEL_HSV(c, hsv_to_rgb(c));
 #elif defined(DECODE_YIQ)
     c = yiq_to_rgb(c);
 #elif defined(DECODE_SRGB)

@@ -23,7 +23,7 @@
  *                [2^-8, 256] (4.9e-7 measured at e = 1/2.2)
  *   log code:    log2_encode / span + the code's own rounding (16 stops: <= 2.6e-8 + 1.2e-7)
  *   hsv: 1/C and 1/V by recip16 (relative error <= 1.2e-7, so H within 1e-4 degrees and S
- *        within 2e-7 S), valid for max(R, G, B) < 2^125; the hue sector by selects as in colour.h;
+ *        within 2e-7 S; any magnitude, inf included); the hue sector by selects as in colour.h;
  *        hsv_to_rgb16's floor goes through a rounding trick that is exact for |H| < 2^22 degrees
  *        (colour.h: any H)
  *   every other space: the same multiply-adds as colour.h (contraction into FMAs may differ by 1 ulp)
@@ -106,12 +106,19 @@ FAST_INLINE float16 floor16(float16 t)
     return r > t ? r - 1.0f : r;
 }
 
-/* 1/x for FLT_MIN <= x < 2^125: fast_math.h's recip_fast_pos (relative error <= 1.2e-7, see there;
- * its estimates hold down to FLT_MIN, below the 1e-30 it states) instead of a division, which costs
- * more than the rest of rgb_to_hsv16 together. */
+/* 1/x for FLT_MIN <= x <= 2^120, 0 at +inf (as a division gives): fast_math.h's recip_fast_pos
+ * (relative error <= 1.2e-7, see there; its estimates hold down to FLT_MIN, below the 1e-30 it
+ * states) instead of a division, which costs more than the rest of rgb_to_hsv16 together. */
 FAST_INLINE float16 recip16(float16 x)
 {
-    return recip_fast_pos(x);
+    return x <= FLT_MAX ? recip_fast_pos(x) : 0.0f;
+}
+
+/* The scale that brings a divisor x above 2^120 down by 2^-64 (numerator and divisor both take it):
+ * 1/x itself is a denormal above 2^126, which flush-to-zero makes 0, and the estimates fail there. */
+FAST_INLINE float16 ratio_scale16(float16 x)
+{
+    return x > 0x1p120f ? 0x1p-64f : 1.0f;
 }
 
 /* ---- HSV (colour.h's rgb_to_hsv, 16 pixels) ---- */
@@ -124,16 +131,18 @@ FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
     /* the sector's difference and offset first, then one multiply-add with 60 degrees folded into
      * 1/C (colour.h computes each sector's h and picks one; same result within rounding, and
      * 1.09x faster RGB->HSV here, 25 interleaved rounds, two runs) */
-    const float16 deg_per_chroma = coloured ? 60.0f * recip16(coloured ? chroma : 1.0f) : 0.0f;
+    const float16 c_scale = ratio_scale16(chroma);
+    const float16 deg_per_chroma = coloured ? 60.0f * recip16(coloured ? chroma * c_scale : 1.0f) : 0.0f;
     const int16 red = v == r, green = !red & (v == g);
     const float16 diff = red ? g - b : (green ? b - r : r - g);
     const float16 offset = red ? 0.0f : (green ? 120.0f : 240.0f);
-    float16 hue = diff * deg_per_chroma + offset;
+    float16 hue = (diff * c_scale) * deg_per_chroma + offset;
     hue = hue < 0.0f ? hue + 360.0f : hue;
     hue = hue >= 360.0f ? hue - 360.0f : hue;
     const int16 lit = v >= FLT_MIN;
     *c0 = hue;
-    *c1 = lit ? chroma * recip16(lit ? v : 1.0f) : 0.0f;
+    const float16 v_scale = ratio_scale16(v);
+    *c1 = lit ? (chroma * v_scale) * recip16(lit ? v * v_scale : 1.0f) : 0.0f;
     *c2 = v;
 }
 
@@ -191,7 +200,11 @@ FAST_INLINE float16 srgb_decode16(float16 code)
 /* ---- log (colour.h's log_encode / log_decode) ---- */
 FAST_INLINE float16 log_encode16(float16 x, float low, float inv_span, float x0, float slope)
 {
-    const float16 stops = log2_encode(C16_MAX(x, x0) * (1.0f / LOG_MID_GREY));
+    /* x / mid grey overflows above 6e37: there, x * (2^-8 / mid grey) and 8 stops back (colour.h) */
+    const float16 m = C16_MAX(x, x0);
+    const int16 huge = m > 0x1p100f;
+    const float16 stops = log2_encode(m * (huge ? (float16)(0x1p-8f / LOG_MID_GREY) : (float16)(1.0f / LOG_MID_GREY)))
+                          + (huge ? (float16)8.0f : (float16)0.0f);
     return (stops - low) * inv_span + C16_MIN(x - x0, 0.0f) * slope;
 }
 
@@ -207,7 +220,9 @@ FAST_INLINE void decode16_rgb(float16 *c0, float16 *c1, float16 *c2, float gamma
 #if defined(DECODE_CMY)
     *c0 = 1.0f - *c0; *c1 = 1.0f - *c1; *c2 = 1.0f - *c2;
 #elif defined(DECODE_HSV)
-    const int16 nan = C16_ANY_NAN(c0, c1, c2);
+    /* NaN or infinite in any channel: a NaN pixel (colour.h's NAN_PIXEL_HSV says why) */
+    const int16 nan = ((as_int16(*c0) & 0x7fffffff) >= 0x7f800000) | ((as_int16(*c1) & 0x7fffffff) >= 0x7f800000)
+                      | ((as_int16(*c2) & 0x7fffffff) >= 0x7f800000);
     hsv_to_rgb16(c0, c1, c2);
     C16_NAN_PIXEL(nan, c0, c1, c2);
 #elif defined(DECODE_YIQ)

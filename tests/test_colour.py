@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import colorsys
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -309,6 +310,50 @@ def test_nan_propagates(src, dst, convert):
     np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
     assert np.isnan(want[1:]).any(axis=-1).all()  # every NaN input reaches the output
     np.testing.assert_allclose(got[~np.isnan(want)], want[~np.isnan(want)], rtol=1e-4, atol=1e-5)
+
+
+INF_VALUES = (np.inf, -np.inf, 400.0, 1.0, 0.5, 0.0, -0.25)
+INF_PIXELS = np.array([p for p in itertools.product(INF_VALUES, repeat=3) if np.isinf(p).any()], np.float32)
+
+
+def non_finite_kind(a):
+    """0 finite, 1 NaN, 2 +inf, 3 -inf, per value."""
+    return np.select([np.isnan(a), a == np.inf, a == -np.inf], [1, 2, 3], 0)
+
+
+@pytest.mark.parametrize("src, dst", [("rgb", d) for d in SPACES_3[1:] + GREY_SPACES]
+                         + [(s, "rgb") for s in SPACES_3[1:]])
+def test_infinite_channels_follow_the_reference(src, dst, convert):
+    """An infinite channel (an HDR firefly at half float's inf, say), with every mix of ordinary and
+    infinite others: each output is NaN, +inf or -inf exactly where the float64 reference's is, and
+    the finite ones are the reference's (an infinite max gives V = inf, S = inf/inf = NaN and the hue
+    of its sector, exactly). HSV into RGB: any infinite channel gives a NaN pixel (an infinite H is no
+    angle). (The fast kernel's reciprocal had made the hue NaN, and its log code had overflowed to
+    inf above 6e37; the reference had failed on an infinite H and the readable kernel given a grey.)"""
+    x = INF_PIXELS
+    got = convert(x, src, dst)
+    with np.errstate(all="ignore"):                     # inf - inf and the like, as expected
+        want = reference.convert(x, src, dst)
+    np.testing.assert_array_equal(non_finite_kind(got), non_finite_kind(want))
+    finite = np.isfinite(want)
+    if dst == "hsv":                                    # hue around the circle
+        got, want = got.copy(), want.copy()
+        both = finite[:, 0]
+        got[both, 0] = hue_distance(got[both, 0], want[both, 0])
+        want[both, 0] = 0.0
+    np.testing.assert_allclose(got[finite], want[finite], rtol=1e-5, atol=1e-3 if dst == "hsv" else 1e-5)
+
+
+def test_log_code_of_the_largest_floats(convert):
+    """log2(x / 0.18) without forming x / 0.18, which overflows float32 above 6e37 (the code was inf
+    there): up to FLT_MAX the code is finite and the reference's, and it stays monotonic across
+    2^100, where the kernels change how they scale x."""
+    x = np.array([[1e37, 6e37, 7e37], [1e38, 3.4e38, np.finfo(np.float32).max],
+                  [2.0**100 * 0.999, 2.0**100, 2.0**100 * 1.001]], np.float32)
+    code = convert(x, "rgb", "log")
+    assert np.isfinite(code).all()
+    np.testing.assert_allclose(code, reference.convert(x, "rgb", "log"), rtol=1e-6)
+    assert code[2, 0] < code[2, 1] < code[2, 2]
 
 
 def test_denormal_inputs_give_finite_hsv(convert):

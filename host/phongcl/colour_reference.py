@@ -18,8 +18,8 @@ Spaces (channels):
 NaN propagates: a NaN channel stays NaN through the per-channel encodings (srgb, gamma, log, either
 way) and, by their arithmetic, through CMY, YIQ and luma (into every output it enters); through HSV,
 either way, it makes the whole pixel NaN (each output depends on every input). The kernels follow
-this rule. Infinite values are outside the tested range (see kernels/colour_fast.h: HSV holds for
-max(R, G, B) < 2^125).
+this rule. Infinities follow IEEE arithmetic of these equations (inf - inf is NaN), except that an
+HSV pixel with an infinite channel decodes to NaN (an infinite H is no angle); the kernels follow it.
 """
 from __future__ import annotations
 
@@ -133,8 +133,10 @@ def rgb_to_hsv(rgb):
 
 def hsv_to_rgb(hsv):
     """The classic sector table: i = floor(H/60) mod 6, f = H/60 - floor(H/60), p = V(1-S),
-    q = V(1-fS), t = V(1-(1-f)S); (R, G, B) = (V,t,p) (q,V,p) (p,V,t) (p,q,V) (t,p,V) (V,p,q). H wraps."""
-    nan = np.isnan(hsv).any(axis=-1)
+    q = V(1-fS), t = V(1-(1-f)S); (R, G, B) = (V,t,p) (q,V,p) (p,V,t) (p,q,V) (t,p,V) (V,p,q). H wraps;
+    a NaN or infinite channel makes the pixel NaN (an infinite H is no angle; an infinite S or V
+    meets 0 in these products)."""
+    nan = ~np.isfinite(hsv).all(axis=-1)
     hsv = np.where(nan[..., None], 0.0, hsv)
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
     h6 = np.asarray(h, np.float64) / 60.0
@@ -185,8 +187,8 @@ def log_encode(x, log_stops):
     """code = (log2(x / 0.18) - low) / (high - low) for x >= x0 = 0.18 * 2^low; the tangent line below."""
     low, high = log_stops
     x0, slope = log_toe(log_stops)
-    stops = np.log2(np.maximum(x, x0) / LOG_MID_GREY)
-    return np.where(x >= x0, (stops - low) / (high - low), slope * (x - x0))
+    stops = np.log2(np.maximum(x, x0)) - math.log2(LOG_MID_GREY)   # not log2(x / 0.18): that overflows
+    return np.where(x >= x0, (stops - low) / (high - low), slope * np.minimum(x - x0, 0.0))
 
 
 def log_decode(code, log_stops):
