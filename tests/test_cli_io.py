@@ -282,6 +282,45 @@ def test_changed_header_or_option_rebuilds(tmp_path, monkeypatch, device):
     assert all(runtime.CL_STD in b.options for b in rt.builds), "every program is built as OpenCL C 1.2"
 
 
+def test_kernel_sources_are_read_again_only_when_they_may_have_changed(tmp_path, monkeypatch):
+    """load_source looks at its files' stat() alone while they are older than RACY_NS at their
+    reading (reading every file at each lookup had cost ~0.2 ms a colour call), reads a changed one
+    again, and compares the contents of a recent one: a rewrite of the same size that keeps its
+    modification time (within the clock's tick) still gives the new text."""
+    import os
+    from pathlib import Path
+    (tmp_path / "k.cl").write_text('#include "v.h"\nK\n')
+    (tmp_path / "v.h").write_text("#define VALUE 1\n")
+    hour_ago = os.stat(tmp_path / "v.h").st_mtime_ns - 3600 * 10**9
+    for name in ("k.cl", "v.h"):
+        os.utime(tmp_path / name, ns=(hour_ago, hour_ago))
+    monkeypatch.setattr(runtime, "kernel_dir", lambda: tmp_path)
+    reads = []
+    read_text = Path.read_text
+    monkeypatch.setattr(Path, "read_text", lambda self, *a, **k: reads.append(self.name) or read_text(self, *a, **k))
+    assert "VALUE 1" in runtime.load_source("k.cl") and sorted(reads) == ["k.cl", "v.h"]
+    reads.clear()
+    assert "VALUE 1" in runtime.load_source("k.cl") and reads == [], "old, unchanged files: stat() only"
+    (tmp_path / "v.h").write_text("#define VALUE 22\n")                 # a new size and time
+    assert "VALUE 22" in runtime.load_source("k.cl")
+    kept = os.stat(tmp_path / "v.h").st_mtime_ns
+    (tmp_path / "v.h").write_text("#define VALUE 33\n")                 # same size, same mtime
+    os.utime(tmp_path / "v.h", ns=(kept, kept))
+    assert "VALUE 33" in runtime.load_source("k.cl"), "a recent file is compared by its contents"
+
+
+def test_devices_are_listed_once_per_process(monkeypatch):
+    """get_runtime() and select_device() do not enumerate the platforms again at each call (that
+    was ~0.17 ms of every colour conversion call); the list is the same each time."""
+    first = runtime.list_devices()
+    monkeypatch.setattr(cl, "get_platforms", lambda: pytest.fail("platforms listed again"))
+    again = runtime.list_devices()
+    assert [d.label for d in again] == [d.label for d in first]
+    again.clear()                                   # a caller's copy: the process's list stays whole
+    assert len(runtime.list_devices()) == len(first)
+    assert runtime.get_runtime() is runtime.get_runtime()
+
+
 def test_output_into_a_closed_pipe_is_not_an_error():
     """`phongcl light info x.ies | head`: when the reader has gone, the command stops quietly with
     status 0 instead of a BrokenPipeError traceback."""

@@ -11,6 +11,7 @@ device buffers (interleaved float32 pixels), so a pipeline stage or a benchmark 
 """
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,12 @@ def _float3(row) -> str:
 
 def kernel_defines(src: str, dst: str, alpha: bool) -> dict:
     """The -D options of colour.cl for one pair of spaces, constants taken from the reference."""
+    return dict(_kernel_defines(src, dst, bool(alpha)))
+
+
+@functools.lru_cache(maxsize=None)
+def _kernel_defines(src: str, dst: str, alpha: bool) -> tuple:
+    """kernel_defines' items, made once per pair (formatting the ~30 literals took ~0.12 ms a call)."""
     luma = reference.LUMA_709 if dst == "y709" else reference.LUMA_601
     defines = {f"DECODE_{_DECODE[src]}": None, f"ENCODE_{_ENCODE[dst]}": None,
                "IN_CH": len(CHANNELS[src]) + alpha, "OUT_CH": len(CHANNELS[dst]) + alpha,
@@ -93,7 +100,7 @@ def kernel_defines(src: str, dst: str, alpha: bool) -> dict:
     for k in range(3):
         defines[f"YIQ_R{k}"] = _float3(reference.YIQ_FROM_RGB[k])
         defines[f"RGB_Q{k}"] = _float3(reference.RGB_FROM_YIQ[k])
-    return defines
+    return tuple(defines.items())
 
 
 def output_defines(space: str, *, exposure: float = 0.0, gamma: float = DEFAULT_GAMMA,

@@ -70,14 +70,24 @@ class KernelBuildError(RuntimeError):
 
 
 def kernel_dir() -> Path:
-    """The folder holding the .cl and .h sources (package data of phongcl.kernels)."""
-    return Path(str(resources.files("phongcl.kernels")))
+    """The folder holding the .cl and .h sources (package data of phongcl.kernels); looked up once
+    (importlib.resources took ~0.08 ms of every program lookup)."""
+    global _KERNEL_DIR
+    if _KERNEL_DIR is None:
+        _KERNEL_DIR = Path(str(resources.files("phongcl.kernels")))
+    return _KERNEL_DIR
+
+
+_KERNEL_DIR: Path | None = None
 
 
 _INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]*"([^"]+)"[ \t]*$', re.MULTILINE)
 
 
-_SOURCES: dict[Path, tuple[tuple, str]] = {}    # kernels/NAME -> ((file, its text) read, expanded text)
+_SOURCES: dict[Path, tuple[tuple, str]] = {}    # kernels/NAME -> (files read (see _read), expanded text)
+#: a file whose modification time is within this of the moment it was read is compared by contents
+#: (git's "racily clean" rule): a rewrite within the clock's tick, or within FAT's 2 s, keeps its mtime
+RACY_NS = 2_000_000_000
 
 
 def load_source(name: str) -> str:
@@ -85,9 +95,11 @@ def load_source(name: str) -> str:
 
     Inlining here, rather than passing -I to the compiler, makes the program text the whole
     truth: the caches key on it, so an edited header always triggers a rebuild. The expansion is
-    kept and reused while every file it was made of still reads the same (reading them: ~0.1 ms;
-    expanding them again: ~0.7 ms of every shade call). Contents, not modification times, decide:
-    a file rewritten within the clock's tick keeps its mtime.
+    kept and reused while every file it was made of is unchanged (expanding them again: ~0.7 ms of
+    every shade call). Unchanged: the same size, inode and modification time, and for a file modified
+    within RACY_NS of its reading (a rewrite within the clock's tick keeps its mtime) the same
+    contents. Only stat() then, for files older than that (reading each file at every lookup had
+    taken ~0.2 ms of every colour conversion call).
     """
     path = kernel_dir() / name
     cached = _SOURCES.get(path)
@@ -99,9 +111,27 @@ def load_source(name: str) -> str:
     return text
 
 
+def _signature(st: os.stat_result) -> tuple:
+    return st.st_mtime_ns, st.st_size, st.st_ino
+
+
+def _read(path: Path) -> tuple:
+    """(path, text, stat signature, wall-clock ns at the read): the time and stat come first, so
+    that a write during the read shows up as a changed or a racy file at the next look."""
+    read_at = time.time_ns()
+    signature = _signature(path.stat())
+    return path, path.read_text(), signature, read_at
+
+
 def _unchanged(files: tuple) -> bool:
     try:
-        return all(p.read_text() == text for p, text in files)
+        for path, text, signature, read_at in files:
+            st = path.stat()
+            if _signature(st) != signature:
+                return False
+            if st.st_mtime_ns >= read_at - RACY_NS and path.read_text() != text:
+                return False
+        return True
     except OSError:                        # a file gone: expand again, which names it
         return False
 
@@ -110,8 +140,9 @@ def _expand(name: str, seen: frozenset, files: list) -> str:
     path = kernel_dir() / name
     if name in seen:
         raise KernelBuildError(f"{path}: circular #include of {name}")
-    text = path.read_text()
-    files.append((path, text))
+    record = _read(path)
+    files.append(record)
+    text = record[1]
 
     def expand(match: re.Match) -> str:
         inner = match.group(1)
@@ -156,9 +187,17 @@ def _refuse_forked_child() -> None:
         raise _forked_child_error()
 
 
+_DEVICES: list[DeviceInfo] | None = None
+
+
 def list_devices() -> list[DeviceInfo]:
-    """Every OpenCL device of every platform, in a stable order (platform, then device)."""
+    """Every OpenCL device of every platform, in a stable order (platform, then device). Listed once
+    per process (the ICD loader fixes the platforms when it starts; listing them again took ~0.17 ms
+    of every get_runtime(), so of every colour conversion call)."""
+    global _DEVICES
     _refuse_forked_child()
+    if _DEVICES is not None:
+        return list(_DEVICES)
     out: list[DeviceInfo] = []
     try:
         platforms = cl.get_platforms()
@@ -175,7 +214,8 @@ def list_devices() -> list[DeviceInfo]:
                 version=dev.version.strip(), compute_units=dev.max_compute_units,
                 device_type=cl.device_type.to_string(dev.type), global_mem_bytes=dev.global_mem_size,
                 device=dev))
-    return out
+    _DEVICES = out
+    return list(out)
 
 
 def _is_pocl_cpu(info: DeviceInfo) -> bool:
