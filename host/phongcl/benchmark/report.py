@@ -605,7 +605,8 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None, compare
               e2e_md(run), "",
               "## Colour conversion", "", colour_md(run), "",
               "### Against OpenCV, alternating rounds (kernel = event time; call = enqueue to done, like "
-              "OpenCV's wall time)", "", colour_opencv_md(run), "", "## Builds", "", build_md(run)]
+              "OpenCV's wall time; call colour.convert(out=) = the library call on NumPy arrays, as "
+              "cvtColor(image, code, dst=))", "", colour_opencv_md(run), "", "## Builds", "", build_md(run)]
     if compare is not None:
         parts += ["", "## Change against the compared run", "", compare_md(run, compare, compare_path)]
     if plots:

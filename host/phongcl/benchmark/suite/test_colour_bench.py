@@ -127,7 +127,8 @@ OPENCV_PAIRS = (("rgb", "hsv"), ("hsv", "rgb"))     # what cvtColor converts in 
 
 @pytest.mark.parametrize("pair", OPENCV_PAIRS, ids=["-".join(p) for p in OPENCV_PAIRS])
 def test_colour_against_opencv(benchmark, pair, rounds, device, preset):
-    """phongcl's fast kernel (device buffers and NumPy-array buffers) and OpenCV's cvtColor in
+    """phongcl's fast kernel (device buffers and NumPy-array buffers; and colour.convert(image, out=),
+    the call a user writes, as cvtColor(image, code, dst=) is) and OpenCV's cvtColor in
     alternating rounds, so background load hits all alike: the figures are medians of per-round
     ratios of median call times. In a round each implementation runs a block: WARM untimed calls,
     then CALLS timed ones. Why blocks: both libraries keep thread pools, and OpenCV's workers spin
@@ -171,8 +172,14 @@ def test_colour_against_opencv(benchmark, pair, rounds, device, preset):
             device.queue.finish()
         assert err(out) < 1e-4, f"phongcl ({name}) differs from the reference"
 
+    # the library call a user writes, as cv2.cvtColor(image, code, dst=): colour.convert(image, out=)
+    convert_out = np.empty_like(image)
+    colour.convert(image, src, dst, device=device, out=convert_out)
+    assert err(convert_out.reshape(n, 3)) < 1e-4, "phongcl.colour.convert differs from the reference"
+
     calls, warm = 5, 2
-    times = {"opencv": [], **{f"kernel {k}": [] for k in bufs}, **{f"call {k}": [] for k in bufs}}
+    times = {"opencv": [], **{f"kernel {k}": [] for k in bufs}, **{f"call {k}": [] for k in bufs},
+             "call colour.convert(out=)": []}
     ratios = {k: [] for k in times if k != "opencv"}
 
     def one_round():
@@ -192,6 +199,12 @@ def test_colour_against_opencv(benchmark, pair, rounds, device, preset):
                 event.wait()
                 here[f"call {name}"].append(time.perf_counter() - t)
                 here[f"kernel {name}"].append(event_seconds(event))
+        for _ in range(warm):
+            colour.convert(image, src, dst, device=device, out=convert_out)
+        for _ in range(calls):
+            t = time.perf_counter()
+            colour.convert(image, src, dst, device=device, out=convert_out)
+            here["call colour.convert(out=)"].append(time.perf_counter() - t)
         cv = float(np.median(here["opencv"]))
         for k, v in here.items():
             times[k] += v
