@@ -78,10 +78,6 @@ def integer_exponents(exponents: np.ndarray) -> np.ndarray:
     return np.where((exponents == np.floor(exponents)) & (exponents >= 1) & (exponents <= POW_INT_MAX), exponents, 0.0)
 
 
-def integer_exponent(exponent: float) -> float:
-    return float(integer_exponents(exponent))
-
-
 # --- scene-level rules ------------------------------------------------------------------------
 
 def threshold_range(light, threshold: float) -> float:
@@ -203,13 +199,17 @@ def pack(scene: Scene, gbuffer: GBuffer):
     phong = scene.shading.specular == "phong"
     ambient = np.asarray(scene.shading.ambient, np.float64)
     mats = np.zeros(len(materials), fast_material_dtype)
-    for k, m in enumerate(materials):
-        mats[k]["diffuse"] = (*m.kd, m.shininess)
+    if materials:                                     # as arrays: per material, this had cost ~15 us each call
+        shininess = np.array([m.shininess for m in materials], np.float64)
+        mats["diffuse"][:, :3] = [m.kd for m in materials]
+        mats["diffuse"][:, 3] = shininess
         # S = base^e < 2^-24 where base < 2^(-24/e): e = ns (Phong, base V.R) or ns/2 (Blinn, base (N.H)^2)
-        exponent = m.shininess if phong else 0.5 * m.shininess
-        mats[k]["specular"] = (*m.ks, SPEC_FLOOR ** (1.0 / exponent))
-        mats[k]["base"][:3] = np.asarray(m.emission) + np.asarray(m.ka) * ambient
-        mats[k]["base"][3] = integer_exponent(exponent)
+        exponent = shininess if phong else 0.5 * shininess
+        mats["specular"][:, :3] = [m.ks for m in materials]
+        mats["specular"][:, 3] = SPEC_FLOOR ** (1.0 / exponent)
+        mats["base"][:, :3] = (np.array([m.emission for m in materials], np.float64)
+                               + np.array([m.ka for m in materials], np.float64) * ambient)
+        mats["base"][:, 3] = integer_exponents(exponent)
 
     fog = scene.fog
     p = np.zeros(1, fast_params_dtype)
