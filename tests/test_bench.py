@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import phongcl
 from phongcl import reference, shade
 from phongcl.benchmark import flops, limits, matrix, peers, report
 from phongcl.benchmark.workload import LIGHT_KINDS, Case, make_gbuffer, make_scene, subsample
@@ -186,6 +187,7 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     assert all(row["vs_default_median"] == 1.0 for row in default)     # the default against itself
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "Is H (Blinn) cheaper than R (Phong)?" in summary
+    assert f"- phongcl {phongcl.__version__} (" in summary and "driver " in summary   # not the cwd's commit
     for section in ("## Speed targets", "## Devices", "## Many lights: tiled culling", "## Goniometric (IES) lights",
                     "## Output: a new image", "## Peak memory", "## End to end"):
         assert section in summary and "(not measured)" not in summary.split(section, 1)[1].split("\n## ", 1)[0]
@@ -274,6 +276,13 @@ def test_compare_matches_caseless_records_only_within_a_preset(tmp_path):
     assert [r[0] for r in rows] == ["test_shading[x]"]
     assert len(report.compare_rows(run("tiny", 0.001), run("tiny", 0.002))) == 2
     assert "preset `results`, dev, commit abc" in report.compare_md(run("tiny", 1.0), run("results", 1.0), "old.json")
+    text = report.compare_md(run("tiny", 1.0), run("results", 1.0), "old.json")
+    assert "**Note:** the preset differs: results then, tiny now" in text
+    other = run("tiny", 1.0)
+    other.info["device"] = "another"
+    assert report.compare_warnings(other, run("tiny", 1.0)) == ["the device differs: dev then, another now"]
+    foreign = report.Run(machine={}, records=[], commit={}, datetime="")
+    assert "not a phongcl bench run" in report.compare_warnings(other, foreign)[0]
     (tmp_path / "other.json").write_text('{"foo": 1}')
     with pytest.raises(ValueError, match="list 'benchmarks'"):
         report.load(tmp_path / "other.json")

@@ -71,8 +71,8 @@ def cmd_devices(args) -> int:
         default = None
     for d in devices:
         mark = "*" if d.index == default else " "
-        print(f"{mark}{d.index}: {d.platform} | {d.name} | {d.version} | {d.device_type} | "
-              f"{d.compute_units} compute units | {d.global_mem_bytes / 2**30:.1f} GiB")
+        print(f"{mark}{d.index}: {d.platform} | {d.name} | {d.version} | driver {d.device.driver_version.strip()} | "
+              f"{d.device_type} | {d.compute_units} compute units | {d.global_mem_bytes / 2**30:.1f} GiB")
     print("(* = default; choose with --device N|NAME or PHONGCL_DEVICE)")
     return 0
 

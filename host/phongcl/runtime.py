@@ -212,10 +212,17 @@ def list_devices() -> list[DeviceInfo]:
             out.append(DeviceInfo(
                 index=len(out), platform=platform.name.strip(), name=dev.name.strip(),
                 version=dev.version.strip(), compute_units=dev.max_compute_units,
-                device_type=cl.device_type.to_string(dev.type), global_mem_bytes=dev.global_mem_size,
+                device_type=device_type_name(dev.type), global_mem_bytes=dev.global_mem_size,
                 device=dev))
     _DEVICES = out
     return list(out)
+
+
+def device_type_name(bits: int) -> str:
+    """"CPU", "GPU", "ACCELERATOR", "CUSTOM" (joined by " | " where several bits are set), from a
+    device's type bits (pyopencl's to_string also names ALL, whose mask every type matches)."""
+    names = [name for name in ("CPU", "GPU", "ACCELERATOR", "CUSTOM") if bits & getattr(cl.device_type, name, 0)]
+    return " | ".join(names) or "DEFAULT"
 
 
 def _is_pocl_cpu(info: DeviceInfo) -> bool:
@@ -223,7 +230,8 @@ def _is_pocl_cpu(info: DeviceInfo) -> bool:
 
 
 def select_device(spec: str | int | None = None) -> DeviceInfo:
-    """The device named by `spec` (index or name substring), PHONGCL_DEVICE, or the default."""
+    """The device named by `spec` (index or name substring), PHONGCL_DEVICE, or the default. A name
+    that several devices contain is refused, unless it is one device's whole label, name or platform."""
     devices = list_devices()
     if not devices:
         raise DeviceError("no OpenCL device found (is pocl-binary-distribution installed?)")
@@ -250,6 +258,13 @@ def select_device(spec: str | int | None = None) -> DeviceInfo:
     if not matches:
         names = "; ".join(f"{d.index}: {d.label}" for d in devices)
         raise DeviceError(f"{origin}no OpenCL device matches {text!r}; devices are {names}")
+    if len(matches) > 1:        # e.g. "intel": PoCL's CPU device is "pthread-Intel(R) Xeon(R) ..." too
+        exact = [d for d in matches if text.lower() in (d.label.lower(), d.name.lower(), d.platform.lower())]
+        if len(exact) == 1:
+            return exact[0]
+        names = "; ".join(f"{d.index}: {d.label} ({d.version})" for d in matches)
+        raise DeviceError(f"{origin}{text!r} matches {len(matches)} devices: {names}; give the index or "
+                          "more of the name (see 'phongcl devices')")
     return matches[0]
 
 

@@ -7,6 +7,7 @@ import datetime
 import os
 import platform
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -81,6 +82,30 @@ def versions() -> dict:
     return out
 
 
+def package_source() -> dict:
+    """phongcl's version, and where this package was imported from is a git checkout, its commit
+    (pytest-benchmark's commit_info is the current directory's repository, which may be another's)."""
+    import subprocess
+
+    from .. import __version__
+
+    out = {"version": __version__, "commit": None, "dirty": None}
+    here = Path(__file__).resolve().parent
+    try:
+        def git(*args):
+            return subprocess.run(["git", "-C", str(here), *args], capture_output=True, text=True, timeout=10)
+
+        # the package's own files tracked there: an installed copy inside some repository's .venv is not
+        if git("ls-files", "--error-unmatch", "../__init__.py").returncode == 0:
+            commit, status = git("rev-parse", "HEAD"), git("status", "--porcelain", "--untracked-files=no")
+            if commit.returncode == 0:
+                out.update(commit=commit.stdout.strip(),
+                           dirty=bool(status.stdout.strip()) if status.returncode == 0 else None)
+    except (OSError, ValueError, subprocess.SubprocessError):    # no git, or not a checkout: version only
+        pass
+    return out
+
+
 def cpu_model() -> str:
     try:
         with open("/proc/cpuinfo") as fh:
@@ -118,7 +143,7 @@ def pytest_benchmark_update_machine_info(config, machine_info):
         "load_average_end": os.getloadavg() if hasattr(os, "getloadavg") else None,
         "device": rt.info.label, "device_version": dev.version.strip(), "platform_version": dev.platform.version.strip(),
         "driver_version": dev.driver_version.strip(), "compute_units": dev.max_compute_units,
-        "versions": versions(),
+        "versions": versions(), "package": package_source(),
         "env": {k: os.environ[k] for k in ("POCL_KERNEL_CACHE", "PYOPENCL_NO_CACHE", "POCL_AFFINITY", "PHONGCL_DEVICE",
                                            "NUMBA_NUM_THREADS", "OCL_ICD_VENDORS") if k in os.environ},
         "argv": sys.argv,

@@ -215,7 +215,8 @@ def environment_md(run: Run) -> str:
            if info.get("keyword") else ""),
         f"- CPU: {info.get('cpu')}, {info.get('cores')} cores; load average at start {_loads(info.get('load_average'))}, "
         f"at the end {_loads(info.get('load_average_end'))} (the run itself keeps the cores busy)",
-        f"- OpenCL device: {info.get('device')} ({info.get('device_version')}); platform {info.get('platform_version')}",
+        f"- OpenCL device: {info.get('device')} ({info.get('device_version')}); platform {info.get('platform_version')}; "
+        f"driver {info.get('driver_version', '?')}",
         f"- pocl-binary-distribution {v.get('pocl-binary-distribution')}, pyopencl {v.get('pyopencl')}, "
         f"numpy {v.get('numpy')}, numba {v.get('numba')}, drjit {v.get('drjit')}, opencv {v.get('opencv')}, "
         f"python {v.get('python')}, pytest-benchmark {v.get('pytest-benchmark')}" +
@@ -227,8 +228,14 @@ def environment_md(run: Run) -> str:
     if others:
         lines.insert(3, "- other OpenCL devices (the devices case only): " +
                      "; ".join(f"{i}: {label}, driver {driver}" for i, label, driver in sorted(others)))
-    if run.commit:
-        lines.append(f"- commit: {run.commit.get('id', '')[:12]} (dirty: {run.commit.get('dirty')})")
+    package = info.get("package")
+    if package:
+        where = (f"checkout {package['commit'][:12]}{' with uncommitted changes' if package.get('dirty') else ''}"
+                 if package.get("commit") else "installed, not a git checkout")
+        lines.append(f"- phongcl {package.get('version')} ({where})")
+    elif run.commit:                  # a run from before the package's own commit was recorded
+        lines.append(f"- commit (of the directory the run started in): {run.commit.get('id', '')[:12]} "
+                     f"(dirty: {run.commit.get('dirty')})")
     return "\n".join(lines)
 
 
@@ -652,19 +659,43 @@ def compare_rows(new: Run, old: Run) -> list[tuple[str, float, float, float]]:
     return rows
 
 
-def compared_run_md(old: Run, path=None) -> str:
-    """Which run the comparison is against: its file, date, preset, device and commit."""
-    commit = (old.commit or {}).get("id", "?")
-    return (f"Against {path or 'the compared run'}: {old.info.get('date', old.datetime) or '?'}, preset "
+def compare_warnings(new: Run, old: Run) -> list[str]:
+    """What differs between two runs that makes their times not like for like: the device, its
+    driver, the preset, the measured FMA peak and copy bandwidth (a busier or quieter machine)."""
+    out = []
+    if not old.info:
+        out.append("the compared file is not a phongcl bench run (no phongcl machine_info): its cases "
+                   "may mean something else")
+    for key, what in (("device", "device"), ("driver_version", "driver"), ("preset", "preset")):
+        a, b = old.info.get(key), new.info.get(key)
+        if a is not None and b is not None and a != b:
+            out.append(f"the {what} differs: {a} then, {b} now")
+    for key, what, unit, scale in (("fma_flops", "FMA peak", "GFLOP/s", 1e9), ("copy_bytes", "copy bandwidth", "GB/s", 1e9)):
+        a, b = old.limit(key), new.limit(key)
+        if math.isfinite(a) and math.isfinite(b) and a > 0 and abs(b / a - 1) > 0.1:
+            out.append(f"the measured {what} differs: {a / scale:.0f} then, {b / scale:.0f} {unit} now "
+                       f"({b / a:.2f}x): the machine was busier or quieter")
+    return out
+
+
+def compared_run_md(old: Run, path=None, new: "Run | None" = None) -> str:
+    """Which run the comparison is against: its file, date, preset, device and commit, and what makes
+    the two runs differ (compare_warnings)."""
+    package = old.info.get("package") or {}
+    commit = package.get("commit") or (old.commit or {}).get("id", "?")
+    text = (f"Against {path or 'the compared run'}: {old.info.get('date', old.datetime) or '?'}, preset "
             f"`{old.info.get('preset', '?')}`, {old.info.get('device', '?')}, commit {str(commit)[:12]}. "
             "Times are each case's own (kernel medians for shading, whole calls where a case times calls).")
+    warnings = compare_warnings(new, old) if new is not None else []
+    return text + "".join(f"\n\n**Note:** {w}." for w in warnings)
 
 
 def compare_md(new: Run, old: Run, path=None) -> str:
     rows = compare_rows(new, old)
-    head = compared_run_md(old, path) + "\n\n"
+    head = compared_run_md(old, path, new) + "\n\n"
     if not rows:
-        return head + "(no case in common)"
+        return head + (f"(no case in common: presets `{old.info.get('preset', '?')}` then, "
+                       f"`{new.info.get('preset', '?')}` now)")
     return head + _table(["case", "old ms", "new ms", "speed-up (old/new)"],
                          [(n, _fmt_ms(a), _fmt_ms(b), f"{x:.2f}") for n, a, b, x in rows])
 
@@ -690,11 +721,14 @@ def terminal_summary(run: Run, compare: "Run | None" = None) -> str:
                              f"  (kernel; end to end {rec['pixel_lights'] / rec['e2e_median_s'] / 1e9:.4f})")
     if compare is not None:
         rows = compare_rows(run, compare)
+        lines += [f"note: {w}" for w in compare_warnings(run, compare)]
+        if not rows:
+            lines.append("no case in common with the compared run")
         if rows:
             lines += ["", f"Change against the compared run ({len(rows)} cases in common): "
                       f"median speed-up {statistics.median(r[3] for r in rows):.2f}x"]
             for name, a, b, x in rows:
-                lines.append(f"  {name[:80]:80s} {a * 1e3:9.2f} -> {b * 1e3:9.2f} ms  {x:5.2f}x")
+                lines.append(f"  {name[:80]:80s} {_fmt_ms(a):>9s} -> {_fmt_ms(b):>9s} ms  {x:5.2f}x")
     return "\n".join(lines)
 
 

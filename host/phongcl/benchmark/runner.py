@@ -34,6 +34,7 @@ def pytest_args(*, preset: str, rounds: int, json_path: Path | None, device=None
             "--benchmark-columns", "median,iqr,rounds", "--benchmark-sort", "name",
             "-W", "ignore::pytest.PytestUnraisableExceptionWarning"]
     args.append("-v" if verbose else "-q")
+    args.append("-rs")                   # skipped cases with their reasons (a missing peer: how to install it)
     if json_path is not None and not disable:
         args += ["--benchmark-json", str(json_path)]
     if device is not None:

@@ -223,7 +223,7 @@ def test_devices(benchmark, specular, rounds, preset, device):
     benchmark.group = "devices"
     infos = list_devices()                                 # with one device: its fast vs readable kernel
     case = next(c for name, c in peer_cases(preset) if c.specular == specular)
-    gbuffer = make_gbuffer(case.width, case.height)
+    gbuffer = make_gbuffer(case.width, case.height, device=device)      # on the run's device (not PHONGCL_DEVICE's)
     step = rows_step(gbuffer, case.lights, budget=5e5)
     fpl = flops.flops_per_pixel_light(case.specular, case.viewer, case.kind, case.pow, case.shininess)
     default = device.info.index                            # the run's --device (it had been PHONGCL_DEVICE's)
