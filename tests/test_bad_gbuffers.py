@@ -289,3 +289,22 @@ def test_npz_values_beyond_float32_are_reported_once(tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 0 and out.is_file() and "RuntimeWarning" not in err
     assert "1 pixel(s) with NaN or inf" in err
+
+
+def test_a_written_g_buffers_recorded_space_must_be_the_scenes(tmp_path):
+    """write_gbuffer_exr records phongcl:space; a view-space file read as world space (the default
+    where [gbuffer] sets none) had shaded from the wrong points without a word. Now refused, naming
+    the field and the value to set; the same space reads."""
+    from phongcl.gbuffer import GBufferError, finalize, read_gbuffer, write_gbuffer_exr
+    from phongcl.scene import Camera, GBufferSpec
+    P = np.zeros((4, 8, 3), np.float32)
+    P[..., 2] = -5.0
+    N = np.zeros_like(P)
+    N[..., 2] = 1.0
+    path = tmp_path / "view.exr"
+    write_gbuffer_exr(finalize(P, N, space="view", alpha=np.ones((4, 8), np.float32)), path)
+    with pytest.raises(GBufferError, match=r"view.exr: the file records phongcl:space = 'view', but gbuffer.space "
+                                           r"is 'world' .*expected space = \"view\" in \[gbuffer\]"):
+        read_gbuffer(path, GBufferSpec(path=str(path)), Camera())
+    gb = read_gbuffer(path, GBufferSpec(path=str(path), space="view"), Camera())
+    np.testing.assert_array_equal(gb.position, P)

@@ -470,3 +470,19 @@ for use, call in uses.items():
     done = subprocess.run([sys.executable, "-c", code, str(SCENES / "spheres.toml")], capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 0, (done.returncode, done.stderr)
+
+
+def test_outputs_drop_a_textures_own_header():
+    """An output shaded from a mip-mapped texture (maketx) had kept textureformat 'Plain Texture',
+    its wrap modes and fovcot, calling a one-level scanline file a texture; other metadata stays."""
+    import OpenImageIO as oiio
+
+    from phongcl.images import carry_header
+    source = oiio.ImageSpec(4, 2, 3, "float")
+    for name, value in (("textureformat", "Plain Texture"), ("wrapmodes", "black,black"), ("fovcot", 2.0),
+                        ("Artist", "someone")):
+        source.attribute(name, value)
+    out = oiio.ImageSpec(4, 2, 4, "float")
+    carry_header(out, source)
+    names = {a.name for a in out.extra_attribs}
+    assert not names & {"textureformat", "wrapmodes", "fovcot"} and out.getattribute("Artist") == "someone"

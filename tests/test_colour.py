@@ -567,6 +567,41 @@ def test_cli_convert_reports_nan_pixels_and_keeps_them(tmp_path, capsys):
     np.testing.assert_array_equal(np.isnan(data[..., [names.index(c) for c in "RGBA"]]), np.isnan(img))
 
 
+def test_cli_convert_reads_a_multi_part_files_beauty_and_refuses_deep_images(tmp_path, capsys):
+    """Arnold writes parts in AOV order: of parts "N" then "rgba", convert reads the beauty (it had
+    read part 0, the normals, as colour); with no beauty part it lists the parts and writes nothing.
+    A deep image is refused (read flat, every channel had come out 0.5 of samples 0.5, 0.25, ...)."""
+    import OpenImageIO as oiio
+
+    from gbuffer_files import write_multipart
+    from phongcl.cli import main
+    grey, one = np.full((4, 8), 0.18, np.float32), np.ones((4, 8), np.float32)
+    normal = {"R": 0 * one, "G": 0 * one, "B": one}
+    path = write_multipart(tmp_path / "aovs.exr", [("N", normal), ("rgba", {"R": grey, "G": grey, "B": grey, "A": one})])
+    assert main(["convert", str(path), str(tmp_path / "beauty.exr"), "--to", "srgb"]) == 0
+    data, names, _ = _read(tmp_path / "beauty.exr")
+    np.testing.assert_allclose(data[..., names.index("R")], reference.srgb_encode(0.18), rtol=1e-5)
+    path = write_multipart(tmp_path / "two.exr", [("N", normal), ("P", normal)])
+    assert main(["convert", str(path), str(tmp_path / "two_out.exr"), "--to", "srgb"]) == 2
+    assert "a multi-part file ('N', 'P'): expected one beauty part" in capsys.readouterr().err
+    spec = oiio.ImageSpec(2, 2, 4, "float")
+    spec.channelnames, spec.deep = ("R", "G", "B", "A"), True
+    buf = oiio.ImageBuf(spec)
+    for y in range(2):
+        for x in range(2):
+            buf.set_deep_samples(x, y, 0, 2)
+            for k in range(2):
+                for c in range(4):
+                    buf.set_deep_value(x, y, 0, c, k, 0.5 / (c + 1))
+    assert buf.write(str(tmp_path / "deep.exr"))
+    assert main(["convert", str(tmp_path / "deep.exr"), str(tmp_path / "deep_out.exr"), "--to", "rgb"]) == 2
+    assert "deep.exr: a deep image (samples per pixel): expected a flat image" in capsys.readouterr().err
+    assert not (tmp_path / "two_out.exr").exists() and not (tmp_path / "deep_out.exr").exists()
+    _write(tmp_path / "yc.exr", np.full((2, 3, 3), 0.5, np.float32), ["Y", "RY", "BY"])     # full-resolution Y RY BY
+    assert main(["convert", str(tmp_path / "yc.exr"), str(tmp_path / "yc_out.png"), "--to", "srgb"]) == 2
+    assert "yc.exr: luminance/chroma channels (" in capsys.readouterr().err    # they had been taken as R G B
+
+
 @pytest.mark.parametrize("suffix, space", [(".tif", "hsv"), (".jpg", "cmy")])
 def test_tiff_and_jpeg_keep_their_colour_space(tmp_path, capsys, suffix, space):
     """TIFF and JPEG hold no phongcl:colour_space attribute nor channel names: the space goes into

@@ -186,6 +186,37 @@ def test_a_part_of_bare_xyz_is_no_depth_pass_too(tmp_path):
     np.testing.assert_array_equal(gb.alpha > 0, d["alpha"] > 0)
 
 
+@pytest.mark.parametrize("with_position", [True, False], ids=["P and depth", "depth only"])
+def test_depth_comes_from_the_depth_part_not_another_layers_bare_z(tmp_path, with_position):
+    """A "Pref" part of bare X, Y, Z before the "depth" part (whose Z is then depth.Z): Pref's bare Z
+    had been taken as the depth (half the image background, the rest up to 38000x off); with no P,
+    the "N" part's shadowing Z had left no depth at all ("neither a position pass ... nor a depth
+    pass"). The depth part's Z is the depth; a "Z" part's bare Z and a "matid" part's matid are
+    still found."""
+    d = synthetic()
+    pref = np.stack([d["P"][..., 0], d["P"][..., 1], np.linspace(-1, 1, d["P"].shape[1])[None, :]
+                     + 0 * d["P"][..., 2]], axis=-1)
+    parts = [("rgba", {"R": d["kd"][..., 0], "G": d["kd"][..., 1], "B": d["kd"][..., 2], "A": d["alpha"]}),
+             ("Pref", {"X": pref[..., 0], "Y": pref[..., 1], "Z": pref[..., 2]}),
+             ("N", {"X": d["N"][..., 0], "Y": d["N"][..., 1], "Z": d["N"][..., 2]})]
+    if with_position:
+        parts.append(("P", vector("P", d["P"])))
+    parts.append(("depth", {"Z": d["depth"]}))
+    path = write_multipart(tmp_path / "mp.exr", parts)
+    passes, info = read_passes(path, VIEW)
+    assert info["layout"].passes["depth"] == ("depth.Z",)
+    gb = read_gbuffer(path, VIEW, CAM)
+    if with_position:
+        check_passes(gb, d, albedo=False)
+    else:                                   # P rebuilt from the planar depth: its z is the depth's
+        np.testing.assert_array_equal(gb.hit, d["alpha"] > 0)
+        np.testing.assert_allclose(gb.position[gb.hit][:, 2], d["P"][gb.hit][:, 2], rtol=1e-6)
+    named = [("rgba", {"A": d["alpha"]}), ("N", vector("N", d["N"])), ("Z", {"Z": d["depth"]}),
+             ("matid", {"matid": np.zeros_like(d["depth"])})]
+    passes, info = read_passes(write_multipart(tmp_path / "named.exr", named), VIEW)
+    assert info["layout"].passes["depth"] == ("Z",) and info["layout"].passes["matid"] == ("matid",)
+
+
 def test_a_signed_depth_beside_a_position_pass_is_no_background(tmp_path):
     """Depth <= 0 is background only where P is rebuilt from it: beside a P pass a signed view-z
     depth (negative in front of the camera) is a legitimate channel."""

@@ -277,6 +277,9 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     and with_spec its OpenImageIO ImageSpec. Channels are picked by name where the file names them,
     else by position; H is rescaled from [0, 1] to degrees in integer files."""
     pixels, names, spec = read_image(path, with_spec=True)
+    if {"RY", "BY"} & set(names):        # OpenEXR's luminance/chroma: by position, Y RY BY had been taken as R G B
+        raise ColourError(f"{path}: luminance/chroma channels ({' '.join(names)}): expected R G B (or a space's "
+                          "own channel names); convert it to RGB first")
     is_float = str(spec.format) in ("float", "half", "double")
     space = check_space(src) if src else guess_space(names, recorded(spec).get("phongcl:colour_space"), is_float)
     want = CHANNELS[space]

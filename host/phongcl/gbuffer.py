@@ -30,6 +30,7 @@ from .scene import IMAGE_SIZE_RULE, MAX_IMAGE_PIXELS, MIN_VECTOR_LENGTH, Camera,
 INT32_FLOAT_LIMIT = np.float32(2**31 - 128)   # the largest float32 below 2^31
 
 MATERIALS_ATTRIBUTE = "phongcl:materials"  # JSON material table in a written G-buffer's header
+SPACE_ATTRIBUTE = "phongcl:space"          # "world" or "view": the space of a written G-buffer's P and N
 DEPTH_SENTINEL = 1e9  # depth at or beyond this is background
 
 
@@ -589,6 +590,11 @@ def read_gbuffer(path: str | Path, spec: GBufferSpec, camera: Camera | None) -> 
         raise GBufferError(f"{path}: G-buffer file not found")
     passes, info = read_passes(path, spec)
     image = info["image"]
+    recorded = image.spec.getattribute(SPACE_ATTRIBUTE) if image is not None and image.spec is not None else None
+    if recorded and recorded != spec.space:       # written by write_gbuffer_exr: its P and N are in that space
+        raise GBufferError(f"{path}: the file records {SPACE_ATTRIBUTE} = {recorded!r}, but gbuffer.space is "
+                           f"{spec.space!r} (the default where [gbuffer] does not set it): expected "
+                           f"space = \"{recorded}\" in [gbuffer]")
     window = None if image is None else (image.data_window[:2] + image.display_window)
     gb = load_passes(passes, spec, camera, path, window=window, meta=info,
                      pixel_aspect=1.0 if image is None else image.pixel_aspect, inplace=info["owned"])
@@ -636,7 +642,7 @@ def write_gbuffer_exr(gb: GBuffer, path: str | Path) -> None:
         names += ["matid"]
     planes.append(gb.alpha[..., None])
     names += ["A"]
-    attributes = {"phongcl:space": gb.space}
+    attributes = {SPACE_ATTRIBUTE: gb.space}
     if gb.materials:
         attributes[MATERIALS_ATTRIBUTE] = json.dumps([asdict(m) for m in gb.materials])
     write_channels(path, np.concatenate(planes, axis=-1).astype(np.float32), names, attributes=attributes)

@@ -23,10 +23,12 @@ class OutputError(OSError):
 DISPLAY_FORMATS = {".png", ".jpg", ".jpeg", ".tif", ".tiff"}
 
 # Input header attributes not carried to outputs: they describe the input file itself, or would
-# make other programs misread ours (Blender reads BlenderMultiChannel files as its own layers).
-# The pixel aspect and screen window are set with the windows (carry_header).
+# make other programs misread ours (Blender reads BlenderMultiChannel files as its own layers; a
+# texture's textureformat, wrap modes and maketx provenance would call a one-level scanline output a
+# mip-mapped texture). The pixel aspect and screen window are set with the windows (carry_header).
 _DROP = ("compression", "name", "type", "version", "chunkCount", "BlenderMultiChannel", "PixelAspectRatio",
-         "screenWindowCenter", "screenWindowWidth")
+         "screenWindowCenter", "screenWindowWidth", "textureformat", "wrapmodes", "wrapmode", "fovcot",
+         "tiles")
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
@@ -187,6 +189,32 @@ def last_error_line(text: str, default: str = "unknown error") -> str:
     return lines[-1][:300] if lines else default
 
 
+#: part names of a multi-part file's beauty image (Arnold and Nuke write "rgba")
+BEAUTY_PART_NAMES = ("rgba", "beauty", "c", "default", "main")
+
+
+def _image_part(inp, path) -> int:
+    """The part (subimage) of an open file that is its image, left current: the only one; of a
+    multi-part file, the unnamed or beauty-named part ("rgba"); else OutputError listing the parts
+    (part 0, whatever it held, had been read: a file's normals converted as colour). A deep image
+    is refused (read flat, its samples came out as garbage)."""
+    names = []
+    while inp.seek_subimage(len(names), 0):
+        names.append(inp.spec().getattribute("name") or "")
+    beauty = [k for k, name in enumerate(names) if name.lower() in ("",) + BEAUTY_PART_NAMES]
+    if len(names) > 1 and len(beauty) != 1:
+        listing = ", ".join(repr(n) if n else f"part {k} (unnamed)" for k, n in enumerate(names))
+        raise OutputError(f"{path}: a multi-part file ({listing}): expected one beauty part (named "
+                          f"{', '.join(BEAUTY_PART_NAMES[:2])} or unnamed) to read; extract the one wanted "
+                          "first (oiiotool FILE --subimage NAME -o OUT.exr)")
+    sub = beauty[0] if len(names) > 1 else 0
+    inp.seek_subimage(sub, 0)
+    if inp.spec().deep:
+        raise OutputError(f"{path}: a deep image (samples per pixel): expected a flat image; flatten it first "
+                          "(oiiotool FILE --flatten -o OUT.exr, or Nuke's DeepToImage)")
+    return sub
+
+
 def read_image(path, *, with_spec: bool = False):
     """An image file as float32 (H, W, C) plus its channel names (and its ImageSpec with_spec).
     Alpha is read unassociated: colour values come back as stored, not divided or multiplied."""
@@ -197,10 +225,13 @@ def read_image(path, *, with_spec: bool = False):
     inp = oiio.ImageInput.open(str(path), config)
     if inp is None:                  # OpenImageIO's last line only (a damaged header gives one per attribute)
         raise OutputError(f"{path}: cannot read as an image (truncated or corrupt?): {last_error_line(oiio.geterror())}")
-    spec = inp.spec()
-    data = inp.read_image(0, 0, 0, spec.nchannels, "float")
-    error = inp.geterror() if data is None else ""
-    inp.close()
+    try:
+        sub = _image_part(inp, path)
+        spec = inp.spec()
+        data = inp.read_image(sub, 0, 0, spec.nchannels, "float")
+        error = inp.geterror() if data is None else ""
+    finally:
+        inp.close()
     if data is None:
         raise OutputError(f"{path}: cannot read pixels (truncated or corrupt?): {last_error_line(error)}")
     pixels = np.asarray(data, np.float32).reshape(spec.height, spec.width, spec.nchannels)

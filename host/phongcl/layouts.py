@@ -21,7 +21,10 @@ exact names. With `layer` set on a non-Blender file, channels under `<layer>.` a
 Multi-part EXRs: every part's (subimage's) channels are listed; a channel name that repeats an
 earlier part's is qualified as `<part name>.<channel>`, and a named part's channels can also be
 found as `<part name>.<channel>` (a part "N" holding bare R, G, B gives N.R, N.G, N.B: some writers
-name the layer by the part only). All parts must have the same data window.
+name the layer by the part only). A bare component channel (X, Z, R, A ...) of a part named for
+another layer (a "Pref" part's Z) is never taken as a one-channel pass such as the depth; a part
+named for the pass ("Z", "depth") or the beauty ("rgba", unnamed) gives its own. All parts must
+have the same data window.
 Only the channels a pass uses are read, band by band, straight into the pass arrays.
 """
 from __future__ import annotations
@@ -33,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .gbuffer import CANONICAL, GBufferError
-from .images import last_error_line
+from .images import BEAUTY_PART_NAMES, last_error_line
 
 PASSES = ("position", "normal", "depth", "albedo", "specular", "matid", "alpha")
 VECTOR_PASSES = {"position", "normal", "albedo", "specular"}
@@ -282,7 +285,25 @@ def _prefix_channels(names: set, base: str) -> list[str]:
     return sorted(n for n in names if n.startswith(base + ".") and "." not in n[len(base) + 1:])
 
 
-def _detect_generic(names: set) -> tuple[str, dict]:
+#: part names of a multi-part file's beauty (its bare R G B A are the image's own)
+BEAUTY_PARTS = ("",) + BEAUTY_PART_NAMES
+
+
+def bare_channel_parts(image: "ImageFile") -> dict[str, str]:
+    """Bare component channels (X, Z, R, A, red ...: no '.') of a multi-part file that a named part
+    other than the beauty holds: name -> part name. Such a part is a layer of its own ("Pref"
+    holding X Y Z); a bare descriptive name ("matid" in a part "ids") is the channel's own."""
+    if len(image.parts) < 2:
+        return {}
+    return {name: image.parts[sub] for name, (sub, _) in image.channels.items()
+            if (len(name) == 1 or name in ("red", "green", "blue")) and image.parts[sub].lower() not in BEAUTY_PARTS}
+
+
+def _detect_generic(names: set, part_of: dict | None = None) -> tuple[str, dict]:
+    """part_of: bare_channel_parts. A one-channel pass is not taken from a bare component channel of
+    another layer's part: a "Pref" (or "N") part's bare Z had been taken as the depth, which the
+    "depth" part's Z (depth.Z) was; it is taken where the part is named for the pass (a "Z" part)."""
+    part_of = part_of or {}
     passes = {}
     for what, bases in GENERIC_VECTOR.items():
         for base in bases:
@@ -291,8 +312,10 @@ def _detect_generic(names: set) -> tuple[str, dict]:
                 passes[what] = found
                 break
     for what, bases in GENERIC_SCALAR.items():
+        own = {b.lower() for b in bases}
+        usable = {n for n in names if n not in part_of or part_of[n].lower() in own}
         for base in bases:
-            found = _find_scalar(names, base) if "." not in base else ((base,) if base in names else None)
+            found = _find_scalar(usable, base) if "." not in base else ((base,) if base in usable else None)
             if found:
                 passes[what] = found
                 break
@@ -304,9 +327,10 @@ def _detect_generic(names: set) -> tuple[str, dict]:
     return ("canonical" if canonical else "arnold/nuke"), passes
 
 
-def detect(names, *, layer: str | None = None, channels=None, source="<file>") -> Layout:
+def detect(names, *, layer: str | None = None, channels=None, source="<file>", part_of: dict | None = None) -> Layout:
     """The layout of a file with these channel names (see the module doc), with [gbuffer.channels]
-    entries (a phongcl.scene.ChannelMap or dict) applied over the detected passes."""
+    entries (a phongcl.scene.ChannelMap or dict) applied over the detected passes. part_of: a
+    multi-part file's bare_channel_parts."""
     names = list(names)
     name_set = set(names)
     layers = blender_layers(names)
@@ -314,7 +338,7 @@ def detect(names, *, layer: str | None = None, channels=None, source="<file>") -
     if layers:
         if layer is None and len(layers) > 1:
             raise GBufferError(f"{source}: several view layers ({', '.join(layers)}): choose one with "
-                         f"layer = \"...\" in [gbuffer]")
+                         f"layer = \"...\" in [gbuffer] (phongcl inspect FILE: --layer NAME)")
         if layer is not None and layer not in layers:
             raise GBufferError(f"{source}: gbuffer.layer (inspect --layer): no view layer {layer!r}; the file has {', '.join(layers)}")
         chosen = layer or layers[0]
@@ -332,7 +356,7 @@ def detect(names, *, layer: str | None = None, channels=None, source="<file>") -
         kind, passes = _detect_generic(inner)
         layout = Layout(kind, {w: tuple(prefix + c for c in chs) for w, chs in passes.items()}, layer=layer)
     else:
-        kind, passes = _detect_generic(name_set)
+        kind, passes = _detect_generic(name_set, part_of)
         layout = Layout(kind if passes else "unknown", passes)
 
     explicit = _explicit_entries(channels)
@@ -434,6 +458,7 @@ def read_passes(path: str | Path, spec=None) -> tuple[dict, dict]:
         types = {w: (str(np.asarray(a).dtype),) for w, a in passes.items()}
         return passes, {"layout": layout, "types": types, "image": None, "owned": False}
     image = read_image_file(path)
-    layout = _without_shared_channels(detect(image.channels, layer=layer, channels=channels, source=path), image)
+    layout = _without_shared_channels(detect(image.channels, layer=layer, channels=channels, source=path,
+                                             part_of=bare_channel_parts(image)), image)
     passes, types = read_passes_and_types(image, layout)
     return passes, {"layout": layout, "types": types, "image": image, "owned": True}
