@@ -230,7 +230,8 @@ __kernel void shade(__constant ShadeParams *params,
     float3 colour = base + kd * diffuse + ks * specular;
 
     if (params->fog_mode != FOG_NONE) {
-        float r = params->fog_planar ? dot(-to_eye, params->forward.xyz) : length(to_eye);
+        /* planar: depth along the view axis, 0 for a point behind the camera (as the reference) */
+        float r = params->fog_planar ? fmax(dot(-to_eye, params->forward.xyz), 0.0f) : length(to_eye);
         const float4 fp = params->fog;
         float f;
         if (params->fog_mode == FOG_EXP)       f = exp(-fp.x * r);

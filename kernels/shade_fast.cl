@@ -237,7 +237,9 @@ FAST_INLINE float16 spec_base(float16 lv, float16 ndoth)
 
 /* The specular base of a point/spot light (lv as for spec_base) and its attenuation 1/att_den,
  * sharing one reciprocal for Blinn (1/(att_den |L+V|^2) gives both 1/att_den and 1/|L+V|^2; its
- * + 1e-30 keeps it finite for any att_den >= 0 and costs nothing: the multiply becomes an FMA). */
+ * + 1e-30 keeps it finite for any att_den >= 0 and costs nothing: the multiply becomes an FMA; with
+ * the host's attenuation scaled to a largest coefficient of 1 it stays below 1e-7 of the product
+ * but for points within ~1e-6 of a light). */
 FAST_INLINE float16 spec_base_att(float16 lv, float16 ndoth, float16 att_den, float16 *att)
 {
 #ifdef SPECULAR_PHONG
@@ -370,9 +372,13 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
     const int16 lit##k = surface & (ndl##k > 0.0f) & (d2##k <= lt##k->position.w);
 #if defined(ATT_NO_LINEAR) && defined(SPECULAR_PHONG)
 /* a1 = 0: att_den = a0 + a2 d^2 needs no d, so one rsqrt gives r = 1/(d att_den) and with it
- * 1/d = att_den r and att = 1/att_den = d2 (1/d) r (no reciprocal). d2 att_den^2 is capped below
- * overflow (1e36: beyond it d att_den > 1e18, so att < d 1e-18, nothing visible for a light nearer
- * than ~1e6 scene units) and kept >= 1e-30 by its last FMA (so rsqrt_fast_pos). Every light gets
+ * 1/d = att_den r and att = 1/att_den = d2 (1/d) r (no reciprocal). That holds while dd = d2 att_den^2
+ * (+ 1e-30, on its last FMA, for rsqrt_fast_pos) stays below float32's overflow: the host
+ * (fast.phong_point_ranges) keeps each light's range within d att_den <= 1e18 where what lies beyond
+ * is below 2^-24, and builds the general path otherwise (a light ~1e6 units off with a2 = 1 and
+ * intensity 1e12 had come out 8x too bright, or NaN), so the cap at 1e36 only guards lanes out of
+ * range. The host also scales each light's attenuation to a largest coefficient of 1 (its colour by
+ * the same), so the 1e-30 stays below 1e-7 of dd wherever d att_den > 3e-12. Every light gets
  * base##k (V.R), scale##k (what the specular power is multiplied by: the attenuation) and fd##k. */
 #define PT_STEP1(k) const float16 att_den##k = lt##k->attenuation.x + d2##k * lt##k->attenuation.z;
 #define PT_STEP2(k) float16 dd##k = (d2##k * att_den##k) * att_den##k + 1e-30f; dd##k = dd##k < 1e36f ? dd##k : 1e36f;
@@ -736,7 +742,8 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 #endif
 
         if (prm->fog_mode != FOG_NONE) {
-            const float16 dist = prm->fog_planar ? -(ex * prm->forward.x + ey * prm->forward.y + ez * prm->forward.z)
+            const float16 planar = -(ex * prm->forward.x + ey * prm->forward.y + ez * prm->forward.z);
+            const float16 dist = prm->fog_planar ? (planar > 0.0f ? planar : 0.0f)  /* behind the camera: 0 */
                                                  : eye_d2 * inv_eye;
             float16 f;
             if (prm->fog_mode == FOG_EXP) {

@@ -542,12 +542,65 @@ def test_goniometric_threshold_range_closed_form():
 
 # --- scene rules and the engine choice ----------------------------------------------------------
 
+@pytest.mark.parametrize("attenuation, intensity, distance", [
+    ([0.0, 0.0, 1.0], 1e12, 2e6),      # d att_den = 8e18: past the Phong shortcut's float32 (had been 8x)
+    ([0.0, 0.0, 1.0], 1e16, 1e8),      # had been NaN
+    ([1e20, 0.0, 0.0], 1e20, 1.0),     # had been NaN
+    ([0.0, 0.0, 1e-20], 1e-20, 1.0),   # the + 1e-30 beside d^2 att_den^2 = 1e-40 (had been 1e-5)
+    ([1e-30, 0.0, 0.0], 1e-30, 1.0),   # the + 1e-30 beside att_den |L+V|^2 (Blinn: had been 0.8)
+    ([1.0, 0.0, 0.5], 2.0, 3.0)])      # an ordinary light: the shortcut still taken
+@pytest.mark.parametrize("specular", ["phong", "blinn"])
+def test_point_lights_of_any_attenuation_scale(device, specular, attenuation, intensity, distance):
+    """The fast kernel at the ends of float32's range of 1/(a0 + a2 d^2), against the reference: the
+    host scales each light's attenuation to a largest coefficient of 1 (its colour with it) and
+    keeps the Phong point-light shortcut (one rsqrt of d^2 att_den^2) to ranges float32 holds,
+    building the general path where a light beyond them is still visible."""
+    scene = parse_scene({"camera": {"position": [0.0, 0.0, 10.0], "look_at": [0.0, 0.0, 0.0]},
+                         "gbuffer": {"procedural": "plane"},
+                         "shading": {"specular": specular, "ambient": [0.0, 0.0, 0.0]},
+                         "materials": [{"kd": [1.0, 1.0, 1.0], "ks": [0.5, 0.5, 0.5]}],
+                         "lights": [{"type": "point", "position": [0.0, 0.0, distance], "intensity": intensity,
+                                     "attenuation": attenuation}]})
+    gb = finalize(np.zeros((1, 1, 3)), np.array([[[0.0, 0.0, 1.0]]]), space="world")
+    want = reference.shade(scene, gb)
+    got = fast.shade(scene, gb, device, ShadeStats())
+    np.testing.assert_allclose(got, want, rtol=2e-6)
+    lights = fast.pack(scene, gb)[1]
+    shortcut = fast.phong_point_ranges(lights, 0, 1) is not None
+    assert shortcut == (attenuation != [0.0, 0.0, 1.0])       # the far, bright lights take the general path
+    if attenuation == [1e20, 0.0, 0.0]:                      # constant: cut at d = 1e18, beyond any G-buffer
+        assert fast.phong_point_ranges(lights, 0, 1)[0] == pytest.approx(0.99 ** 2 * 1e36)
+
+
+@pytest.mark.parametrize("engine", ["fast", "simple"])
+def test_fog_at_the_ends_of_its_range(device, engine):
+    """Linear fog over a span above 8.5e37: 1/span had been a denormal that the fast build reads as 0
+    (full fog everywhere). Planar exp fog at a point behind the camera: its negative depth had made
+    exp(+k|r|) overflow (NaN in both kernels, inf in the reference); such a point takes no fog."""
+    import phongcl
+    camera = {"position": [0.0, 0.0, 10.0], "look_at": [0.0, 0.0, 0.0]}
+    light = [{"type": "directional", "direction": [0.0, 0.0, -1.0]}]
+    gb = finalize(np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 20.0]]]), np.array([[[0.0, 0.0, 1.0]] * 2]), space="world")
+    for fog in ({"mode": "linear", "start": 0.0, "end": 9e37, "color": [0.0, 0.0, 1.0]},
+                {"mode": "exp", "density": 100.0, "distance": "planar", "color": [0.0, 0.0, 1.0]}):
+        scene = parse_scene({"camera": camera, "gbuffer": {"procedural": "plane"}, "fog": fog, "lights": light})
+        want = reference.shade(scene, gb)
+        assert np.isfinite(want).all()
+        np.testing.assert_allclose(phongcl.shade(scene, gb, device=device, engine=engine), want, rtol=1e-6, atol=1e-6)
+
+
 def test_threshold_range_closed_form():
     light = parse_scene({"lights": [{"type": "point", "intensity": 3.0, "color": [1.0, 0.5, 0.2],
                                      "attenuation": [1.0, 0.5, 0.25]}], "gbuffer": {"procedural": "plane"}}).lights[0]
     d = fast.threshold_range(light, 0.01)
     assert 3.0 / (1.0 + 0.5 * d + 0.25 * d * d) == pytest.approx(0.01, rel=1e-9)
     assert fast.threshold_range(light, 0.0) == fast.UNBOUNDED
+    # a2 far below a1: the textbook root (-a1 + sqrt(a1^2 + 4 a2 c)) / 2 a2 cancels to 0 (the light off)
+    for attenuation in ([1.0, 1.0, 1e-20], [1.0, 2.0, 0.0], [0.5, 1e-12, 3.0]):
+        a0, a1, a2 = attenuation
+        d = fast.threshold_range(replace(light, attenuation=tuple(attenuation)), 0.01)
+        assert 3.0 / (a0 + a1 * d + a2 * d * d) == pytest.approx(0.01, rel=1e-9), attenuation
+    assert fast.threshold_range(replace(light, attenuation=(1.0, 0.0, 0.0)), 0.01) == fast.UNBOUNDED
 
 
 def test_light_threshold_shades_like_reference(device):

@@ -36,7 +36,7 @@ from . import structs
 from .gbuffer import GBuffer
 from .ies import EVEN_GRID_MAX_CELLS, EVEN_GRID_UNIT, even_grid
 from .runtime import Runtime, event_seconds
-from .scene import FLOAT32_MAX, UNBOUNDED, Scene
+from .scene import FLOAT32_MAX, FLOAT32_MIN_NORMAL, UNBOUNDED, Scene
 from .shading import aov_passes, model_defines, output_arrays, output_space
 
 FAST_PACK = structs.FAST_PACK     # pixels per work-item (kernels/pack16.h), of shade_fast.cl and gbuffer.cl
@@ -91,11 +91,11 @@ def threshold_range(light, threshold: float) -> float:
     k = light.peak_intensity / threshold
     if k <= a0:
         return 1e-6                                   # never as bright as the threshold
-    if a2 > 0:
-        return (-a1 + math.sqrt(a1 * a1 + 4.0 * a2 * (k - a0))) / (2.0 * a2)
-    if a1 > 0:
-        return (k - a0) / a1
-    return UNBOUNDED                                  # constant attenuation: no finite range
+    if a1 <= 0 and a2 <= 0:
+        return UNBOUNDED                              # constant attenuation: no finite range
+    # the root as 2c / (b + sqrt(b^2 + 4ac)): (-b + sqrt(...)) / 2a cancels to 0 where a2 << a1
+    # (a2 = 1e-20 beside a1 = 1 had given range 0, the light off), and this form is a1's linear root at a2 = 0
+    return 2.0 * (k - a0) / (a1 + math.sqrt(a1 * a1 + 4.0 * a2 * (k - a0)))
 
 
 def threshold_ranges(scene: Scene) -> Scene:
@@ -156,6 +156,52 @@ def goniometric_pack(lights) -> tuple[np.ndarray, np.ndarray]:
     return records, (np.concatenate(parts) if parts else np.zeros((1, 4), np.float32))
 
 
+def scaled_attenuation(colour: np.ndarray, attenuation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each light's attenuation (a0, a1, a2) and its colour divided by its largest coefficient:
+    colour / (a0 + a1 d + a2 d^2) is the same, and the fast kernel's + 1e-30 terms
+    (which keep 1/d and 1/att_den finite) stay far below the sums they are added to (a0 = 1e-30 with
+    intensity 1e-30 had come out 0.8 of its brightness, a2 = 1e-20 1e-5 of it). A light whose colour
+    would leave float32 keeps its own (float64 in, float64 out)."""
+    colour, attenuation = np.asarray(colour, np.float64), np.asarray(attenuation, np.float64)
+    largest = attenuation.max(axis=-1, keepdims=True) if len(attenuation) else np.ones((0, 1))
+    scale = np.where(largest > 0, largest, 1.0)
+    ok = np.all(colour / scale <= FLOAT32_MAX, axis=-1, keepdims=True)
+    scale = np.where(ok, scale, 1.0)
+    return colour / scale, attenuation / scale
+
+
+#: the Phong point-light path of shade_fast.cl without a linear term (ATT_NO_LINEAR) takes one rsqrt of
+#: d^2 att_den^2, which float32 holds for d att_den up to about 1e18 (see there)
+PHONG_SHORTCUT_D_ATT_MAX = 1e18
+#: distances from a light beyond which no G-buffer is taken to hold a surface it lights (a light of
+#: constant attenuation reaches d att_den = 1e18 only there)
+PHONG_SHORTCUT_FAR = 1e15
+
+
+def phong_point_ranges(lights: np.ndarray, n_dir: int, n_point: int) -> np.ndarray | None:
+    """Range^2 of each point light for that path (packed lights, attenuation scaled as
+    scaled_attenuation does): its own, or cut where d att_den reaches PHONG_SHORTCUT_D_ATT_MAX if
+    that is beyond PHONG_SHORTCUT_FAR or what lies beyond (colour / att_den there) is below 2^-24;
+    None where a light's is not, and the general path must shade (a light ~1e6 units off with a2 = 1 and intensity 1e12 had come out 8x
+    too bright through the shortcut, or NaN)."""
+    point = lights[n_dir:n_dir + n_point]
+    a0, a2 = (point["attenuation"][:, i].astype(np.float64) for i in (0, 2))
+    peak = point["color"][:, :3].astype(np.float64).max(axis=-1)
+    # d where a2 d^3 + a0 d = C: the cubic's one real root, as u - p / (3 u) (no cancellation)
+    c = PHONG_SHORTCUT_D_ATT_MAX
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        p, q = a0 / a2, c / a2
+        u = np.cbrt(q / 2 + np.sqrt(q * q / 4 + p ** 3 / 27))
+        cut = np.where(a2 > 0, u - p / (3 * u), c / np.where(a0 > 0, a0, 1.0))
+        cut = np.where(np.isfinite(cut), cut, c / np.where(a0 > 0, a0, 1.0)) * 0.99
+        beyond = peak / (a0 + a2 * cut * cut)
+    range2 = point["position"][:, 3].astype(np.float64)
+    cut2 = cut * cut
+    if np.any((range2 > cut2) & ~(beyond < SPEC_FLOOR) & (cut < PHONG_SHORTCUT_FAR)):
+        return None
+    return np.minimum(range2, cut2)
+
+
 def _recip_where_positive(x: np.ndarray) -> np.ndarray:
     """1/x where x > 0, else 0 (float64)."""
     x = np.asarray(x, np.float64)
@@ -181,8 +227,8 @@ def pack(scene: Scene, gbuffer: GBuffer):
     # range^2, capped at float32's largest (the kernel compares d^2 in float32; a cap at 1e30 had
     # dropped unbounded lights beyond 1e15 units; now beyond 1.8e19, where d^2 itself overflows)
     lights["position"][:n, 3] = np.minimum(rec["position"][:, 3].astype(np.float64) ** 2, FLOAT32_MAX)
-    lights["color"][:n, :3] = rec["color"][:, :3]
-    lights["attenuation"][:n, :3] = rec["attenuation"][:, :3]
+    colour, attenuation = scaled_attenuation(rec["color"][:, :3], rec["attenuation"][:, :3])
+    lights["color"][:n, :3], lights["attenuation"][:n, :3] = colour, attenuation
     sign = np.where(np.arange(n) < counts[0], -1.0, 1.0)[:, None]  # directional: toward the light
     lights["direction"][:n, :3] = sign * rec["direction"][:, :3]
     lights["halfway"][:n, :3] = rec["halfway"][:, :3]
@@ -218,7 +264,9 @@ def pack(scene: Scene, gbuffer: GBuffer):
     p["background"][0, :3] = scene.shading.background
     p["fog_color"][0, :3] = fog.color
     span = fog.end - fog.start
-    p["fog"][0] = (fog.density, fog.start, 1.0 / span if span > 0 else 0.0, fog.end)
+    # 1/(end - start) kept a normal float32: above 8.5e37 it is a denormal, which -cl-denorms-are-zero
+    # made 0 (full fog everywhere); FLT_MIN instead changes f only for points ~1e37 away
+    p["fog"][0] = (fog.density, fog.start, max(1.0 / span, FLOAT32_MIN_NORMAL) if span > 0 else 0.0, fog.end)
     p["n_dir"], p["n_point"], p["n_spot"], p["n_warn"], p["n_gonio"] = counts
     p["n_materials"] = len(materials)
     p["fog_mode"] = structs.FOG_MODES.index(fog.mode)
@@ -325,7 +373,11 @@ def shade(scene: Scene, gbuffer: GBuffer, rt: Runtime, stats, *, cull: bool | No
     culled = culled and n_cull > 0
 
     if counts[1] and not lights["attenuation"][counts[0]:counts[0] + counts[1], 1].any():
-        defines = {"ATT_NO_LINEAR": None, **(defines or {})}   # a cheaper point-light path (shade_fast.cl)
+        ranges = phong_point_ranges(lights, counts[0], counts[1]) if scene.shading.specular == "phong" else None
+        if scene.shading.specular != "phong" or ranges is not None:    # a cheaper point-light path (shade_fast.cl)
+            defines = {"ATT_NO_LINEAR": None, **(defines or {})}
+            if ranges is not None:
+                lights["position"][counts[0]:counts[0] + counts[1], 3] = ranges
     if aovs:
         defines = {"WRITE_AOVS": None, **(defines or {})}
     if counts[4]:

@@ -208,7 +208,7 @@ def shade(scene: Scene, gbuffer: GBuffer | None = None, *, device=None, aovs: bo
         if fog.distance == "radial":
             r = np.linalg.norm(P - eye, axis=-1)
         else:
-            r = _dot(P - eye, -camera_z)
+            r = np.maximum(_dot(P - eye, -camera_z), 0.0)   # a point behind the camera: no fog (exp(+k|r|) grew)
         if fog.mode == "exp":
             f = np.exp(-fog.density * r)
         elif fog.mode == "exp2":

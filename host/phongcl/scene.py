@@ -36,6 +36,7 @@ FORMAT = "phongcl/1"
 UNBOUNDED = 1e30  # "no limit" for ranges and flaps: finite, so fast-math builds stay valid
 LIGHT_NAME = re.compile(r"[A-Za-z0-9_-]+")  # a light's name labels an EXR layer
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # every number goes to the device as a float32
+FLOAT32_MIN_NORMAL = float(np.finfo(np.float32).tiny)   # below it, -cl-denorms-are-zero builds read 0
 #: a Warn or goniometric light's `up` when the file writes none and the light is aimed along +-Y,
 #: where the default +Y cannot orient it: world -Z (the default camera's viewing direction)
 AIMED_ALONG_Y_UP = (0.0, 0.0, -1.0)
