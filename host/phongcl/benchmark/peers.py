@@ -135,6 +135,8 @@ def _numba_kernel():
         import numba
     except ImportError as exc:
         raise PeerUnavailable("numba is not installed (pip install 'phongcl[bench]')") from exc
+    except Exception as exc:               # noqa: BLE001 - an installed numba that cannot load (llvmlite)
+        raise PeerUnavailable(f"numba cannot run here: {str(exc).strip().splitlines()[0][:200]}") from exc
 
     @numba.njit(parallel=True, fastmath=True, cache=True)
     def shade_pixels(P, N, hit, ka, kd, ks, emission, shininess, lights, ambient, background, eye, camz,
@@ -261,6 +263,8 @@ class DrJitPeer:
             from drjit.llvm import Array3f, Float
         except ImportError as exc:
             raise PeerUnavailable("drjit is not installed (pip install drjit)") from exc
+        except Exception as exc:           # noqa: BLE001 - e.g. its LLVM backend without libLLVM
+            raise PeerUnavailable(f"drjit cannot run here: {str(exc).strip().splitlines()[0][:200]}") from exc
         self.dr, self.Float, self.Array3f = dr, Float, Array3f
 
     def prepare(self, scene: Scene, gbuffer: GBuffer):

@@ -416,10 +416,13 @@ def targets_md(run: Run) -> str:
         rows.append((case.specular, f"{case.lights} {case.kind} @ {case.width}x{case.height}",
                      cell("rate", lambda v: f"{v / 1e9:.2f}"), cell("roof_share", lambda v: f"{100 * v:.0f}%"), of_best,
                      in_quiet, cell("vs_drjit_call", x), cell("vs_drjit_kernel", x), cell("vs_numba_call", x), need))
-    return _table(["model", "case", "fast kernel G pixel-lights/s", "% of the round's compute roof", "% of the best round's roof (quietest peak)",
-                   f"% of the round's roof in quiet rounds (peak >= {100 * QUIET_PEAK:.0f}% of the best)",
-                   "vs Dr.Jit's call", "vs Dr.Jit's own kernel", "vs Numba", "10x Dr.Jit's kernel needs, % of roof"],
-                  rows)
+    excluded = sorted({(name, why) for rec in run.of("targets") for name, why in (rec.get("peers_excluded") or {}).items()})
+    table = _table(["model", "case", "fast kernel G pixel-lights/s", "% of the round's compute roof",
+                    "% of the best round's roof (quietest peak)",
+                    f"% of the round's roof in quiet rounds (peak >= {100 * QUIET_PEAK:.0f}% of the best)",
+                    "vs Dr.Jit's call", "vs Dr.Jit's own kernel", "vs Numba", "10x Dr.Jit's kernel needs, % of roof"],
+                   rows)
+    return table + "".join(f"\n\n{name} left out: {why}" for name, why in excluded)
 
 
 def devices_md(run: Run) -> str:

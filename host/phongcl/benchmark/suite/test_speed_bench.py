@@ -59,7 +59,7 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
     from phongcl.benchmark.limits import FmaPeak
     from phongcl.benchmark.matrix import limit_scale, peer_cases
     from phongcl.benchmark.measure import timed_peer_run
-    from phongcl.benchmark.peers import PeerUnavailable, check, make_peer
+    from phongcl.benchmark.peers import check, make_peer
     from phongcl.shading import ShadeStats
 
     benchmark.group = "speed targets"
@@ -72,15 +72,18 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
     fpl = flops.flops_per_pixel_light(case.specular, case.viewer, case.kind, case.pow, case.shininess)
     step = rows_step(gbuffer, case.lights, budget=5e5)
     check_gb = subsample(gbuffer, step)
-    peers = {}
+    peers, excluded = {}, {}
     for name in ("drjit", "numba"):
+        # a peer that is missing, fails to run here (Dr.Jit without libLLVM) or disagrees with the
+        # reference is left out with its reason, and the fast kernel's figures are still measured
         try:
             peer = make_peer(name)
-        except PeerUnavailable:
+            check(peer, scene, check_gb)                   # raises if it disagrees with the reference
+            prepared = peer.prepare(scene, gbuffer)
+            peer.run(prepared)                             # JIT / trace: not a round
+        except Exception as exc:                           # noqa: BLE001 - any failure of a peer
+            excluded[name] = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
             continue
-        check(peer, scene, check_gb)                       # raises if it disagrees with the reference
-        prepared = peer.prepare(scene, gbuffer)
-        peer.run(prepared)                                 # JIT / trace: not a round
         peers[name] = (peer, prepared)
     _assert_matches_reference(fast.shade(scene, gbuffer, device, ShadeStats()), scene, gbuffer, step,
                               "fast kernel")                # also the build: not a round
@@ -110,7 +113,7 @@ def test_speed_targets(benchmark, specular, rounds, device, preset):
             if times:
                 per_round[f"vs_{name}_{what}"] = [t / k for t, k in zip(times, kernel)]
     benchmark.extra_info.update(kind="targets", case=case.as_dict(), case_id=case.id, flops_per_pixel_light=fpl,
-                                rounds_data=rec, per_round=per_round,
+                                rounds_data=rec, per_round=per_round, peers_excluded=excluded,
                                 median={k: statistics.median(v) for k, v in per_round.items()},
                                 kernel_median_s=statistics.median(kernel))
 
