@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -301,3 +302,26 @@ def test_verdicts_need_the_rounds_quartiles_on_one_side():
     assert verdict([1.2, 1.3], [(1.1, 1.3), (1.2, 1.4)]).startswith("yes: H is cheaper")
     assert verdict([1.2, 1.3]).startswith("yes")                     # separate cases: no quartiles
     assert verdict([1.01]).startswith("no measurable difference")
+
+
+def test_an_interrupted_bench_run_leaves_no_results_that_look_whole(tmp_path, monkeypatch):
+    """pytest-benchmark writes its JSON at the end of an interrupted session too: it goes to
+    benchmark.json.partial, and the report folder keeps no earlier run's summary or plots beside it
+    (an interrupted run had left a JSON of 30 of 119 cases as benchmark.json next to the previous
+    run's summary, and --compare took it)."""
+    from phongcl.benchmark import runner
+
+    report_dir = tmp_path / "report"
+    report_dir.mkdir()
+    for name in ("benchmark.json", "summary.md", "roofline.png"):
+        (report_dir / name).write_text("an earlier run's")
+
+    def interrupted(pytest, args):
+        json_file = Path(args[args.index("--benchmark-json") + 1])
+        json_file.write_text('{"benchmarks": []}')
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "_run_pytest", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        runner.run_bench(preset="tiny", rounds=1, report_dir=str(report_dir), progress=False)
+    assert sorted(p.name for p in report_dir.iterdir()) == ["benchmark.json.partial"]

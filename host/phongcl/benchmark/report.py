@@ -948,6 +948,11 @@ def plot_highlight(path: Path, device=None) -> bool:
     return True
 
 
+#: what write_report writes into a report folder (a new run removes an earlier run's first)
+REPORT_FILES = ("summary.md", "time_vs_lights.png", "rh_ratio.png", "throughput_vs_resolution.png", "roofline.png",
+                "cos_ns.png", "highlight_phong_vs_blinn.png")
+
+
 def write_report(json_path: str | Path, out_dir: str | Path, *, compare_path: str | Path | None = None,
                  device=None) -> Path:
     """Write DIR/summary.md and DIR/*.png for a run; returns the summary's path."""
@@ -968,6 +973,7 @@ def write_report(json_path: str | Path, out_dir: str | Path, *, compare_path: st
                      ("roofline.png", lambda p: plot_roofline(run, p)),
                      ("cos_ns.png", plot_cos_curves),
                      ("highlight_phong_vs_blinn.png", lambda p: plot_highlight(p, device=device))):
+        assert name in REPORT_FILES
         if plots_wanted is not None:
             break
         tmp = out / (name + ".tmp.png")

@@ -148,8 +148,18 @@ def run_bench(*, preset: str = "quick", rounds: int = DEFAULT_ROUNDS, json_path:
                                  "elsewhere first, or write this run somewhere else")
     if raw is not None and raw.exists() and not disable:
         raw.unlink()             # never report a previous run's file as this one's (a disabled run writes none)
-    status = _run_pytest(pytest, pytest_args(preset=preset, rounds=rounds, json_path=raw, device=device,
+    if out_dir is not None and not disable:       # nor its summary and plots beside this run's results
+        for name in report.REPORT_FILES:
+            (out_dir / name).unlink(missing_ok=True)
+    # pytest-benchmark writes its JSON at the session's end even when interrupted: into .partial, and
+    # renamed only for a run that finished (an interrupted one had left a JSON of some cases as the run's)
+    partial = raw.with_name(raw.name + ".partial") if raw is not None else None
+    if partial is not None:
+        partial.unlink(missing_ok=True)
+    status = _run_pytest(pytest, pytest_args(preset=preset, rounds=rounds, json_path=partial, device=device,
                                              keyword=keyword, progress=progress, disable=disable, verbose=verbose))
+    if partial is not None and partial.is_file():
+        partial.replace(raw)
     if status == pytest.ExitCode.NO_TESTS_COLLECTED:
         raise BenchError(f"-k {keyword!r}: no benchmark case of preset {preset!r} matches" if keyword
                          else f"preset {preset!r}: no benchmark case to run")
