@@ -843,13 +843,21 @@ def plot_resolution(run: Run, path: Path) -> bool:
     if not any(len(v) > 1 for v in pts.values()):
         return False
     fig, ax = plt.subplots(figsize=(7, 4.5))
+    sizes = {}
+    for rec in run.of("shading"):
+        c = _case(rec)
+        sizes[c.pixels / 1e6] = f"{c.width}x{c.height}"
     for spec, data in pts.items():
         data.sort()
         x, k, e = zip(*data)
         ax.plot(x, k, "o-", label=f"{spec} kernel")
         ax.plot(x, e, "x:", label=f"{spec} end to end")
     ax.set_xscale("log")
-    ax.set_xlabel("megapixels")
+    # the measured sizes as the ticks (log minor tick labels had overlapped: "3x10^-1 4x10^-1 ...")
+    shown = sorted({mp for data in pts.values() for mp, *_ in data})
+    ax.xaxis.set_minor_formatter(plt.NullFormatter())
+    ax.set_xticks(shown, [f"{sizes.get(mp, '')}\n{mp:.2f} MP" for mp in shown])
+    ax.set_xlabel("image size (megapixels)")
     ax.set_ylabel("G pixel-lights / s")
     ax.set_title("Throughput vs resolution (16 point lights, local viewer)")
     ax.grid(True, which="both", alpha=0.3)
@@ -901,7 +909,7 @@ def plot_cos_curves(path: Path) -> bool:
         ax.plot(angle, cosine ** ns, label=f"ns = {ns}")
     ax.set_xlabel("angle between V and R, degrees")
     ax.set_ylabel("cos^ns")
-    ax.set_title("Phong's specular lobe cos^ns (Blinn with (N.H)^ns: the angle to N is about half)")
+    ax.set_title("Phong's specular lobe cos^ns\n(Blinn's (N.H)^ns: the angle to N is about half)")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
