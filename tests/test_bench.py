@@ -251,6 +251,7 @@ def test_targets_table_quiet_rounds_are_those_near_the_best_peak():
     assert row[5] == "52% (3 of 5 rounds)"                   # median of 0.50, 0.56, 0.52
     assert row[3].startswith("56% ")                          # every round's median share
     assert row[4] == f"{100 * sorted(rates)[2] * 56.0 / 400e9:.0f}%"   # median rate over the best peak
+    assert row[6] == f"{56 * 59 / 56.0:.0f}%"                  # by the fast kernel's own 59 FLOPs (Blinn)
     # a peer that failed here is named with its reason (it had failed the whole case)
     rec["peers_excluded"] = {"drjit": "LLVM backend is inactive"}
     table = report.targets_md(report.Run(machine={}, records=[rec], commit={}, datetime=""))

@@ -79,6 +79,17 @@ def flops_per_pixel_light(specular: str, viewer: str, kind: str, pow_impl: str =
     return total
 
 
+#: The fast kernel's own arithmetic per point light (kernels/shade_fast.cl, -DATT_NO_LINEAR, exp2 pow,
+#: local viewer), counted by the same rules, for comparison with the model's count above (which the
+#: roofline and the speed targets use, as the issue defines them):
+#:   both: L d = pos - P 3, |L d|^2 3 FMAs 6, N.(L d) 5 | x^n 3 | S att 1 | diffuse and specular RGB 12
+#:   Blinn (59, the same as the model's): 1/d 1, N.L 1, h = L + V 6, N.h 5, |h|^2 6, att_den 2,
+#:     one reciprocal for 1/att_den and 1/|h|^2 3, att 1, c^2 3, fd 1
+#:   Phong (47, the model's 50): att_den 2, d^2 att_den^2 3 and its cap 1, its rsqrt 1, 1/d 1, V.R =
+#:     (R_V.L d)/d 6 (R_V = 2 (N.V) N - V formed once per pixel, not per light), att 2, fd 1
+#: Phong's share of the roof counted by the kernel's own FLOPs is so 47/50 of the model-count figure.
+FAST_POINT_FLOPS = {"blinn": 59, "phong": 47}
+
 # Bytes each pixel moves: P and N planes (6 float32) and the material id read, RGBA float32 written.
 BYTES_PER_PIXEL = 6 * 4 + 4 + 16
 

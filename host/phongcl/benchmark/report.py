@@ -411,16 +411,19 @@ def targets_md(run: Run) -> str:
         of_best = f"{100 * statistics.median(pr['rate']) / best_roof:.0f}%"
         quiet = [share for share, peak in zip(pr["roof_share"], peaks) if peak >= QUIET_PEAK * max(peaks)]
         in_quiet = f"{100 * statistics.median(quiet):.0f}% ({len(quiet)} of {len(peaks)} rounds)"
+        own = flops_mod.FAST_POINT_FLOPS.get(case.specular) if case.kind == "point" and case.pow == "exp2" else None
+        by_own = "-" if own is None else f"{100 * statistics.median(pr['roof_share']) * own / rec['flops_per_pixel_light']:.0f}%"
         need = ("-" if "vs_drjit_kernel" not in pr else
                 f"{100 * statistics.median(10 * r / v for r, v in zip(pr['roof_share'], pr['vs_drjit_kernel'])):.0f}%")
         rows.append((case.specular, f"{case.lights} {case.kind} @ {case.width}x{case.height}",
                      cell("rate", lambda v: f"{v / 1e9:.2f}"), cell("roof_share", lambda v: f"{100 * v:.0f}%"), of_best,
-                     in_quiet, cell("vs_drjit_call", x), cell("vs_drjit_kernel", x), cell("vs_numba_call", x), need))
+                     in_quiet, by_own, cell("vs_drjit_call", x), cell("vs_drjit_kernel", x), cell("vs_numba_call", x),
+                     need))
     excluded = sorted({(name, why) for rec in run.of("targets") for name, why in (rec.get("peers_excluded") or {}).items()})
     table = _table(["model", "case", "fast kernel G pixel-lights/s", "% of the round's compute roof",
                     "% of the best round's roof (quietest peak)",
                     f"% of the round's roof in quiet rounds (peak >= {100 * QUIET_PEAK:.0f}% of the best)",
-                    "vs Dr.Jit's call", "vs Dr.Jit's own kernel", "vs Numba", "10x Dr.Jit's kernel needs, % of roof"],
+                    "% of the round's roof by the fast kernel's own FLOPs (flops.FAST_POINT_FLOPS)", "vs Dr.Jit's call", "vs Dr.Jit's own kernel", "vs Numba", "10x Dr.Jit's kernel needs, % of roof"],
                    rows)
     return table + "".join(f"\n\n{name} left out: {why}" for name, why in excluded)
 
@@ -560,7 +563,12 @@ ROOFLINE_NOTE = ("A rate counts every pixel-light of the image, W x H x lights p
                  "issue's definition), background pixels and lights that reach no pixel included, which the "
                  "kernels skip: so % of roof compares rates, not how busy the FMA units are, and can pass 100% "
                  "where few pixel-lights are lit (Warn, spot). On the headline G-buffer 34% of the pixels are "
-                 "background and 58% of the counted point-light pixel-lights are lit.")
+                 "background and 58% of the counted point-light pixel-lights are lit. The FLOPs are the model's "
+                 "(the readable kernel's equations); the fast kernel's own arithmetic per point light, counted "
+                 "by the same rules, is the same for Blinn (59) and less for Phong (47 against 50: R_V is formed "
+                 "once per pixel), so by that count Phong's share is 47/50 of the model-count one "
+                 "(flops.FAST_POINT_FLOPS). rsqrt and reciprocals count 1 each, as the library calls would; "
+                 "the fast kernel's estimate-and-Newton versions execute more.")
 
 
 def roofline_md(run: Run) -> str:
