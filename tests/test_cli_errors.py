@@ -232,8 +232,9 @@ def test_gbuffer_output_must_be_exr_before_ray_casting(tmp_path, capsys, no_shad
 
 def test_a_name_that_several_devices_contain_is_refused(monkeypatch):
     """'xeon' or 'intel' is in both PoCL's and Intel's CPU device labels here: the first of them had
-    been taken silently. Now refused, naming each match, unless the text is one device's whole label,
-    name or platform."""
+    been taken silently. Now refused, naming each match, unless the text is the whole label, name or
+    platform of one platform's devices; within one platform ('pocl' with two PoCL devices, two
+    identical GPUs) the first match is taken, as before."""
     import pyopencl as cl
 
     def info(index, platform, name, version):
@@ -242,15 +243,17 @@ def test_a_name_that_several_devices_contain_is_refused(monkeypatch):
 
     fake = [info(0, "Intel(R) OpenCL", "Intel(R) Xeon(R) Processor", "OpenCL 3.1 (Build 0)"),
             info(1, "Portable Computing Language", "pthread-Intel(R) Xeon(R) Processor", "OpenCL 3.0 PoCL"),
-            info(2, "Other", "GPU", "OpenCL 1.2"), info(3, "Other", "GPU 2", "OpenCL 1.2")]
+            info(2, "Other", "GPU", "OpenCL 1.2"), info(3, "Other", "GPU 2", "OpenCL 1.2"),
+            info(4, "Portable Computing Language", "cpu-basic", "OpenCL 3.0 PoCL")]
     monkeypatch.setattr(runtime, "_DEVICES", fake)
     for text in ("xeon", "INTEL"):
-        with pytest.raises(runtime.DeviceError, match=rf"'{text}' matches 2 devices: 0: Intel\(R\) OpenCL: .*; "
-                                                      r"1: Portable Computing Language: .*give the index"):
+        with pytest.raises(runtime.DeviceError, match=rf"'{text}' matches devices of 2 platforms: 0: Intel\(R\) "
+                                                      r"OpenCL: .*; 1: Portable Computing Language: .*give the index"):
             runtime.select_device(text)
     assert runtime.select_device("Intel(R) OpenCL").index == 0
-    assert runtime.select_device("pocl").index == 1
-    assert runtime.select_device("gpu").index == 2            # one device's whole name
+    assert runtime.select_device("pocl").index == 1           # two PoCL devices: the first, as before
+    assert runtime.select_device("Portable Computing Language").index == 1
+    assert runtime.select_device("gpu").index == 2            # one platform: its first match
     assert runtime.select_device("gpu 2").index == 3
     assert runtime.device_type_name(cl.device_type.CPU) == "CPU"     # pyopencl's to_string: "ALL | CPU"
     assert runtime.device_type_name(cl.device_type.CPU | cl.device_type.GPU) == "CPU | GPU"

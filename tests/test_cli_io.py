@@ -283,10 +283,11 @@ def test_changed_header_or_option_rebuilds(tmp_path, monkeypatch, device):
 
 
 def test_kernel_sources_are_read_again_only_when_they_may_have_changed(tmp_path, monkeypatch):
-    """load_source looks at its files' stat() alone while they are older than RACY_NS at their
-    reading (reading every file at each lookup had cost ~0.2 ms a colour call), reads a changed one
-    again, and compares the contents of a recent one: a rewrite of the same size that keeps its
-    modification time (within the clock's tick) still gives the new text."""
+    """load_source looks at its files' stat() alone while they are older than RACY_NS at the last
+    comparison of their contents (reading every file at each lookup had cost ~0.2 ms a colour call),
+    reads a changed one again, and compares the contents of a recent one: a rewrite of the same size
+    that keeps its modification time (within the clock's tick, or on a file server whose clock lags
+    by seconds) still gives the new text."""
     import os
     from pathlib import Path
     (tmp_path / "k.cl").write_text('#include "v.h"\nK\n')
@@ -307,6 +308,12 @@ def test_kernel_sources_are_read_again_only_when_they_may_have_changed(tmp_path,
     (tmp_path / "v.h").write_text("#define VALUE 33\n")                 # same size, same mtime
     os.utime(tmp_path / "v.h", ns=(kept, kept))
     assert "VALUE 33" in runtime.load_source("k.cl"), "a recent file is compared by its contents"
+    # a file server whose clock runs 5 s behind, 1 s timestamps: a same-second rewrite keeps the mtime
+    lagging = (os.stat(tmp_path / "v.h").st_mtime_ns - 5 * 10**9) // 10**9 * 10**9
+    for text in ("#define VALUE 44\n", "#define VALUE 55\n"):
+        (tmp_path / "v.h").write_text(text)
+        os.utime(tmp_path / "v.h", ns=(lagging, lagging))
+        assert text.strip() in runtime.load_source("k.cl")
 
 
 def test_devices_are_listed_once_per_process(monkeypatch):

@@ -597,6 +597,14 @@ def test_cli_convert_reads_a_multi_part_files_beauty_and_refuses_deep_images(tmp
     assert main(["convert", str(tmp_path / "deep.exr"), str(tmp_path / "deep_out.exr"), "--to", "rgb"]) == 2
     assert "deep.exr: a deep image (samples per pixel): expected a flat image" in capsys.readouterr().err
     assert not (tmp_path / "two_out.exr").exists() and not (tmp_path / "deep_out.exr").exists()
+    tif = str(tmp_path / "pages.tif")                         # a multi-page TIFF: its first page, as before
+    out = oiio.ImageOutput.create(tif)
+    pages = [oiio.ImageSpec(4, 2, 3, "float"), oiio.ImageSpec(2, 2, 3, "float")]
+    assert out.open(tif, tuple(pages)) and out.write_image(np.full((2, 4, 3), 0.5, np.float32))
+    assert out.open(tif, pages[1], "AppendSubimage") and out.write_image(np.zeros((2, 2, 3), np.float32))
+    out.close()
+    assert main(["convert", tif, str(tmp_path / "page.exr"), "--to", "rgb"]) == 0
+    assert _read(tmp_path / "page.exr")[0].shape[:2] == (2, 4)
     _write(tmp_path / "yc.exr", np.full((2, 3, 3), 0.5, np.float32), ["Y", "RY", "BY"])     # full-resolution Y RY BY
     assert main(["convert", str(tmp_path / "yc.exr"), str(tmp_path / "yc_out.png"), "--to", "srgb"]) == 2
     assert "yc.exr: luminance/chroma channels (" in capsys.readouterr().err    # they had been taken as R G B

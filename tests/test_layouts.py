@@ -215,6 +215,14 @@ def test_depth_comes_from_the_depth_part_not_another_layers_bare_z(tmp_path, wit
              ("matid", {"matid": np.zeros_like(d["depth"])})]
     passes, info = read_passes(write_multipart(tmp_path / "named.exr", named), VIEW)
     assert info["layout"].passes["depth"] == ("Z",) and info["layout"].passes["matid"] == ("matid",)
+    # a part's bare Z or A beside no vector of its own is the file's, whatever the part is named
+    for parts in ([("rgba", {"A": d["alpha"]}), ("N", vector("N", d["N"])), ("zdepth", {"Z": d["depth"]})],
+                  [("Ci", {"R": d["kd"][..., 0], "G": d["kd"][..., 1], "B": d["kd"][..., 2], "A": d["alpha"]}),
+                   ("P", vector("P", d["P"])), ("N", vector("N", d["N"])), ("Z_depth", {"Z": d["depth"]})],
+                  [("P", vector("P", d["P"])), ("N", vector("N", d["N"])), ("mask", {"A": d["alpha"]}),
+                   ("zdepth", {"Z": d["depth"]})]):
+        passes, info = read_passes(write_multipart(tmp_path / "other.exr", parts), VIEW)
+        assert info["layout"].passes["depth"] == ("Z",) and info["layout"].passes["alpha"] == ("A",), parts[-1][0]
 
 
 def test_a_signed_depth_beside_a_position_pass_is_no_background(tmp_path):

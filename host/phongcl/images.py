@@ -194,14 +194,17 @@ BEAUTY_PART_NAMES = ("rgba", "beauty", "c", "default", "main")
 
 
 def _image_part(inp, path) -> int:
-    """The part (subimage) of an open file that is its image, left current: the only one; of a
-    multi-part file, the unnamed or beauty-named part ("rgba"); else OutputError listing the parts
-    (part 0, whatever it held, had been read: a file's normals converted as colour). A deep image
-    is refused (read flat, its samples came out as garbage)."""
+    """The part (subimage) of an open file that is its image, left current: of a multi-part EXR,
+    the beauty-named part ("rgba"), else OutputError listing the parts (part 0, whatever it held,
+    had been read: a file's normals converted as colour); of any other file its first subimage (a
+    multi-page TIFF's first page). A deep image is refused (read flat, its samples came out as
+    garbage)."""
     names = []
     while inp.seek_subimage(len(names), 0):
         names.append(inp.spec().getattribute("name") or "")
     beauty = [k for k, name in enumerate(names) if name.lower() in ("",) + BEAUTY_PART_NAMES]
+    if inp.format_name() != "openexr":
+        beauty = [0]
     if len(names) > 1 and len(beauty) != 1:
         listing = ", ".join(repr(n) if n else f"part {k} (unnamed)" for k, n in enumerate(names))
         raise OutputError(f"{path}: a multi-part file ({listing}): expected one beauty part (named "

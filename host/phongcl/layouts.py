@@ -21,10 +21,10 @@ exact names. With `layer` set on a non-Blender file, channels under `<layer>.` a
 Multi-part EXRs: every part's (subimage's) channels are listed; a channel name that repeats an
 earlier part's is qualified as `<part name>.<channel>`, and a named part's channels can also be
 found as `<part name>.<channel>` (a part "N" holding bare R, G, B gives N.R, N.G, N.B: some writers
-name the layer by the part only). A bare component channel (X, Z, R, A ...) of a part named for
-another layer (a "Pref" part's Z) is never taken as a one-channel pass such as the depth; a part
-named for the pass ("Z", "depth") or the beauty ("rgba", unnamed) gives its own. All parts must
-have the same data window.
+name the layer by the part only). A bare channel that is one component of a vector its part holds
+whole (a "Pref" or "N" part's X Y Z) is never taken as a one-channel pass such as the depth,
+unless the part is named for that pass ("Z"); a bare Z or A beside no such vector ("zdepth"
+holding Z, "Ci" holding R G B A) is. All parts must have the same data window.
 Only the channels a pass uses are read, band by band, straight into the pass arrays.
 """
 from __future__ import annotations
@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .gbuffer import CANONICAL, GBufferError
-from .images import BEAUTY_PART_NAMES, last_error_line
+from .images import last_error_line
 
 PASSES = ("position", "normal", "depth", "albedo", "specular", "matid", "alpha")
 VECTOR_PASSES = {"position", "normal", "albedo", "specular"}
@@ -285,18 +285,24 @@ def _prefix_channels(names: set, base: str) -> list[str]:
     return sorted(n for n in names if n.startswith(base + ".") and "." not in n[len(base) + 1:])
 
 
-#: part names of a multi-part file's beauty (its bare R G B A are the image's own)
-BEAUTY_PARTS = ("",) + BEAUTY_PART_NAMES
-
-
 def bare_channel_parts(image: "ImageFile") -> dict[str, str]:
-    """Bare component channels (X, Z, R, A, red ...: no '.') of a multi-part file that a named part
-    other than the beauty holds: name -> part name. Such a part is a layer of its own ("Pref"
-    holding X Y Z); a bare descriptive name ("matid" in a part "ids") is the channel's own."""
+    """Bare channels (no '.') of a multi-part file that are one component of a vector its part
+    holds whole (a "Pref" or "N" part's X Y Z, a part's R G B): name -> part name. Such a part is a
+    vector layer of its own; a bare Z or A beside no such triple ("zdepth" holding Z, "Ci" holding
+    R G B A: its A) stays the file's."""
     if len(image.parts) < 2:
         return {}
-    return {name: image.parts[sub] for name, (sub, _) in image.channels.items()
-            if (len(name) == 1 or name in ("red", "green", "blue")) and image.parts[sub].lower() not in BEAUTY_PARTS}
+    bare = {}
+    for name, (sub, _) in image.channels.items():
+        if "." not in name:
+            bare.setdefault(sub, set()).add(name)
+    out = {}
+    for name, (sub, _) in image.channels.items():
+        if "." in name:
+            continue
+        if any(name in triple and set(triple) <= bare[sub] for triple in TRIPLES):
+            out[name] = image.parts[sub]
+    return out
 
 
 def _detect_generic(names: set, part_of: dict | None = None) -> tuple[str, dict]:

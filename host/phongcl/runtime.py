@@ -85,9 +85,10 @@ _INCLUDE = re.compile(r'^[ \t]*#[ \t]*include[ \t]*"([^"]+)"[ \t]*$', re.MULTILI
 
 
 _SOURCES: dict[Path, tuple[tuple, str]] = {}    # kernels/NAME -> (files read (see _read), expanded text)
-#: a file whose modification time is within this of the moment it was read is compared by contents
-#: (git's "racily clean" rule): a rewrite within the clock's tick, or within FAT's 2 s, keeps its mtime
-RACY_NS = 2_000_000_000
+#: a file whose modification time is within this of the last time its contents were compared is
+#: compared again (git's "racily clean" rule): a rewrite within the clock's tick keeps its mtime, and a
+#: file server's clock may run behind this host's (minutes, not more, where NTP runs)
+RACY_NS = 600_000_000_000
 
 
 def load_source(name: str) -> str:
@@ -97,15 +98,16 @@ def load_source(name: str) -> str:
     truth: the caches key on it, so an edited header always triggers a rebuild. The expansion is
     kept and reused while every file it was made of is unchanged (expanding them again: ~0.7 ms of
     every shade call). Unchanged: the same size, inode and modification time, and for a file modified
-    within RACY_NS of its reading (a rewrite within the clock's tick keeps its mtime) the same
-    contents. Only stat() then, for files older than that (reading each file at every lookup had
-    taken ~0.2 ms of every colour conversion call).
+    within RACY_NS of the last comparison of its contents (a rewrite within the clock's tick keeps
+    its mtime; a file server's clock may lag) the same contents, compared again. Only stat() for
+    files older than that (reading each file at every lookup had taken ~0.2 ms of every colour
+    conversion call): an installed package's, or a checkout's ten minutes after its last edit.
     """
     path = kernel_dir() / name
     cached = _SOURCES.get(path)
     if cached is not None and _unchanged(cached[0]):
         return cached[1]
-    files: list[tuple[Path, str]] = []
+    files: list[list] = []
     text = _expand(name, frozenset(), files)
     _SOURCES[path] = (tuple(files), text)
     return text
@@ -115,22 +117,26 @@ def _signature(st: os.stat_result) -> tuple:
     return st.st_mtime_ns, st.st_size, st.st_ino
 
 
-def _read(path: Path) -> tuple:
-    """(path, text, stat signature, wall-clock ns at the read): the time and stat come first, so
-    that a write during the read shows up as a changed or a racy file at the next look."""
+def _read(path: Path) -> list:
+    """[path, text, stat signature, wall-clock ns of the contents' last comparison]: the time and
+    stat come first, so that a write during the read shows up as a changed or a racy file."""
     read_at = time.time_ns()
     signature = _signature(path.stat())
-    return path, path.read_text(), signature, read_at
+    return [path, path.read_text(), signature, read_at]
 
 
 def _unchanged(files: tuple) -> bool:
     try:
-        for path, text, signature, read_at in files:
+        for record in files:
+            path, text, signature, compared_at = record
             st = path.stat()
             if _signature(st) != signature:
                 return False
-            if st.st_mtime_ns >= read_at - RACY_NS and path.read_text() != text:
-                return False
+            if st.st_mtime_ns >= compared_at - RACY_NS:          # racy: compare the contents again
+                now = time.time_ns()
+                if path.read_text() != text:
+                    return False
+                record[3] = now                # older than RACY_NS at a later look: stat() alone then
         return True
     except OSError:                        # a file gone: expand again, which names it
         return False
@@ -231,7 +237,8 @@ def _is_pocl_cpu(info: DeviceInfo) -> bool:
 
 def select_device(spec: str | int | None = None) -> DeviceInfo:
     """The device named by `spec` (index or name substring), PHONGCL_DEVICE, or the default. A name
-    that several devices contain is refused, unless it is one device's whole label, name or platform."""
+    matching devices of several platforms (implementations) is refused, unless it is the whole
+    label, name or platform of one platform's devices; within one platform the first match is taken."""
     devices = list_devices()
     if not devices:
         raise DeviceError("no OpenCL device found (is pocl-binary-distribution installed?)")
@@ -258,14 +265,14 @@ def select_device(spec: str | int | None = None) -> DeviceInfo:
     if not matches:
         names = "; ".join(f"{d.index}: {d.label}" for d in devices)
         raise DeviceError(f"{origin}no OpenCL device matches {text!r}; devices are {names}")
-    if len(matches) > 1:        # e.g. "intel": PoCL's CPU device is "pthread-Intel(R) Xeon(R) ..." too
+    if len({d.platform for d in matches}) > 1:   # "xeon": PoCL's CPU device and Intel's runtime's
         exact = [d for d in matches if text.lower() in (d.label.lower(), d.name.lower(), d.platform.lower())]
-        if len(exact) == 1:
+        if len({d.platform for d in exact}) == 1:
             return exact[0]
         names = "; ".join(f"{d.index}: {d.label} ({d.version})" for d in matches)
-        raise DeviceError(f"{origin}{text!r} matches {len(matches)} devices: {names}; give the index or "
-                          "more of the name (see 'phongcl devices')")
-    return matches[0]
+        raise DeviceError(f"{origin}{text!r} matches devices of {len({d.platform for d in matches})} platforms: "
+                          f"{names}; give the index or more of the name (see 'phongcl devices')")
+    return matches[0]                  # one platform's devices ("pocl" with two PoCL devices): its first
 
 
 @dataclass
