@@ -376,12 +376,12 @@ FAST_INLINE float16 goniometric_candela16(__global const float4 *quads, __global
  * (+ 1e-30, on its last FMA, for rsqrt_fast_pos) stays below float32's overflow: the host
  * (fast.phong_point_ranges) keeps each light's range within d att_den <= 1e18 where what lies beyond
  * is below 2^-24, and builds the general path otherwise (a light ~1e6 units off with a2 = 1 and
- * intensity 1e12 had come out 8x too bright through a cap at 1e36, or NaN). A lane out of range may
- * overflow to inf and NaN here: it is not lit, and fd and the specular term select 0 for it. The host also scales each light's attenuation to a largest coefficient of 1 (its colour by
+ * intensity 1e12 had come out 8x too bright, or NaN), so the cap at 1e36 only guards lanes out of
+ * range. The host also scales each light's attenuation to a largest coefficient of 1 (its colour by
  * the same), so the 1e-30 stays below 1e-7 of dd wherever d att_den > 3e-12. Every light gets
  * base##k (V.R), scale##k (what the specular power is multiplied by: the attenuation) and fd##k. */
 #define PT_STEP1(k) const float16 att_den##k = lt##k->attenuation.x + d2##k * lt##k->attenuation.z;
-#define PT_STEP2(k) const float16 dd##k = (d2##k * att_den##k) * att_den##k + 1e-30f;
+#define PT_STEP2(k) float16 dd##k = (d2##k * att_den##k) * att_den##k + 1e-30f; dd##k = dd##k < 1e36f ? dd##k : 1e36f;
 #define PT_STEP3(k) const float16 r##k = rsqrt_fast_pos(dd##k);
 #define PT_STEP4(k) const float16 inv_d##k = att_den##k * r##k;
 #define PT_STEP5(k) const float16 base##k = (wx * lx##k + wy * ly##k + wz * lz##k) * inv_d##k;   /* L.R_V */
