@@ -118,7 +118,9 @@ def test_space_png_alpha_is_the_coverage(tmp_path, device):
     out = tmp_path / "out.png"
     assert cli.main(["shade", str(scene_path), "-o", str(out), "--space", "srgb"]) == 0
     pixels, _, _ = read(out)
-    np.testing.assert_allclose(pixels[..., 3], np.rint(coverage * 255) / 255, atol=1e-6)
+    framed = np.zeros((12, 16), np.float32)                # the display window; the data window at (3, 2)
+    framed[2:8, 3:11] = np.rint(coverage * 255) / 255
+    np.testing.assert_allclose(pixels[..., 3], framed, atol=1e-6)
 
 
 # --- exposure --------------------------------------------------------------------------------

@@ -7,7 +7,7 @@ import pytest
 import phongcl
 from phongcl import cli, runtime
 from phongcl.gbuffer import read_gbuffer
-from phongcl.images import read_image
+from phongcl.images import read_image, srgb_encode
 from phongcl.scene import GBufferSpec, load_scene
 from testscenes import SCENES
 
@@ -493,3 +493,44 @@ def test_outputs_drop_a_textures_own_header():
     carry_header(out, source)
     names = {a.name for a in out.extra_attribs}
     assert not names & {"textureformat", "wrapmodes", "fovcot"} and out.getattribute("Artist") == "someone"
+
+
+@pytest.mark.parametrize("origin, frame", [((-4, -4), (0, 0, 29, 15)), ((5, 3), (0, 0, 50, 30))],
+                         ids=["overscan", "crop"])
+def test_display_outputs_fill_the_display_window(tmp_path, origin, frame):
+    """PNG, JPEG and TIFF keep no windows: they hold the frame (the display window), as a compositor
+    expects, overscan cropped and a crop's surround transparent; the EXR keeps both windows. (They
+    had held the data window: an overscan's border included, a crop's position lost.) Checked pixel
+    by pixel against the EXR output placed by its windows."""
+    import OpenImageIO as oiio
+
+    from phongcl.cli import main
+    h, w = 23, 37
+    P = np.zeros((h, w, 3), np.float32)
+    P[..., 2] = -5.0
+    N = np.zeros_like(P)
+    N[..., 2] = 1.0
+    N[..., 0] = np.linspace(-0.5, 0.5, w)[None, :]              # a gradient, so misplaced pixels show
+    spec = oiio.ImageSpec(w, h, 7, "float")
+    spec.channelnames = ("P.X", "P.Y", "P.Z", "N.X", "N.Y", "N.Z", "A")
+    spec.x, spec.y = origin
+    spec.full_x, spec.full_y, spec.full_width, spec.full_height = frame
+    out = oiio.ImageOutput.create(str(tmp_path / "g.exr"))
+    assert out.open(str(tmp_path / "g.exr"), spec) and out.write_image(np.concatenate([P, N, np.ones((h, w, 1), np.float32)], -1))
+    out.close()
+    (tmp_path / "s.toml").write_text('[camera]\nfov_y = 60\n[gbuffer]\npath = "g.exr"\nspace = "view"\n'
+                                     '[[lights]]\ntype = "directional"\ndirection = [0, 0, -1]\n')
+    assert main(["shade", str(tmp_path / "s.toml"), "-o", str(tmp_path / "o.exr")]) == 0
+    assert main(["shade", str(tmp_path / "s.toml"), "-o", str(tmp_path / "o.png")]) == 0
+    exr = oiio.ImageBuf(str(tmp_path / "o.exr"))
+    assert (exr.spec().x, exr.spec().y, exr.spec().width) == (origin[0], origin[1], w)
+    placed = np.zeros((frame[3], frame[2], 4), np.float32)
+    x0, y0 = max(origin[0], 0), max(origin[1], 0)
+    x1, y1 = min(origin[0] + w, frame[2]), min(origin[1] + h, frame[3])
+    placed[y0:y1, x0:x1] = exr.get_pixels(oiio.FLOAT)[y0 - origin[1]:y1 - origin[1], x0 - origin[0]:x1 - origin[0]]
+    png = oiio.ImageBuf(str(tmp_path / "o.png"))
+    assert (png.spec().width, png.spec().height) == frame[2:]
+    got = png.get_pixels(oiio.FLOAT)
+    np.testing.assert_array_equal(got[..., 3], placed[..., 3])
+    np.testing.assert_allclose(got[..., :3][placed[..., 3] > 0],
+                               srgb_encode(placed[..., :3][placed[..., 3] > 0]), atol=0.6 / 255)

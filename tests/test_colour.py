@@ -773,26 +773,29 @@ def _premultiplied_exr(path):
 
 def test_convert_exr_to_png_and_tiff_unpremultiplies(tmp_path):
     """PNG and TIFF hold straight alpha: the half-covered pixel gets the surface's own colour
-    (sRGB(0.8) = 0.906), as `phongcl shade -o x.png` writes it, not sRGB(0.4) = 0.665."""
+    (sRGB(0.8) = 0.906), as `phongcl shade -o x.png` writes it, not sRGB(0.4) = 0.665. They hold
+    the display window (10x6), the data window's pixels at (2, 1) and alpha 0 around them."""
     from phongcl.cli import main
     straight, alpha = _premultiplied_exr(tmp_path / "in.exr")
     iec = lambda x: np.where(x <= 0.0031308, 12.92 * x, 1.055 * x ** (1 / 2.4) - 0.055)  # noqa: E731
     assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.png"), "--to", "srgb"]) == 0
     data, names, _ = _read(tmp_path / "o.png")
     want = np.rint(iec(straight) * 255)
-    assert np.abs(data[0, 1, :3].astype(np.int64) - want).max() <= 1          # the half-covered pixel
-    assert np.abs(data[0, 0, :3].astype(np.int64) - want).max() <= 1
-    assert list(data[0, :, 3]) == [255, 128, 0] and list(data[0, 2, :3]) == [0, 0, 0]
+    assert np.abs(data[1, 3, :3].astype(np.int64) - want).max() <= 1          # the half-covered pixel
+    assert np.abs(data[1, 2, :3].astype(np.int64) - want).max() <= 1
+    assert list(data[1, 2:5, 3]) == [255, 128, 0] and list(data[1, 4, :3]) == [0, 0, 0]
+    assert data.shape[:2] == (6, 10) and data[..., 3].sum() == 2 * (255 + 128)
     assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.tif"), "--to", "rgb"]) == 0
     data, _, spec = _read(tmp_path / "o.tif")
-    np.testing.assert_allclose(data[0, 1, :3], straight, rtol=1e-6)
+    np.testing.assert_allclose(data[1, 3, :3], straight, rtol=1e-6)
     assert spec.get_int_attribute("tiff:UnassociatedAlpha") == 1              # and says so
     # JPEG has no alpha: the premultiplied colour is the image over black
     assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "o.jpg"), "--to", "srgb"]) == 0
     data, _, _ = _read(tmp_path / "o.jpg")
     over_black, straight_code = np.rint(iec(0.5 * straight) * 255), np.rint(iec(straight) * 255)
-    got = data[0, 1, :3].astype(np.int64)                       # JPEG's chroma loss: near, not exact
-    assert np.abs(got - over_black).max() < np.abs(got - straight_code).min()
+    luma = np.array([0.299, 0.587, 0.114])                      # JPEG keeps luma; its chroma is averaged
+    got = data[1, 3, :3].astype(np.float64) @ luma              # (with the black frame beside it, too)
+    assert abs(got - over_black @ luma) < 3 < abs(got - straight_code @ luma)
 
 
 def test_convert_alpha_rule_between_exrs(tmp_path):

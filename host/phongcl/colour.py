@@ -22,7 +22,7 @@ from . import structs
 from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACES, ColourError, check_options,
                                check_space)
 from .compositing import OUTPUT_DEFAULTS, check_compression, file_background, unpremultiply
-from .images import read_image
+from .images import image_window, read_image
 from .runtime import Runtime, get_runtime, output_array
 
 __all__ = ["CHANNELS", "MAX_EXPOSURE_STOPS", "SPACES", "ColourError", "Converter", "check_exposure", "convert",
@@ -387,7 +387,7 @@ def check_space_output(path, space: str, bits: int = 8, options=()) -> str:
 
 def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, attributes: dict | None = None,
                       exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS,
-                      source=None, half: bool = False, compression: str = "zip") -> None:
+                      source=None, half: bool = False, compression: str = "zip", window=None) -> None:
     """Write an image that is in `space` (channels of the space [+ A]), atomically.
 
     EXR and TIFF: float32 values as they are, EXR channels named for the space (H S V, Y I Q, C M Y,
@@ -395,8 +395,10 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     clamped to [0, 1] and quantised (H as H/360); linear rgb is not a code value, so it is written
     sRGB-encoded; YIQ is refused (I and Q are signed).
     EXR only: `source`, an input's ImageSpec whose windows, pixel aspect and metadata the file keeps
-    (images.carry_header); `half` channels; `compression` (compositing.EXR_COMPRESSIONS)."""
-    from .images import write_channels
+    (images.carry_header); `half` channels; `compression` (compositing.EXR_COMPRESSIONS). Other
+    formats: `window` (images.image_window), the display window the pixels are placed in.
+    """
+    from .images import in_display_window, write_channels
 
     path = Path(path)
     options = [name for name, given in (("--half", half),
@@ -413,6 +415,8 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
         words = [f"{name}={str(attrs[name]).replace(' ', ',')}" for name in
                  ("phongcl:gamma", "phongcl:log_stops", "phongcl:grey_transfer") if name in attrs]
         attrs["ImageDescription"] = " ".join([SPACE_DESCRIPTION + stored, *words])
+    if suffix != ".exr":
+        pixels = in_display_window(pixels, window)
     if suffix in FLOAT_FORMATS:
         if suffix == ".exr":
             check_compression(path, compression)
@@ -509,5 +513,6 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
             header.erase_attribute(attr)
         if keep and exposure and any(background):
             header.attribute("phongcl:settings", exposed_settings(spec, 2.0 ** exposure))
-    write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header, **options)
+    write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header,
+                      window=None if out_suffix == ".exr" else image_window(spec), **options)
     return src, dst

@@ -43,8 +43,8 @@ import numpy as np
 
 from .colour_reference import LUMA_709
 from .gbuffer import PASS_TAILS, mark_checked
-from .images import (DISPLAY_FORMATS, OutputError, carry_header, input_files, output_folder, refuse_overwrite,
-                     write_image_spec)
+from .images import (DISPLAY_FORMATS, OutputError, carry_header, image_window, in_display_window, input_files,
+                     output_folder, refuse_overwrite, write_image_spec)
 from .scene import Fog, Scene, light_name
 
 EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
@@ -400,7 +400,8 @@ def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = No
     write_space_image(path, rgba, space, bits=bits, attributes=attrs, exposure=exposure,
                       gamma=DEFAULT_GAMMA if gamma is None else gamma,
                       log_stops=DEFAULT_LOG_STOPS if log_stops is None else log_stops,
-                      source=image.spec if exr and image is not None else None, half=half, compression=compression)
+                      source=image.spec if exr and image is not None else None, half=half, compression=compression,
+                      window=None if exr else image_window(image))
 
 
 EXR_BAND_BYTES = 1 << 20
@@ -525,8 +526,9 @@ def display_pixels(result: Render, *, exposure: float = 0.0, tonemap: str = "non
 
 
 def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str = "none", bits: int = 8,
-                  attributes: dict | None = None, device=None) -> None:
-    """PNG/JPEG/TIFF, sRGB, 8 or 16 bits (see the module doc)."""
+                  attributes: dict | None = None, device=None, window=None) -> None:
+    """PNG/JPEG/TIFF, sRGB, 8 or 16 bits (see the module doc); window: the G-buffer file's
+    (images.image_window), whose display window the image fills (images.in_display_window)."""
     import OpenImageIO as oiio
 
     path = Path(path)
@@ -535,7 +537,7 @@ def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str =
     encoded = display_pixels(result, exposure=exposure, tonemap=tonemap, with_alpha=not jpeg, device=device)
     scale, dtype, type_name = (255.0, np.uint8, "uint8") if bits == 8 else (65535.0, np.uint16, "uint16")
     encoded *= np.float32(scale)
-    data = np.rint(encoded, out=encoded).astype(dtype)
+    data = in_display_window(np.rint(encoded, out=encoded).astype(dtype), window)
     h, w, c = data.shape
 
     spec = oiio.ImageSpec(w, h, c, type_name)
@@ -574,4 +576,6 @@ def write_output(path, result: Render, *, scene: Scene | None = None, gbuffer=No
                   consume=consume)
     else:
         attrs = {k: v for k, v in attrs.items() if k != "phongcl:sceneText"}
-        write_display(path, result, exposure=exposure, tonemap=tonemap, bits=bits, attributes=attrs, device=device)
+        image = gbuffer.meta.get("image") if gbuffer is not None else None
+        write_display(path, result, exposure=exposure, tonemap=tonemap, bits=bits, attributes=attrs, device=device,
+                      window=image_window(image))

@@ -54,6 +54,34 @@ def carry_header(spec, source) -> None:
             spec.attribute(attr.name, attr.type, attr.value)
 
 
+def image_window(source) -> tuple | None:
+    """(x, y, full_x, full_y, full_width, full_height) of an ImageSpec or a layouts.ImageFile: its
+    data window's origin and its display window; None for None."""
+    if source is None:
+        return None
+    if hasattr(source, "display_window"):              # layouts.ImageFile
+        return tuple(source.data_window[:2]) + tuple(source.display_window)
+    return (source.x, source.y, source.full_x, source.full_y, source.full_width, source.full_height)
+
+
+def in_display_window(pixels: np.ndarray, window) -> np.ndarray:
+    """An (H, W, C) data window's pixels placed in their display window (image_window), for formats
+    that keep no windows (PNG, JPEG, TIFF): the frame a compositor expects, overscan cropped and a
+    crop's surround 0 (alpha 0: transparent; black in a JPEG). The pixels themselves where the two
+    windows agree (an output of an overscan G-buffer had been the data window, the frame lost)."""
+    if window is None:
+        return pixels
+    x, y, fx, fy, fw, fh = (int(v) for v in window)
+    h, w = pixels.shape[:2]
+    if (x, y, w, h) == (fx, fy, fw, fh) or fw <= 0 or fh <= 0:
+        return pixels
+    out = np.zeros((fh, fw) + pixels.shape[2:], pixels.dtype)
+    x0, y0, x1, y1 = max(x, fx), max(y, fy), min(x + w, fx + fw), min(y + h, fy + fh)
+    if x1 > x0 and y1 > y0:
+        out[y0 - fy:y1 - fy, x0 - fx:x1 - fx] = pixels[y0 - y:y1 - y, x0 - x:x1 - x]
+    return out
+
+
 def output_folder(path) -> Path:
     """The folder an output file goes in, checked before any work: it must exist and be a folder."""
     path = Path(path)
