@@ -15,7 +15,7 @@ from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, check_options
 from .compositing import check_output, light_band_seconds, output_setting, render, space_output, write_output
 from . import gbuffer as gbuffer_io            # module attribute: tests replace its load_gbuffer
 from .gbuffer import GBuffer, GBufferError, nan_report
-from .images import OutputError, check_output_size, refuse_overwrite
+from .images import OutputError, check_output_size, image_window, refuse_overwrite
 from .runtime import Runtime, get_runtime
 from .scene import Scene, load_scene
 from .shading import ShadeStats, shade
@@ -89,7 +89,9 @@ def shade_file(scene_path, output, *, specular: str | None = None, viewer: str |
     t_read = time.perf_counter()
     gbuffer = gbuffer_io.load_gbuffer(scene, size=size, device=rt)
     stats.extra["read"] = time.perf_counter() - t_read
-    check_output_size(output, gbuffer.shape[1], gbuffer.shape[0])
+    window = image_window(gbuffer.meta.get("image"))     # a display file holds the display window
+    check_output_size(output, *((window[4], window[5]) if window and Path(output).suffix.lower() != ".exr"
+                                else (gbuffer.shape[1], gbuffer.shape[0])))
     if 0 in gbuffer.shape:                           # the library shades it to an empty array; no file holds one
         raise GBufferError(f"{gbuffer.source}: the G-buffer has no pixels ({gbuffer.shape[1]}x{gbuffer.shape[0]}): "
                            "expected at least 1x1")
