@@ -131,18 +131,25 @@ FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
     /* the sector's difference and offset first, then one multiply-add with 60 degrees folded into
      * 1/C (colour.h computes each sector's h and picks one; same result within rounding, and
      * 1.09x faster RGB->HSV here, 25 interleaved rounds, two runs) */
-    const float16 c_scale = ratio_scale16(chroma);
-    const float16 deg_per_chroma = coloured ? 60.0f * recip16(coloured ? chroma * c_scale : 1.0f) : 0.0f;
     const int16 red = v == r, green = !red & (v == g);
     const float16 diff = red ? g - b : (green ? b - r : r - g);
     const float16 offset = red ? 0.0f : (green ? 120.0f : 240.0f);
-    float16 hue = (diff * c_scale) * deg_per_chroma + offset;
+    const int16 lit = v >= FLT_MIN;
+    float16 hue, sat;
+    if (!any16((chroma > 0x1p120f) | (v > 0x1p120f))) {     /* the usual pack: the estimates hold */
+        const float16 deg_per_chroma = coloured ? 60.0f * recip_fast_pos(coloured ? chroma : 1.0f) : 0.0f;
+        hue = diff * deg_per_chroma + offset;
+        sat = lit ? chroma * recip_fast_pos(lit ? v : 1.0f) : 0.0f;
+    } else {     /* a lane above 2^120 or infinite (a test per pack: scaling every pack had cost 1.08x) */
+        const float16 c_scale = ratio_scale16(chroma), v_scale = ratio_scale16(v);
+        const float16 deg_per_chroma = coloured ? 60.0f * recip16(coloured ? chroma * c_scale : 1.0f) : 0.0f;
+        hue = (diff * c_scale) * deg_per_chroma + offset;
+        sat = lit ? (chroma * v_scale) * recip16(lit ? v * v_scale : 1.0f) : 0.0f;
+    }
     hue = hue < 0.0f ? hue + 360.0f : hue;
     hue = hue >= 360.0f ? hue - 360.0f : hue;
-    const int16 lit = v >= FLT_MIN;
     *c0 = hue;
-    const float16 v_scale = ratio_scale16(v);
-    *c1 = lit ? (chroma * v_scale) * recip16(lit ? v * v_scale : 1.0f) : 0.0f;
+    *c1 = sat;
     *c2 = v;
 }
 
