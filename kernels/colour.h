@@ -11,7 +11,7 @@
  * No branches, selects only (the HSV hue sector too); no inf or NaN is formed for finite inputs, and
  * NaN propagates (colour_reference's rule): a NaN channel stays NaN through the per-channel encodings
  * (and CMY, YIQ, luma by their arithmetic), and makes the whole pixel NaN through HSV either way
- * (as an infinite channel does from HSV into RGB).
+ * (as an infinite channel does there).
  * pow() is avoided: PoCL's pow/powr were slow (see pow.h); exp2(e * log2 a) is used for a > 0.
  */
 #ifndef PHONG_COLOUR_H
@@ -22,8 +22,8 @@
 #define ISNAN3(c) ((as_int3(c) & 0x7fffffff) > 0x7f800000)
 #define KEEP_NAN3(c, y) select((y), (c), ISNAN3(c))
 #define NAN_PIXEL3(c, y) (any(ISNAN3(c)) ? (float3)(as_float(0x7fc00000)) : (y))
-/* HSV -> RGB: any channel NaN or infinite makes the pixel NaN (an infinite H is no angle, and an
- * infinite S or V meets 0 in the hexcone's products) */
+/* HSV, either way: any channel NaN or infinite makes the pixel NaN (an infinite H is no angle, an
+ * infinite S or V meets 0 in the hexcone's products, and an infinite R, G or B has S = inf/inf) */
 #define NAN_PIXEL_HSV(c, y) (any((as_int3(c) & 0x7fffffff) >= 0x7f800000) ? (float3)(as_float(0x7fc00000)) : (y))
 
 /* |x|^e for e > 0, 0 at x = 0 (the log2 argument is kept >= FLT_MIN so no -inf appears). */
@@ -136,7 +136,7 @@ inline float3 encode_from_rgb(float3 c, float inv_gamma, float log_low, float lo
 #if defined(ENCODE_CMY)
     c = rgb_to_cmy(c);
 #elif defined(ENCODE_HSV)
-    c = NAN_PIXEL3(c, rgb_to_hsv(c));
+    c = NAN_PIXEL_HSV(c, rgb_to_hsv(c));
 #elif defined(ENCODE_YIQ)
     c = rgb_to_yiq(c);
 #elif defined(ENCODE_LUMA)

@@ -23,7 +23,8 @@
  *                [2^-8, 256] (4.9e-7 measured at e = 1/2.2)
  *   log code:    log2_encode / span + the code's own rounding (16 stops: <= 2.6e-8 + 1.2e-7)
  *   hsv: 1/C and 1/V by recip16 (relative error <= 1.2e-7, so H within 1e-4 degrees and S
- *        within 2e-7 S; any magnitude, inf included); the hue sector by selects as in colour.h;
+ *        within 2e-7 S), valid for max(R, G, B) < 2^125 (an infinite channel: a NaN pixel, either
+ *        way, as colour.h and the reference); the hue sector by selects as in colour.h;
  *        hsv_to_rgb16's floor goes through a rounding trick that is exact for |H| < 2^22 degrees
  *        (colour.h: any H)
  *   every other space: the same multiply-adds as colour.h (contraction into FMAs may differ by 1 ulp)
@@ -45,6 +46,9 @@
 #define C16_NAN_PIXEL(nan, c0, c1, c2) do { const float16 q_ = as_float16((int16)0x7fc00000); \
     *(c0) = (nan) ? q_ : *(c0); *(c1) = (nan) ? q_ : *(c1); *(c2) = (nan) ? q_ : *(c2); } while (0)
 #define C16_ANY_NAN(c0, c1, c2) (C16_ISNAN(*(c0)) | C16_ISNAN(*(c1)) | C16_ISNAN(*(c2)))
+/* NaN or infinite (HSV: either way such a pixel is NaN) */
+#define C16_NONFINITE(x) ((as_int16(x) & 0x7fffffff) >= 0x7f800000)
+#define C16_ANY_NONFINITE(c0, c1, c2) (C16_NONFINITE(*(c0)) | C16_NONFINITE(*(c1)) | C16_NONFINITE(*(c2)))
 
 /* log2 for x > 0 (x <= 0 is the caller's business: callers clamp to FLT_MIN). x = 2^e m,
  * m in [sqrt(1/2), sqrt(2)), log2 x = e + f p(f), f = m - 1 (exact). */
@@ -106,19 +110,12 @@ FAST_INLINE float16 floor16(float16 t)
     return r > t ? r - 1.0f : r;
 }
 
-/* 1/x for FLT_MIN <= x <= 2^120, 0 at +inf (as a division gives): fast_math.h's recip_fast_pos
- * (relative error <= 1.2e-7, see there; its estimates hold down to FLT_MIN, below the 1e-30 it
- * states) instead of a division, which costs more than the rest of rgb_to_hsv16 together. */
+/* 1/x for FLT_MIN <= x < 2^125: fast_math.h's recip_fast_pos (relative error <= 1.2e-7, see there;
+ * its estimates hold down to FLT_MIN, below the 1e-30 it states) instead of a division, which costs
+ * more than the rest of rgb_to_hsv16 together. */
 FAST_INLINE float16 recip16(float16 x)
 {
-    return x <= FLT_MAX ? recip_fast_pos(x) : 0.0f;
-}
-
-/* The scale that brings a divisor x above 2^120 down by 2^-64 (numerator and divisor both take it):
- * 1/x itself is a denormal above 2^126, which flush-to-zero makes 0, and the estimates fail there. */
-FAST_INLINE float16 ratio_scale16(float16 x)
-{
-    return x > 0x1p120f ? 0x1p-64f : 1.0f;
+    return recip_fast_pos(x);
 }
 
 /* ---- HSV (colour.h's rgb_to_hsv, 16 pixels) ---- */
@@ -131,25 +128,16 @@ FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
     /* the sector's difference and offset first, then one multiply-add with 60 degrees folded into
      * 1/C (colour.h computes each sector's h and picks one; same result within rounding, and
      * 1.09x faster RGB->HSV here, 25 interleaved rounds, two runs) */
+    const float16 deg_per_chroma = coloured ? 60.0f * recip16(coloured ? chroma : 1.0f) : 0.0f;
     const int16 red = v == r, green = !red & (v == g);
     const float16 diff = red ? g - b : (green ? b - r : r - g);
     const float16 offset = red ? 0.0f : (green ? 120.0f : 240.0f);
-    const int16 lit = v >= FLT_MIN;
-    float16 hue, sat;
-    if (!any16((chroma > 0x1p120f) | (v > 0x1p120f))) {     /* the usual pack: the estimates hold */
-        const float16 deg_per_chroma = coloured ? 60.0f * recip_fast_pos(coloured ? chroma : 1.0f) : 0.0f;
-        hue = diff * deg_per_chroma + offset;
-        sat = lit ? chroma * recip_fast_pos(lit ? v : 1.0f) : 0.0f;
-    } else {     /* a lane above 2^120 or infinite (a test per pack: scaling every pack had cost 1.08x) */
-        const float16 c_scale = ratio_scale16(chroma), v_scale = ratio_scale16(v);
-        const float16 deg_per_chroma = coloured ? 60.0f * recip16(coloured ? chroma * c_scale : 1.0f) : 0.0f;
-        hue = (diff * c_scale) * deg_per_chroma + offset;
-        sat = lit ? (chroma * v_scale) * recip16(lit ? v * v_scale : 1.0f) : 0.0f;
-    }
+    float16 hue = diff * deg_per_chroma + offset;
     hue = hue < 0.0f ? hue + 360.0f : hue;
     hue = hue >= 360.0f ? hue - 360.0f : hue;
+    const int16 lit = v >= FLT_MIN;
     *c0 = hue;
-    *c1 = sat;
+    *c1 = lit ? chroma * recip16(lit ? v : 1.0f) : 0.0f;
     *c2 = v;
 }
 
@@ -227,9 +215,7 @@ FAST_INLINE void decode16_rgb(float16 *c0, float16 *c1, float16 *c2, float gamma
 #if defined(DECODE_CMY)
     *c0 = 1.0f - *c0; *c1 = 1.0f - *c1; *c2 = 1.0f - *c2;
 #elif defined(DECODE_HSV)
-    /* NaN or infinite in any channel: a NaN pixel (colour.h's NAN_PIXEL_HSV says why) */
-    const int16 nan = ((as_int16(*c0) & 0x7fffffff) >= 0x7f800000) | ((as_int16(*c1) & 0x7fffffff) >= 0x7f800000)
-                      | ((as_int16(*c2) & 0x7fffffff) >= 0x7f800000);
+    const int16 nan = C16_ANY_NONFINITE(c0, c1, c2);     /* colour.h's NAN_PIXEL_HSV says why */
     hsv_to_rgb16(c0, c1, c2);
     C16_NAN_PIXEL(nan, c0, c1, c2);
 #elif defined(DECODE_YIQ)
@@ -258,7 +244,7 @@ FAST_INLINE void encode16_rgb(float16 *c0, float16 *c1, float16 *c2, float inv_g
 #if defined(ENCODE_CMY)
     *c0 = 1.0f - *c0; *c1 = 1.0f - *c1; *c2 = 1.0f - *c2;
 #elif defined(ENCODE_HSV)
-    const int16 nan = C16_ANY_NAN(c0, c1, c2);
+    const int16 nan = C16_ANY_NONFINITE(c0, c1, c2);     /* colour.h's NAN_PIXEL_HSV says why */
     rgb_to_hsv16(c0, c1, c2);
     C16_NAN_PIXEL(nan, c0, c1, c2);
 #elif defined(ENCODE_YIQ)

@@ -326,10 +326,10 @@ def non_finite_kind(a):
 def test_infinite_channels_follow_the_reference(src, dst, convert):
     """An infinite channel (an HDR firefly at half float's inf, say), with every mix of ordinary and
     infinite others: each output is NaN, +inf or -inf exactly where the float64 reference's is, and
-    the finite ones are the reference's (an infinite max gives V = inf, S = inf/inf = NaN and the hue
-    of its sector, exactly). HSV into RGB: any infinite channel gives a NaN pixel (an infinite H is no
-    angle). (The fast kernel's reciprocal had made the hue NaN, and its log code had overflowed to
-    inf above 6e37; the reference had failed on an infinite H and the readable kernel given a grey.)"""
+    the finite ones are the reference's. HSV, either way: an infinite channel gives a NaN pixel, as a
+    NaN does (S = inf/inf has no value, an infinite H is no angle). (The fast kernel had given a NaN
+    hue beside a finite S and V, and its log code had overflowed to inf above 6e37; the reference had
+    failed on an infinite H and the readable kernel given a grey.)"""
     x = INF_PIXELS
     got = convert(x, src, dst)
     with np.errstate(all="ignore"):                     # inf - inf and the like, as expected

@@ -123,8 +123,8 @@ def test_stated_error_bounds_of_the_fast_math(device):
     hsv = colour.convert(x[:, [0, 2, 1]] * [1, 0.5, 0.25], "rgb", "hsv", device=device)   # 1/C, 1/V
     want = reference.convert(x[:, [0, 2, 1]].astype(np.float64) * [1, 0.5, 0.25], "rgb", "hsv")
     assert np.abs(hsv[:, 0] - want[:, 0]).max() <= 1e-4 and np.abs(hsv[:, 1] - want[:, 1]).max() <= 3e-7
-    huge = (x[:, [0, 2, 1]].astype(np.float64) * [1, 0.5, 0.25] * 2.0 ** 119).astype(np.float32)  # 2^111..2^127
-    hsv = colour.convert(huge, "rgb", "hsv", device=device)    # recip16 scales above 2^120
+    huge = (x[:, [0, 2, 1]].astype(np.float64) * [1, 0.5, 0.25] * 2.0 ** 116).astype(np.float32)  # 2^108..2^124
+    hsv = colour.convert(huge, "rgb", "hsv", device=device)    # up to the stated 2^125
     want = reference.convert(huge, "rgb", "hsv")
     assert np.abs(hsv[:, 0] - want[:, 0]).max() <= 1e-4 and np.abs(hsv[:, 1] - want[:, 1]).max() <= 3e-7
 

@@ -18,8 +18,8 @@ Spaces (channels):
 NaN propagates: a NaN channel stays NaN through the per-channel encodings (srgb, gamma, log, either
 way) and, by their arithmetic, through CMY, YIQ and luma (into every output it enters); through HSV,
 either way, it makes the whole pixel NaN (each output depends on every input). The kernels follow
-this rule. Infinities follow IEEE arithmetic of these equations (inf - inf is NaN), except that an
-HSV pixel with an infinite channel decodes to NaN (an infinite H is no angle); the kernels follow it.
+this rule. Infinities follow IEEE arithmetic of these equations (inf - inf is NaN), except that
+through HSV, either way, an infinite channel makes the pixel NaN as a NaN does; the kernels follow it.
 """
 from __future__ import annotations
 
@@ -114,9 +114,10 @@ def rgb_to_hsv(rgb):
 
     Greys (C = 0) get H = 0, S = 0. Above 1 (HDR) V exceeds 1 and H, S keep their meaning. A channel
     below 0 (with V > 0) gives S > 1, which hsv_to_rgb inverts exactly; where V <= 0, S = 0 and the
-    pixel comes back as the grey (V, V, V).
+    pixel comes back as the grey (V, V, V). A NaN or infinite channel makes the pixel NaN (an
+    infinite max has S = inf/inf), as hsv_to_rgb does.
     """
-    nan = np.isnan(rgb).any(axis=-1)
+    nan = ~np.isfinite(rgb).all(axis=-1)
     rgb = np.where(nan[..., None], 0.0, rgb)
     r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
     v = np.max(rgb, axis=-1)
