@@ -24,7 +24,8 @@
  *   log code:    log2_encode / span + the code's own rounding (16 stops: <= 2.6e-8 + 1.2e-7)
  *   hsv: 1/C and 1/V by recip16 (relative error <= 1.2e-7, so H within 1e-4 degrees and S
  *        within 2e-7 S), valid for max(R, G, B) < 2^125 (an infinite channel: a NaN pixel, either
- *        way, as colour.h and the reference); the hue sector by selects as in colour.h;
+ *        way, as colour.h and the reference); a chroma below 2^-122 (1.9e-37) counts as a grey
+ *        (H = 0); the hue sector by selects as in colour.h;
  *        hsv_to_rgb16's floor goes through a rounding trick that is exact for |H| < 2^22 degrees
  *        (colour.h: any H)
  *   every other space: the same multiply-adds as colour.h (contraction into FMAs may differ by 1 ulp)
@@ -124,7 +125,9 @@ FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
     const float16 r = *c0, g = *c1, b = *c2;
     const float16 v = C16_MAX(C16_MAX(r, g), b);
     const float16 chroma = v - C16_MIN(C16_MIN(r, g), b);
-    const int16 coloured = chroma >= FLT_MIN;      /* recip16's range; below: a grey (denormals count as 0) */
+    /* below 2^-122 a grey (H = 0): 60 / chroma would overflow float32 (below 1.8e-37 the hue had
+     * been inf or NaN; denormals count as 0 anyway) */
+    const int16 coloured = chroma >= 0x1p-122f;
     /* the sector's difference and offset first, then one multiply-add with 60 degrees folded into
      * 1/C (colour.h computes each sector's h and picks one; same result within rounding, and
      * 1.09x faster RGB->HSV here, 25 interleaved rounds, two runs) */

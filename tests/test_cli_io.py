@@ -519,6 +519,7 @@ def test_display_outputs_fill_the_display_window(tmp_path, origin, frame):
     assert out.open(str(tmp_path / "g.exr"), spec) and out.write_image(np.concatenate([P, N, np.ones((h, w, 1), np.float32)], -1))
     out.close()
     (tmp_path / "s.toml").write_text('[camera]\nfov_y = 60\n[gbuffer]\npath = "g.exr"\nspace = "view"\n'
+                                     '[shading]\nbackground = [0.5, 0.5, 0.5]\n'
                                      '[[lights]]\ntype = "directional"\ndirection = [0, 0, -1]\n')
     assert main(["shade", str(tmp_path / "s.toml"), "-o", str(tmp_path / "o.exr")]) == 0
     assert main(["shade", str(tmp_path / "s.toml"), "-o", str(tmp_path / "o.png")]) == 0
@@ -534,3 +535,11 @@ def test_display_outputs_fill_the_display_window(tmp_path, origin, frame):
     np.testing.assert_array_equal(got[..., 3], placed[..., 3])
     np.testing.assert_allclose(got[..., :3][placed[..., 3] > 0],
                                srgb_encode(placed[..., :3][placed[..., 3] > 0]), atol=0.6 / 255)
+    # no alpha: around the data window what a background pixel holds, the background (it had been
+    # black in a JPEG and, through --space cmy, CMY 0: white)
+    for name, extra, want in (("o.jpg", [], srgb_encode(np.float32(0.5))), ("c.jpg", ["--space", "cmy"], 0.5)):
+        assert main(["shade", str(tmp_path / "s.toml"), "-o", str(tmp_path / name), *extra]) == 0
+        jpeg = oiio.ImageBuf(str(tmp_path / name)).get_pixels(oiio.FLOAT)
+        assert jpeg.shape[:2] == (frame[3], frame[2])
+        if origin[0] > 0:                                   # the crop: the frame's corner is surround
+            np.testing.assert_allclose(jpeg[0, 0], want, atol=3 / 255)

@@ -359,7 +359,8 @@ def test_log_code_of_the_largest_floats(convert):
 def test_denormal_inputs_give_finite_hsv(convert):
     """Channels below FLT_MIN count as 0 (a grey, as -cl-denorms-are-zero makes them): no inf or NaN
     hue from 1/chroma (the readable kernel had given NaN, +inf and -inf here)."""
-    x = np.array([[1e-39, 0, 0], [1e-39, 5e-40, 0], [2e-39, 0, 1e-40], [1e-38, 2e-39, 0]], np.float32)
+    x = np.array([[1e-39, 0, 0], [1e-39, 5e-40, 0], [2e-39, 0, 1e-40], [1e-38, 2e-39, 0],
+                  [1.5e-37, 1e-37, 0], [1e-37, 0, 0], [2e-38, 1e-38, 0]], np.float32)   # fast: 60/C overflowed
     hsv = convert(x, "rgb", "hsv")
     assert np.isfinite(hsv).all()
     assert ((hsv[:, 0] >= 0) & (hsv[:, 0] < 360)).all()

@@ -387,7 +387,8 @@ def check_space_output(path, space: str, bits: int = 8, options=()) -> str:
 
 def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, attributes: dict | None = None,
                       exposure: float = 0.0, gamma: float = DEFAULT_GAMMA, log_stops=DEFAULT_LOG_STOPS,
-                      source=None, half: bool = False, compression: str = "zip", window=None) -> None:
+                      source=None, half: bool = False, compression: str = "zip", window=None,
+                      background=(0.0, 0.0, 0.0)) -> None:
     """Write an image that is in `space` (channels of the space [+ A]), atomically.
 
     EXR and TIFF: float32 values as they are, EXR channels named for the space (H S V, Y I Q, C M Y,
@@ -396,7 +397,9 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
     sRGB-encoded; YIQ is refused (I and Q are signed).
     EXR only: `source`, an input's ImageSpec whose windows, pixel aspect and metadata the file keeps
     (images.carry_header); `half` channels; `compression` (compositing.EXR_COMPRESSIONS). Other
-    formats: `window` (images.image_window), the display window the pixels are placed in.
+    formats: `window` (images.image_window), the display window the pixels are placed in, around
+    them what a background pixel holds: `background` (linear RGB, the exposure already in it)
+    converted to the space, at alpha 0.
     """
     from .images import in_display_window, write_channels
 
@@ -415,8 +418,10 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
         words = [f"{name}={str(attrs[name]).replace(' ', ',')}" for name in
                  ("phongcl:gamma", "phongcl:log_stops", "phongcl:grey_transfer") if name in attrs]
         attrs["ImageDescription"] = " ".join([SPACE_DESCRIPTION + stored, *words])
-    if suffix != ".exr":
-        pixels = in_display_window(pixels, window)
+    if suffix != ".exr" and window is not None:
+        fill = reference.convert(np.asarray(background, np.float64).reshape(1, 3), "rgb", space, gamma=gamma,
+                                 log_stops=log_stops)[0]
+        pixels = in_display_window(pixels, window, np.append(fill, 0.0)[:pixels.shape[-1]])
     if suffix in FLOAT_FORMATS:
         if suffix == ".exr":
             check_compression(path, compression)
@@ -514,5 +519,7 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
         if keep and exposure and any(background):
             header.attribute("phongcl:settings", exposed_settings(spec, 2.0 ** exposure))
     write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header,
-                      window=None if out_suffix == ".exr" else image_window(spec), **options)
+                      window=None if out_suffix == ".exr" else image_window(spec),
+                      background=tuple(2.0 ** check_exposure(exposure) * np.asarray(background))
+                      if src == "rgb" else (0.0, 0.0, 0.0), **options)
     return src, dst

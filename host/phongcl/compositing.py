@@ -401,7 +401,9 @@ def space_output(path, rgba: np.ndarray, space: str, *, scene: Scene | None = No
                       gamma=DEFAULT_GAMMA if gamma is None else gamma,
                       log_stops=DEFAULT_LOG_STOPS if log_stops is None else log_stops,
                       source=image.spec if exr and image is not None else None, half=half, compression=compression,
-                      window=None if exr else image_window(image))
+                      window=None if exr else image_window(image),
+                      background=tuple(2.0 ** float(exposure) * np.asarray(scene.shading.background))
+                      if scene is not None else (0.0, 0.0, 0.0))
 
 
 EXR_BAND_BYTES = 1 << 20
@@ -537,7 +539,13 @@ def write_display(path, result: Render, *, exposure: float = 0.0, tonemap: str =
     encoded = display_pixels(result, exposure=exposure, tonemap=tonemap, with_alpha=not jpeg, device=device)
     scale, dtype, type_name = (255.0, np.uint8, "uint8") if bits == 8 else (65535.0, np.uint16, "uint16")
     encoded *= np.float32(scale)
-    data = in_display_window(np.rint(encoded, out=encoded).astype(dtype), window)
+    fill = None
+    if window is not None:            # the surround is what a background pixel holds: the background, alpha 0
+        bg = np.asarray(result.background, np.float32).reshape(1, 1, 3)
+        empty = Render(colour=bg.copy(), alpha=np.zeros((1, 1), np.float32), background=tuple(result.background))
+        fill = np.rint(display_pixels(empty, exposure=exposure, tonemap=tonemap, with_alpha=not jpeg, device=device)
+                       * np.float32(scale))[0, 0].astype(dtype)
+    data = in_display_window(np.rint(encoded, out=encoded).astype(dtype), window, fill)
     h, w, c = data.shape
 
     spec = oiio.ImageSpec(w, h, c, type_name)

@@ -64,11 +64,12 @@ def image_window(source) -> tuple | None:
     return (source.x, source.y, source.full_x, source.full_y, source.full_width, source.full_height)
 
 
-def in_display_window(pixels: np.ndarray, window) -> np.ndarray:
+def in_display_window(pixels: np.ndarray, window, fill=None) -> np.ndarray:
     """An (H, W, C) data window's pixels placed in their display window (image_window), for formats
     that keep no windows (PNG, JPEG, TIFF): the frame a compositor expects, overscan cropped and a
-    crop's surround 0 (alpha 0: transparent; black in a JPEG). The pixels themselves where the two
-    windows agree (an output of an overscan G-buffer had been the data window, the frame lost)."""
+    crop's surround `fill` (C values: what a background pixel holds, the background colour at alpha
+    0; default 0). The pixels themselves where the two windows agree (an output of an overscan
+    G-buffer had been the data window, the frame lost)."""
     if window is None:
         return pixels
     x, y, fx, fy, fw, fh = (int(v) for v in window)
@@ -76,6 +77,8 @@ def in_display_window(pixels: np.ndarray, window) -> np.ndarray:
     if (x, y, w, h) == (fx, fy, fw, fh) or fw <= 0 or fh <= 0:
         return pixels
     out = np.zeros((fh, fw) + pixels.shape[2:], pixels.dtype)
+    if fill is not None:
+        out[...] = np.asarray(fill, pixels.dtype)
     x0, y0, x1, y1 = max(x, fx), max(y, fy), min(x + w, fx + fw), min(y + h, fy + fh)
     if x1 > x0 and y1 > y0:
         out[y0 - fy:y1 - fy, x0 - fx:x1 - fx] = pixels[y0 - y:y1 - y, x0 - x:x1 - x]
