@@ -606,6 +606,13 @@ def test_cli_convert_reads_a_multi_part_files_beauty_and_refuses_deep_images(tmp
     out.close()
     assert main(["convert", tif, str(tmp_path / "page.exr"), "--to", "rgb"]) == 0
     assert _read(tmp_path / "page.exr")[0].shape[:2] == (2, 4)
+    wide = oiio.ImageSpec(8, 4, 3, "float")                   # a JPEG of a 70000-wide frame: refused first
+    wide.full_width, wide.full_height = 70000, 8
+    out = oiio.ImageOutput.create(str(tmp_path / "wide.exr"))
+    assert out.open(str(tmp_path / "wide.exr"), wide) and out.write_image(np.zeros((4, 8, 3), np.float32))
+    out.close()
+    assert main(["convert", str(tmp_path / "wide.exr"), str(tmp_path / "wide.jpg"), "--to", "srgb"]) == 2
+    assert "wide.jpg: a JPEG holds at most 65500 pixels a side, the image is 70000x8" in capsys.readouterr().err
     _write(tmp_path / "yc.exr", np.full((2, 3, 3), 0.5, np.float32), ["Y", "RY", "BY"])     # full-resolution Y RY BY
     assert main(["convert", str(tmp_path / "yc.exr"), str(tmp_path / "yc_out.png"), "--to", "srgb"]) == 2
     assert "yc.exr: luminance/chroma channels (" in capsys.readouterr().err    # they had been taken as R G B

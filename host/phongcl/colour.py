@@ -22,7 +22,7 @@ from . import structs
 from .colour_reference import (CHANNELS, DEFAULT_GAMMA, DEFAULT_LOG_STOPS, SPACES, ColourError, check_options,
                                check_space)
 from .compositing import OUTPUT_DEFAULTS, check_compression, file_background, unpremultiply
-from .images import image_window, read_image
+from .images import check_output_size, image_window, read_image
 from .runtime import Runtime, get_runtime, output_array
 
 __all__ = ["CHANNELS", "MAX_EXPOSURE_STOPS", "SPACES", "ColourError", "Converter", "check_exposure", "convert",
@@ -484,6 +484,8 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     dst = check_space(dst)
     pixels, src, spec = read_space_image(input_path, src, with_spec=True)
     in_suffix, out_suffix = Path(input_path).suffix.lower(), Path(output_path).suffix.lower()
+    window = image_window(spec)                      # a display file holds the display window
+    check_output_size(output_path, *((window[4], window[5]) if out_suffix != ".exr" else pixels.shape[1::-1]))
     for name, value, space in (("gamma", gamma, "gamma"), ("log_stops", log_stops, "log")):
         if value is not None and space not in (src, dst):     # refused, not ignored
             raise ColourError(f"{output_path}: {name} applies to the {space} space, not to {src} -> {dst}")
@@ -519,7 +521,7 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
         if keep and exposure and any(background):
             header.attribute("phongcl:settings", exposed_settings(spec, 2.0 ** exposure))
     write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header,
-                      window=None if out_suffix == ".exr" else image_window(spec),
+                      window=None if out_suffix == ".exr" else window,
                       background=tuple(2.0 ** check_exposure(exposure) * np.asarray(background))
                       if src == "rgb" else (0.0, 0.0, 0.0), **options)
     return src, dst
