@@ -395,3 +395,21 @@ def test_integer_material_ids_keep_their_values(tmp_path):
     gb = read_gbuffer(path, VIEW, CAM)
     hit = gb.hit
     np.testing.assert_array_equal(gb.matid[hit], ids[hit].astype(np.int32))
+
+
+def test_inverse_depth_is_nukes_one_over_z(tmp_path):
+    """gbuffer.depth = "inverse": a Nuke ScanlineRender depth.Z holds 1 / the planar distance and 0
+    where nothing was hit; read as a distance it had put the surface 25x too near (an inverse-square
+    light 625x too bright). P rebuilt from it is P rebuilt from the planar depth itself."""
+    from dataclasses import replace
+    d = synthetic()
+    hit = d["alpha"] > 0
+    inverse = np.where(hit, 1.0 / np.where(hit, d["depth"], 1.0), 0.0).astype(np.float32)
+    ch = {**vector("N", d["N"]), "A": d["alpha"]}
+    planar = read_gbuffer(write_exr(tmp_path / "planar.exr", {**ch, "depth.Z": d["depth"]}), VIEW, CAM)
+    nuke = read_gbuffer(write_exr(tmp_path / "nuke.exr", {**ch, "depth.Z": inverse}),
+                        replace(VIEW, depth="inverse"), CAM)
+    np.testing.assert_array_equal(nuke.hit, planar.hit)
+    np.testing.assert_allclose(nuke.position[nuke.hit], planar.position[planar.hit], rtol=1e-6)
+    with pytest.raises(Exception, match="gbuffer.depth: expected one of 'planar', 'radial', 'inverse', got '1/z'"):
+        parse_scene({"gbuffer": {"path": "x.exr", "depth": "1/z"}})

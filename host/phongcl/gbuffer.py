@@ -557,6 +557,13 @@ def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, 
         raise GBufferError(f"{source}: no normal pass in the G-buffer: expected N.X/Y/Z (or <ViewLayer>.Normal.X/Y/Z, "
                            "or gbuffer.channels.normal)")
     position, depth = passes.get("position"), passes.get("depth")
+    kind = spec.depth
+    if depth is not None and kind == "inverse":     # 1/z (Nuke's ScanlineRender): the planar distance, 0 no hit
+        inverse = np.asarray(depth, np.float32)
+        with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+            depth = np.where(inverse > 0, np.float32(1.0) / inverse, np.where(np.isnan(inverse), np.nan, 0.0)
+                             ).astype(np.float32)
+        kind = "planar"
     if position is None:
         if depth is None:
             raise GBufferError(f"{source}: neither a position pass (P) nor a depth pass (Z)")
@@ -566,7 +573,7 @@ def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, 
         if np.shape(depth) != np.shape(normal)[:2]:
             raise GBufferError(f"{source}: pass depth has shape {np.shape(depth)}, expected {np.shape(normal)[:2]}: "
                                "all passes must have the same size")
-        position = position_from_depth(np.asarray(depth, np.float64), camera, spec.space, spec.depth, window,
+        position = position_from_depth(np.asarray(depth, np.float64), camera, spec.space, kind, window,
                                        pixel_aspect)
     elif camera is None and spec.space == "world":
         raise GBufferError(f"{source}: a world-space position pass needs the camera (V = normalize(eye - P)): add a "

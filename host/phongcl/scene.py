@@ -152,8 +152,9 @@ class GBufferSpec:
     path: str | None = _field(None, "path", "G-buffer file (.exr or .npz), relative to the scene file")
     procedural: str | None = _field(None, "choice", "generated G-buffer", choices=("spheres", "plane", "studio"))
     space: str = _field("world", "choice", "space of the P and N passes", choices=("world", "view"))
-    depth: str = _field("planar", "choice", "meaning of a depth pass: distance along the camera axis, or along the ray",
-                        choices=("planar", "radial"))
+    depth: str = _field("planar", "choice", "meaning of a depth pass: distance along the camera axis (planar), along "
+                        "the ray (radial), or 1 / the planar distance (inverse: Nuke's classic depth.Z, 0 where "
+                        "nothing was hit)", choices=("planar", "radial", "inverse"))
     width: int = _field(640, "int", "procedural: width in pixels", gt=0, le=MAX_IMAGE_SIDE)
     height: int = _field(360, "int", "procedural: height in pixels", gt=0, le=MAX_IMAGE_SIDE)
     seed: int = _field(7, "int", "procedural: random seed of the layout", ge=0)
@@ -173,7 +174,7 @@ class ChannelMap:
     .R/.G/.B, .x/.y/.z, .r/.g/.b, .red/.green/.blue), or a list of exact names. See phongcl.layouts."""
     position: Any = _field(None, "channel", "world/view position, 3 channels")
     normal: Any = _field(None, "channel", "normal, 3 channels")
-    depth: Any = _field(None, "channel", "depth, 1 channel (planar or radial, see gbuffer.depth)")
+    depth: Any = _field(None, "channel", "depth, 1 channel (planar, radial or inverse, see gbuffer.depth)")
     albedo: Any = _field(None, "channel", "diffuse colour kd, 3 channels")
     specular: Any = _field(None, "channel", "specular colour ks, 3 channels")
     matid: Any = _field(None, "channel", "material index (float or int), 1 channel")
