@@ -418,6 +418,7 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
         words = [f"{name}={str(attrs[name]).replace(' ', ',')}" for name in
                  ("phongcl:gamma", "phongcl:log_stops", "phongcl:grey_transfer") if name in attrs]
         attrs["ImageDescription"] = " ".join([SPACE_DESCRIPTION + stored, *words])
+    given = pixels
     if suffix != ".exr" and window is not None:
         fill = reference.convert(np.asarray(background, np.float64).reshape(1, 3), "rgb", space, gamma=gamma,
                                  log_stops=log_stops)[0]
@@ -430,7 +431,7 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
         else:                 # TIFF: straight alpha where the caller says so (oiio:UnassociatedAlpha)
             write_channels(path, pixels, names, attributes=attrs)
         return
-    code = pixels.copy()
+    code = pixels.copy() if pixels is given else pixels     # a placed frame is already a new array
     if space == "rgb":
         code[..., :3] = reference.srgb_encode(code[..., :3])
         attrs["phongcl:colour_space"] = space = stored
