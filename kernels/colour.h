@@ -106,7 +106,11 @@ inline float3 log_encode(float3 x, float low, float inv_span, float x0, float sl
 
 inline float3 log_decode(float3 code, float low, float span, float x0, float inv_slope)
 {
-    return LOG_MID_GREY * exp2(low + fmax(code, 0.0f) * span) + fmin(code, 0.0f) * inv_slope;
+    /* 2^t overflows from t = 128 where 0.18 2^t does only from 130.47: there 16 0.18 2^(t - 4) */
+    const float3 stops = low + fmax(code, 0.0f) * span;
+    const float3 up = select(LOG_MID_GREY * exp2(stops), (16.0f * LOG_MID_GREY) * exp2(stops - 4.0f),
+                             stops > (float3)(127.0f));
+    return up + fmin(code, 0.0f) * inv_slope;
 }
 
 /* The build's DECODE_<SPACE> (channels of the space -> linear RGB; GREY: c holds Y everywhere) and

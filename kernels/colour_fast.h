@@ -39,16 +39,16 @@
 #define C16_COPYSIGN(m, s) as_float16((as_int16(m) & 0x7fffffff) | (as_int16(s) & (int16)0x80000000))
 #define C16_MAX(a, b) ((a) > (b) ? (a) : (b))
 #define C16_MIN(a, b) ((a) < (b) ? (a) : (b))
-/* NaN in, NaN out (colour_reference's rule): an integer test of the bits, which no fast-math option
- * can fold away. C16_KEEP_NAN: x where x is NaN (the per-channel encodings), else y. */
-#define C16_ISNAN(x) ((as_int16(x) & 0x7fffffff) > 0x7f800000)
-#define C16_KEEP_NAN(x, y) (C16_ISNAN(x) ? (x) : (y))
+/* NaN in, NaN out (colour_reference's rule), and +-inf in, +-inf out through the per-channel
+ * encodings (each maps +-inf to itself): integer tests of the bits, which no fast-math option can
+ * fold away. C16_KEEP_NONFINITE: x where x is NaN or infinite, else y (the polynomial log2 and exp2
+ * hold for finite x only: on the portable path an infinite channel had come out finite). */
+#define C16_NONFINITE(x) ((as_int16(x) & 0x7fffffff) >= 0x7f800000)
+#define C16_KEEP_NONFINITE(x, y) (C16_NONFINITE(x) ? (x) : (y))
 /* every channel NaN where any channel is (HSV: each output depends on every input) */
 #define C16_NAN_PIXEL(nan, c0, c1, c2) do { const float16 q_ = as_float16((int16)0x7fc00000); \
     *(c0) = (nan) ? q_ : *(c0); *(c1) = (nan) ? q_ : *(c1); *(c2) = (nan) ? q_ : *(c2); } while (0)
-#define C16_ANY_NAN(c0, c1, c2) (C16_ISNAN(*(c0)) | C16_ISNAN(*(c1)) | C16_ISNAN(*(c2)))
-/* NaN or infinite (HSV: either way such a pixel is NaN) */
-#define C16_NONFINITE(x) ((as_int16(x) & 0x7fffffff) >= 0x7f800000)
+/* NaN or infinite anywhere (HSV: either way such a pixel is NaN) */
 #define C16_ANY_NONFINITE(c0, c1, c2) (C16_NONFINITE(*(c0)) | C16_NONFINITE(*(c1)) | C16_NONFINITE(*(c2)))
 
 /* log2 for x > 0 (x <= 0 is the caller's business: callers clamp to FLT_MIN). x = 2^e m,
@@ -208,7 +208,13 @@ FAST_INLINE float16 log_encode16(float16 x, float low, float inv_span, float x0,
 
 FAST_INLINE float16 log_decode16(float16 code, float low, float span, float inv_slope)
 {
-    return LOG_MID_GREY * exp2_fast(low + C16_MAX(code, 0.0f) * span) + C16_MIN(code, 0.0f) * inv_slope;
+    /* exp2_fast holds for t <= 127: up to FLT_MAX (t < 130.47) through 2^(t - 4) 16, past it inf, as
+     * IEEE overflows (on the portable path a code of 400 had decoded finite) */
+    const float16 stops = low + C16_MAX(code, 0.0f) * span;
+    const float16 high = stops < 130.47f ? (16.0f * LOG_MID_GREY) * exp2_fast(stops - 4.0f)
+                                         : as_float16((int16)0x7f800000);
+    const float16 up = stops <= 127.0f ? LOG_MID_GREY * exp2_fast(stops) : high;
+    return up + C16_MIN(code, 0.0f) * inv_slope;
 }
 
 /* The build's DECODE_<SPACE>: channels of the space -> linear RGB (GREY: c0 holds Y). */
@@ -226,17 +232,17 @@ FAST_INLINE void decode16_rgb(float16 *c0, float16 *c1, float16 *c2, float gamma
 #elif defined(DECODE_GREY)
     *c1 = *c0; *c2 = *c0;
 #elif defined(DECODE_SRGB)
-    *c0 = C16_KEEP_NAN(*c0, srgb_decode16(*c0));
-    *c1 = C16_KEEP_NAN(*c1, srgb_decode16(*c1));
-    *c2 = C16_KEEP_NAN(*c2, srgb_decode16(*c2));
+    *c0 = C16_KEEP_NONFINITE(*c0, srgb_decode16(*c0));
+    *c1 = C16_KEEP_NONFINITE(*c1, srgb_decode16(*c1));
+    *c2 = C16_KEEP_NONFINITE(*c2, srgb_decode16(*c2));
 #elif defined(DECODE_GAMMA)
-    *c0 = C16_KEEP_NAN(*c0, C16_COPYSIGN(abs_pow16(*c0, gamma), *c0));
-    *c1 = C16_KEEP_NAN(*c1, C16_COPYSIGN(abs_pow16(*c1, gamma), *c1));
-    *c2 = C16_KEEP_NAN(*c2, C16_COPYSIGN(abs_pow16(*c2, gamma), *c2));
+    *c0 = C16_KEEP_NONFINITE(*c0, C16_COPYSIGN(abs_pow16(*c0, gamma), *c0));
+    *c1 = C16_KEEP_NONFINITE(*c1, C16_COPYSIGN(abs_pow16(*c1, gamma), *c1));
+    *c2 = C16_KEEP_NONFINITE(*c2, C16_COPYSIGN(abs_pow16(*c2, gamma), *c2));
 #elif defined(DECODE_LOG)
-    *c0 = C16_KEEP_NAN(*c0, log_decode16(*c0, log_low, log_span, log_inv_slope));
-    *c1 = C16_KEEP_NAN(*c1, log_decode16(*c1, log_low, log_span, log_inv_slope));
-    *c2 = C16_KEEP_NAN(*c2, log_decode16(*c2, log_low, log_span, log_inv_slope));
+    *c0 = C16_KEEP_NONFINITE(*c0, log_decode16(*c0, log_low, log_span, log_inv_slope));
+    *c1 = C16_KEEP_NONFINITE(*c1, log_decode16(*c1, log_low, log_span, log_inv_slope));
+    *c2 = C16_KEEP_NONFINITE(*c2, log_decode16(*c2, log_low, log_span, log_inv_slope));
 #endif                       /* DECODE_RGB: already linear RGB; CMY, YIQ, GREY: arithmetic keeps NaN */
 }
 
@@ -255,17 +261,17 @@ FAST_INLINE void encode16_rgb(float16 *c0, float16 *c1, float16 *c2, float inv_g
 #elif defined(ENCODE_LUMA)
     *c0 = C16_ROW(LUMA, *c0, *c1, *c2);
 #elif defined(ENCODE_SRGB)
-    *c0 = C16_KEEP_NAN(*c0, srgb_encode16(*c0));
-    *c1 = C16_KEEP_NAN(*c1, srgb_encode16(*c1));
-    *c2 = C16_KEEP_NAN(*c2, srgb_encode16(*c2));
+    *c0 = C16_KEEP_NONFINITE(*c0, srgb_encode16(*c0));
+    *c1 = C16_KEEP_NONFINITE(*c1, srgb_encode16(*c1));
+    *c2 = C16_KEEP_NONFINITE(*c2, srgb_encode16(*c2));
 #elif defined(ENCODE_GAMMA)
-    *c0 = C16_KEEP_NAN(*c0, C16_COPYSIGN(abs_pow16(*c0, inv_gamma), *c0));
-    *c1 = C16_KEEP_NAN(*c1, C16_COPYSIGN(abs_pow16(*c1, inv_gamma), *c1));
-    *c2 = C16_KEEP_NAN(*c2, C16_COPYSIGN(abs_pow16(*c2, inv_gamma), *c2));
+    *c0 = C16_KEEP_NONFINITE(*c0, C16_COPYSIGN(abs_pow16(*c0, inv_gamma), *c0));
+    *c1 = C16_KEEP_NONFINITE(*c1, C16_COPYSIGN(abs_pow16(*c1, inv_gamma), *c1));
+    *c2 = C16_KEEP_NONFINITE(*c2, C16_COPYSIGN(abs_pow16(*c2, inv_gamma), *c2));
 #elif defined(ENCODE_LOG)
-    *c0 = C16_KEEP_NAN(*c0, log_encode16(*c0, log_low, log_inv_span, log_x0, log_slope));
-    *c1 = C16_KEEP_NAN(*c1, log_encode16(*c1, log_low, log_inv_span, log_x0, log_slope));
-    *c2 = C16_KEEP_NAN(*c2, log_encode16(*c2, log_low, log_inv_span, log_x0, log_slope));
+    *c0 = C16_KEEP_NONFINITE(*c0, log_encode16(*c0, log_low, log_inv_span, log_x0, log_slope));
+    *c1 = C16_KEEP_NONFINITE(*c1, log_encode16(*c1, log_low, log_inv_span, log_x0, log_slope));
+    *c2 = C16_KEEP_NONFINITE(*c2, log_encode16(*c2, log_low, log_inv_span, log_x0, log_slope));
 #endif                       /* ENCODE_RGB: linear RGB as it is; CMY, YIQ, LUMA: arithmetic keeps NaN */
 }
 

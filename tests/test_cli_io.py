@@ -158,7 +158,8 @@ def test_devices_lists_the_default(capsys):
 def test_device_choice(monkeypatch):
     first = runtime.list_devices()[0]
     assert runtime.select_device("0").index == 0
-    assert runtime.select_device(first.name[:5]).index == first.index
+    assert runtime.select_device(first.label).index == first.index      # a part shared across platforms is refused
+    assert runtime.select_device(first.label[:-3]).index == first.index
     monkeypatch.setenv("PHONGCL_DEVICE", "0")
     assert runtime.select_device().index == 0
     with pytest.raises(runtime.DeviceError, match="no OpenCL device matches"):

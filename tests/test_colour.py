@@ -354,6 +354,12 @@ def test_log_code_of_the_largest_floats(convert):
     assert np.isfinite(code).all()
     np.testing.assert_allclose(code, reference.convert(x, "rgb", "log"), rtol=1e-6)
     assert code[2, 0] < code[2, 1] < code[2, 2]
+    # and back: codes whose value reaches FLT_MAX decode finite (0.18 2^t: 2^t alone overflows at
+    # t = 128), past it inf (the portable fast path had decoded a code of 400 finite)
+    codes = np.array([[8.44, 8.5, 8.6], [8.65, 8.66, 400.0]], np.float32)     # t = 127.0 .. 130.6, 6392
+    with np.errstate(over="ignore"):
+        want = reference.convert(codes, "log", "rgb").astype(np.float32)
+    np.testing.assert_allclose(convert(codes, "log", "rgb"), want, rtol=2e-6)
 
 
 def test_denormal_inputs_give_finite_hsv(convert):
