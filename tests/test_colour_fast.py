@@ -152,3 +152,18 @@ def test_shade_with_space_is_the_separate_pass(engine, space, options, device):
     assert_close(fused, separate.astype(np.float64), space)
     assert np.array_equal(fused[..., -1], rgba[..., -1]), "alpha must pass through untouched"
     assert TOL == 1e-5
+
+
+def test_convert_reuses_its_converter(device, monkeypatch):
+    """colour.convert makes its Converter once per set of settings (its checks and program lookup
+    had cost ~0.1 ms of every call), and a new exposure is a new one."""
+    made = []
+    init = colour.Converter.__init__
+    monkeypatch.setattr(colour.Converter, "__init__", lambda self, *a, **k: made.append(k) or init(self, *a, **k))
+    image = np.full((2, 3, 3), 0.25, np.float32)
+    first = colour.convert(image, "rgb", "srgb", device=device, exposure=0.75)
+    again = colour.convert(image, "rgb", "srgb", device=device, exposure=0.75)
+    np.testing.assert_array_equal(first, again)
+    assert len(made) <= 1
+    brighter = colour.convert(image, "rgb", "srgb", device=device, exposure=1.75)
+    assert len(made) <= 2 and (brighter > first).all()

@@ -186,6 +186,15 @@ class Converter:
 SCALAR_DTYPES = [None, None, np.int32] + [np.float32] * 9   # the colour kernels' arguments
 
 
+@functools.lru_cache(maxsize=64)
+def _converter(src: str, dst: str, alpha: bool, runtime: Runtime, exposure: float, gamma: float, log_stops: tuple,
+               kernel: str) -> Converter:
+    """convert's Converter for these settings, made once (its checks and program lookup took ~0.1 ms
+    of every call; a Converter is reusable, from any thread, as its own tests show)."""
+    return Converter(src, dst, alpha=alpha, device=runtime, exposure=exposure, gamma=gamma, log_stops=log_stops,
+                     kernel=kernel)
+
+
 def convert_buffer(src_buf: cl.Buffer, dst_buf: cl.Buffer, n_pixels: int, src: str, dst: str, *,
                    alpha: bool = True, device=None, wait_for=None, **options) -> tuple[cl.Event, int]:
     """Convert n_pixels interleaved float32 pixels from src_buf into dst_buf on the device (no host
@@ -212,8 +221,8 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
                           "codes / 255; read_space_image reads a file so)")
     image = np.asarray(given, dtype=np.float32)
     colour, alpha = reference.split_alpha(image, src)          # validates the channel count
-    conv = Converter(src, dst, alpha=alpha is not None, device=device, exposure=exposure, gamma=gamma,
-                     log_stops=log_stops, kernel=kernel)
+    conv = _converter(src, dst, alpha is not None, get_runtime(device), float(exposure), float(gamma),
+                      tuple(float(v) for v in log_stops), kernel)
     rt = conv.runtime
     n = int(np.prod(image.shape[:-1], dtype=np.int64))
     out = output_array(out, image.shape[:-1] + (conv.out_channels,), {"the input image": image})
