@@ -108,9 +108,8 @@ inline float3 log_decode(float3 code, float low, float span, float x0, float inv
 {
     /* 2^t overflows from t = 128 where 0.18 2^t does only from 130.47: there 16 0.18 2^(t - 4) */
     const float3 stops = low + fmax(code, 0.0f) * span;
-    const float3 up = select(LOG_MID_GREY * exp2(stops), (16.0f * LOG_MID_GREY) * exp2(stops - 4.0f),
-                             stops > (float3)(127.0f));
-    return up + fmin(code, 0.0f) * inv_slope;
+    return select(LOG_MID_GREY * exp2(stops) + fmin(code, 0.0f) * inv_slope,   /* as it was: the toe's bits */
+                  (16.0f * LOG_MID_GREY) * exp2(stops - 4.0f), stops > (float3)(127.0f));
 }
 
 /* The build's DECODE_<SPACE> (channels of the space -> linear RGB; GREY: c holds Y everywhere) and

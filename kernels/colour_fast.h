@@ -208,13 +208,14 @@ FAST_INLINE float16 log_encode16(float16 x, float low, float inv_span, float x0,
 
 FAST_INLINE float16 log_decode16(float16 code, float low, float span, float inv_slope)
 {
-    /* exp2_fast holds for t <= 127: up to FLT_MAX (t < 130.47) through 2^(t - 4) 16, past it inf, as
-     * IEEE overflows (on the portable path a code of 400 had decoded finite) */
+    /* exp2_fast holds for t <= 127: up to FLT_MAX (t < 130.474) through 2^(t - 4) 16, past it inf,
+     * as IEEE overflows (on the portable path a code of 400 had decoded finite) */
     const float16 stops = low + C16_MAX(code, 0.0f) * span;
-    const float16 high = stops < 130.47f ? (16.0f * LOG_MID_GREY) * exp2_fast(stops - 4.0f)
-                                         : as_float16((int16)0x7f800000);
-    const float16 up = stops <= 127.0f ? LOG_MID_GREY * exp2_fast(stops) : high;
-    return up + C16_MIN(code, 0.0f) * inv_slope;
+    const float16 high = stops < 131.0f ? (16.0f * LOG_MID_GREY) * exp2_fast(stops - 4.0f)   /* inf past FLT_MAX */
+                                        : as_float16((int16)0x7f800000);
+    /* the usual codes' expression as it was (its contraction into FMAs: the toe's bits unchanged);
+     * a toe code (below 0) has stops = low <= 100, so the high branch needs no toe term */
+    return stops <= 127.0f ? LOG_MID_GREY * exp2_fast(stops) + C16_MIN(code, 0.0f) * inv_slope : high;
 }
 
 /* The build's DECODE_<SPACE>: channels of the space -> linear RGB (GREY: c0 holds Y). */

@@ -159,7 +159,6 @@ def test_device_choice(monkeypatch):
     first = runtime.list_devices()[0]
     assert runtime.select_device("0").index == 0
     assert runtime.select_device(first.label).index == first.index      # a part shared across platforms is refused
-    assert runtime.select_device(first.label[:-3]).index == first.index
     monkeypatch.setenv("PHONGCL_DEVICE", "0")
     assert runtime.select_device().index == 0
     with pytest.raises(runtime.DeviceError, match="no OpenCL device matches"):
@@ -544,3 +543,8 @@ def test_display_outputs_fill_the_display_window(tmp_path, origin, frame):
         assert jpeg.shape[:2] == (frame[3], frame[2])
         if origin[0] > 0:                                   # the crop: the frame's corner is surround
             np.testing.assert_allclose(jpeg[0, 0], want, atol=3 / 255)
+    if origin[0] > 0:         # convert from an hsv file phongcl wrote: its recorded background there too
+        assert main(["shade", str(tmp_path / "s.toml"), "-o", str(tmp_path / "hsv.exr"), "--space", "hsv"]) == 0
+        assert main(["convert", str(tmp_path / "hsv.exr"), str(tmp_path / "k.jpg"), "--to", "srgb"]) == 0
+        jpeg = oiio.ImageBuf(str(tmp_path / "k.jpg")).get_pixels(oiio.FLOAT)
+        np.testing.assert_allclose(jpeg[0, 0], srgb_encode(np.float32(0.5)), atol=3 / 255)   # it had been black

@@ -356,7 +356,8 @@ def test_log_code_of_the_largest_floats(convert):
     assert code[2, 0] < code[2, 1] < code[2, 2]
     # and back: codes whose value reaches FLT_MAX decode finite (0.18 2^t: 2^t alone overflows at
     # t = 128), past it inf (the portable fast path had decoded a code of 400 finite)
-    codes = np.array([[8.44, 8.5, 8.6], [8.65, 8.66, 400.0]], np.float32)     # t = 127.0 .. 130.6, 6392
+    codes = np.array([[8.44, 8.5, 8.6], [8.65, 8.66, 400.0],                 # t = 127.0 .. 130.6, 6392
+                      [8.654375, 8.6545, 8.6546]], np.float32)                 # just below FLT_MAX
     with np.errstate(over="ignore"):
         want = reference.convert(codes, "log", "rgb").astype(np.float32)
     np.testing.assert_allclose(convert(codes, "log", "rgb"), want, rtol=2e-6)

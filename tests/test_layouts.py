@@ -411,5 +411,19 @@ def test_inverse_depth_is_nukes_one_over_z(tmp_path):
                         replace(VIEW, depth="inverse"), CAM)
     np.testing.assert_array_equal(nuke.hit, planar.hit)
     np.testing.assert_allclose(nuke.position[nuke.hit], planar.position[planar.hit], rtol=1e-6)
+    # beside a P pass too, a 1/z of 0 is a missed sample: an edge pixel (alpha 0.5) whose single
+    # sample missed takes P from a neighbour (it had kept P = 0, shaded at the eye)
+    y, x = np.argwhere(hit[1:-1, 1:-1])[0] + 1
+    P = d["P"].copy()
+    P[y, x] = 0.0
+    alpha = d["alpha"].copy()
+    alpha[y, x] = 0.5
+    edge = inverse.copy()
+    edge[y, x] = 0.0
+    gb = read_gbuffer(write_exr(tmp_path / "edge.exr", {**vector("P", P), **vector("N", d["N"]), "A": alpha,
+                                                         "depth.Z": edge}), replace(VIEW, depth="inverse"), CAM)
+    assert gb.hit[y, x] and np.abs(gb.position[y, x]).max() > 0
+    text = inspect_file(tmp_path / "nuke.exr", replace(VIEW, path=str(tmp_path / "nuke.exr"), depth="inverse"))
+    assert "1/depth <= 1e-09 or infinite (depth.Z, gbuffer.depth = inverse)" in text
     with pytest.raises(Exception, match="gbuffer.depth: expected one of 'planar', 'radial', 'inverse', got '1/z'"):
         parse_scene({"gbuffer": {"path": "x.exr", "depth": "1/z"}})

@@ -12,6 +12,7 @@ device buffers (interleaved float32 pixels), so a pipeline stage or a benchmark 
 from __future__ import annotations
 
 import functools
+import json
 from pathlib import Path
 
 import numpy as np
@@ -457,6 +458,20 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
                    pixel_type="uint8" if bits == 8 else "uint16")
 
 
+def _surround_background(spec, src: str) -> np.ndarray:
+    """Linear RGB of what a background pixel of this file holds (a display frame's surround): a
+    phongcl file's recorded [shading].background, times the exposure its --space output applied (an
+    rgb EXR records none: its EXR was written without one); black for other files."""
+    background = np.asarray(file_background(spec), np.float64)
+    if src != "rgb" and spec is not None:
+        try:
+            stops = float(json.loads(spec.get_string_attribute("phongcl:settings", ""))["output"]["exposure"])
+        except (ValueError, KeyError, TypeError):
+            stops = 0.0
+        background = background * 2.0 ** stops
+    return background
+
+
 def exposed_settings(spec, scale: float) -> str:
     """A phongcl EXR's phongcl:settings JSON with its [shading].background times `scale`: what the
     composite's background is after an exposure scaled the whole image."""
@@ -532,6 +547,6 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
             header.attribute("phongcl:settings", exposed_settings(spec, 2.0 ** exposure))
     write_space_image(output_path, out, dst, bits=bits, attributes=attrs, source=header,
                       window=None if out_suffix == ".exr" else window,
-                      background=tuple(2.0 ** check_exposure(exposure) * np.asarray(background))
-                      if src == "rgb" else (0.0, 0.0, 0.0), **options)
+                      background=tuple(2.0 ** check_exposure(exposure) * _surround_background(spec, src)),
+                      **options)
     return src, dst

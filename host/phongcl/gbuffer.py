@@ -561,8 +561,10 @@ def load_passes(passes: dict, spec: GBufferSpec, camera: Camera | None, source, 
     if depth is not None and kind == "inverse":     # 1/z (Nuke's ScanlineRender): the planar distance, 0 no hit
         inverse = np.asarray(depth, np.float32)
         with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-            depth = np.where(inverse > 0, np.float32(1.0) / inverse, np.where(np.isnan(inverse), np.nan, 0.0)
-                             ).astype(np.float32)
+            # no hit (0, negative or infinite 1/z) as an infinite distance: background, and a missed
+            # sample for the edge repair also beside a P pass (as 0 it had been one only without P)
+            depth = np.where((inverse > 0) & np.isfinite(inverse), np.float32(1.0) / inverse,
+                             np.where(np.isnan(inverse), np.float32(np.nan), np.float32(np.inf))).astype(np.float32)
         kind = "planar"
     if position is None:
         if depth is None:

@@ -58,7 +58,9 @@ def inspect_file(path: str | Path, spec: GBufferSpec | None = None, camera: Came
     rules = []
     if "alpha" in passes:
         rules.append(f"alpha == 0 ({layout.passes['alpha'][0]})")
-    if "depth" in passes:
+    if "depth" in passes and spec.depth == "inverse":                # 1/z: no hit where 1/z <= 0
+        rules.append(f"1/depth <= {1 / DEPTH_SENTINEL:g} or infinite ({layout.passes['depth'][0]}, gbuffer.depth = inverse)")
+    elif "depth" in passes:
         at_eye = ", <= 0" if "position" not in passes else ""     # only where P is rebuilt from the depth
         rules.append(f"depth >= {DEPTH_SENTINEL:g}{at_eye} or infinite ({layout.passes['depth'][0]})")
     rules += ["N == 0", "NaN/inf in any pass"]
