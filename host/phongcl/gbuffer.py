@@ -6,8 +6,9 @@ pixel), matid (int32 material index), and alpha (coverage, 0 on background, 1 on
 
 Background rule (applied once, on load): a pixel is background where alpha is 0, or the depth is
 >= 1e9 (renderers' finite sentinel, e.g. Blender's 1e10), <= 0 where P is rebuilt from the depth
-(Mitsuba's and a 1/z pass's no-hit value; no surface is seen at or behind the eye) or not finite,
-or N is zero or not finite,
+(Mitsuba's no-hit value; no surface is seen at or behind the eye) or not finite (a 1/z pass,
+gbuffer.depth = "inverse", is a distance first: its no-hit 0 an infinite one), or N is zero or
+not finite,
 or P is not finite. Background pixels get N = 0 and alpha = 0, which is all the kernels look at.
 Pixels with a NaN in any pass are counted (`nan_pixels`) and become background.
 
