@@ -189,6 +189,8 @@ def test_bench_command_tiny_run_writes_report(tmp_path):
     summary = (tmp_path / "report" / "summary.md").read_text()
     assert "Is H (Blinn) cheaper than R (Phong)?" in summary
     assert f"- phongcl {phongcl.__version__} (" in summary and "driver " in summary   # not the cwd's commit
+    assert "- numba: Numba @njit(parallel=True, fastmath=True), float32" in summary or "numba" not in summary
+    assert "- numpy: phongcl.reference (NumPy, float64)" in summary and "(this run's device)" in summary
     for section in ("## Speed targets", "## Devices", "## Many lights: tiled culling", "## Goniometric (IES) lights",
                     "## Output: a new image", "## Peak memory", "## End to end"):
         assert section in summary and "(not measured)" not in summary.split(section, 1)[1].split("\n## ", 1)[0]

@@ -380,8 +380,13 @@ def peers_md(run: Run) -> str:
             rows.append(("phongcl (end to end)", case.specular, f"{case.width}x{case.height}", _fmt_ms(e2e),
                          _fmt_g(case.pixel_lights / e2e), f"{case.pixel_lights / e2e / base:.1f}x" if base else "n/a",
                          "-", "-"))
-    return _table(["implementation", "model", "size", "median ms", "G pixel-lights/s", "vs NumPy",
-                   "max error / image max", "first call ms"], rows)
+    table = _table(["implementation", "model", "size", "median ms", "G pixel-lights/s", "vs NumPy",
+                    "max error / image max", "first call ms"], rows)
+    from .peers import PEERS                     # what each peer is (settings, precision), under its rows
+    seen = sorted({rec["impl"] for rec in run.of("peer")} & set(PEERS))
+    return table + ("\n" if seen else "") + "".join(f"\n- {name}: {PEERS[name].description}" for name in seen) + (
+        "\n- first call: Numba's JIT is compiled before timing (and cached on disk: cache=True), phongcl's "
+        "first call includes its build" if seen else "")
 
 
 QUIET_PEAK = 0.95   # a round is quiet when its FMA peak is within 5% of the run's best (targets_md)
@@ -437,7 +442,7 @@ def devices_md(run: Run) -> str:
         for row in rec["rows"]:
             vs = row["vs_default_median"]
             rows.append((case.specular, f"{case.lights} {case.kind} @ {case.width}x{case.height}",
-                         f"{row['index']}: {row['device']}" + (" (default)" if row["default"] else ""),
+                         f"{row['index']}: {row['device']}" + (" (this run's device)" if row["default"] else ""),
                          row["driver"], row["engine"], _fmt_ms(row["kernel_median_s"]),
                          f"{row['rate_median'] / 1e9:.2f}", f"{row['peak_flops_median'] / 1e9:.0f}",
                          f"{100 * row['roof_share_median']:.0f}%", "-" if vs is None else f"{vs:.2f}x"))
