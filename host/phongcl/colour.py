@@ -475,7 +475,6 @@ def _surround_background(spec, src: str) -> np.ndarray:
 def exposed_settings(spec, scale: float) -> str:
     """A phongcl EXR's phongcl:settings JSON with its [shading].background times `scale`: what the
     composite's background is after an exposure scaled the whole image."""
-    import json
     settings = json.loads(spec.get_string_attribute("phongcl:settings", "{}"))
     shading = settings.setdefault("shading", {})
     shading["background"] = [float(v) * scale for v in file_background(spec)]

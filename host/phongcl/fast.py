@@ -163,7 +163,7 @@ def scaled_attenuation(colour: np.ndarray, attenuation: np.ndarray) -> tuple[np.
     intensity 1e-30 had come out 0.8 of its brightness, a2 = 1e-20 1e-5 of it). A light whose colour
     would leave float32 keeps its own (float64 in, float64 out)."""
     colour, attenuation = np.asarray(colour, np.float64), np.asarray(attenuation, np.float64)
-    largest = attenuation.max(axis=-1, keepdims=True) if len(attenuation) else np.ones((0, 1))
+    largest = attenuation.max(axis=-1, keepdims=True)
     scale = np.where(largest > 0, largest, 1.0)
     ok = np.all(colour / scale <= FLOAT32_MAX, axis=-1, keepdims=True)
     scale = np.where(ok, scale, 1.0)
@@ -192,8 +192,9 @@ def phong_point_ranges(lights: np.ndarray, n_dir: int, n_point: int) -> np.ndarr
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         p, q = a0 / a2, c / a2
         u = np.cbrt(q / 2 + np.sqrt(q * q / 4 + p ** 3 / 27))
-        cut = np.where(a2 > 0, u - p / (3 * u), c / np.where(a0 > 0, a0, 1.0))
-        cut = np.where(np.isfinite(cut), cut, c / np.where(a0 > 0, a0, 1.0)) * 0.99
+        linear = c / np.where(a0 > 0, a0, 1.0)            # a2 = 0 (or the cubic's root not finite): a0 d = C
+        cut = np.where(a2 > 0, u - p / (3 * u), linear)
+        cut = np.where(np.isfinite(cut), cut, linear) * 0.99
         beyond = peak / (a0 + a2 * cut * cut)
     range2 = point["position"][:, 3].astype(np.float64)
     cut2 = cut * cut

@@ -265,12 +265,13 @@ def select_device(spec: str | int | None = None) -> DeviceInfo:
     if not matches:
         names = "; ".join(f"{d.index}: {d.label}" for d in devices)
         raise DeviceError(f"{origin}no OpenCL device matches {text!r}; devices are {names}")
-    if len({d.platform for d in matches}) > 1:   # "xeon": PoCL's CPU device and Intel's runtime's
+    platforms = {d.platform for d in matches}
+    if len(platforms) > 1:                       # "xeon": PoCL's CPU device and Intel's runtime's
         exact = [d for d in matches if text.lower() in (d.label.lower(), d.name.lower(), d.platform.lower())]
         if len({d.platform for d in exact}) == 1:
             return exact[0]
         names = "; ".join(f"{d.index}: {d.label} ({d.version})" for d in matches)
-        raise DeviceError(f"{origin}{text!r} matches devices of {len({d.platform for d in matches})} platforms: "
+        raise DeviceError(f"{origin}{text!r} matches devices of {len(platforms)} platforms: "
                           f"{names}; give the index or more of the name (see 'phongcl devices')")
     return matches[0]                  # one platform's devices ("pocl" with two PoCL devices): its first
 
