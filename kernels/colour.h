@@ -21,7 +21,6 @@
  * kernel built with -cl-fast-relaxed-math that includes this file through colour_output.h) */
 #define ISNAN3(c) ((as_int3(c) & 0x7fffffff) > 0x7f800000)
 #define KEEP_NAN3(c, y) select((y), (c), ISNAN3(c))
-#define NAN_PIXEL3(c, y) (any(ISNAN3(c)) ? (float3)(as_float(0x7fc00000)) : (y))
 /* HSV, either way: any channel NaN or infinite makes the pixel NaN (an infinite H is no angle, an
  * infinite S or V meets 0 in the hexcone's products, and an infinite R, G or B has S = inf/inf) */
 #define NAN_PIXEL_HSV(c, y) (any((as_int3(c) & 0x7fffffff) >= 0x7f800000) ? (float3)(as_float(0x7fc00000)) : (y))
