@@ -276,7 +276,8 @@ def test_compare_matches_caseless_records_only_within_a_preset(tmp_path):
 
     def run(preset, seconds):
         return report.Run(machine={"phongcl": {"preset": preset, "device": "dev", "date": "d"}},
-                          records=[{"name": "test_limits[fma]", "kind": "limit", "seconds_median": seconds},
+                          records=[{"name": "test_limits[fma]", "kind": "limit", "limit": "fma_flops", "unit": "FLOP/s",
+                                    "rate_median": 1 / seconds},
                                    {"name": "test_shading[x]", "kind": "shading", "case": {"width": 8},
                                     "kernel_median_s": seconds}],
                           commit={"id": "abc"})
@@ -294,6 +295,69 @@ def test_compare_matches_caseless_records_only_within_a_preset(tmp_path):
     (tmp_path / "other.json").write_text('{"foo": 1}')
     with pytest.raises(ValueError, match="list 'benchmarks'"):
         report.load(tmp_path / "other.json")
+
+
+def test_compare_sets_each_kind_s_own_figures_side_by_side():
+    """--compare compares what each case measures, not its pytest wall time: an R/H pair's two kernels
+    (its rounds time both models), each device's kernel, the peak memory above the input and output
+    (not the process's time), the limits' rates (higher is better: new/old), the culling speed-up."""
+    from phongcl.benchmark import report
+
+    def run(scale, peak, rate):
+        return report.Run(machine={"phongcl": {"preset": "p"}}, commit={}, records=[
+            {"name": "pair", "kind": "rh_pair", "case": {"w": 1}, "wall_median_s": 9.0,
+             "kernel_phong_median_s": 0.010 * scale, "kernel_blinn_median_s": 0.020 * scale},
+            {"name": "devices", "kind": "devices", "case": {"w": 1}, "wall_median_s": 9.0,
+             "rows": [{"device": "A", "engine": "fast", "kernel_median_s": 0.004 * scale},
+                      {"device": "B", "engine": "fast", "kernel_median_s": 0.008}]},
+            {"name": "memory", "kind": "memory", "wall_median_s": 9.0, "peak": peak, "rss_before": 100 * 2 ** 20,
+             "output": 10 * 2 ** 20, "inputs": 20 * 2 ** 20},
+            {"name": "fma", "kind": "limit", "limit": "fma_flops", "unit": "FLOP/s", "rate_median": rate,
+             "seconds_median": 1 / rate},
+            {"name": "cull", "kind": "cull", "case": {"w": 1}, "variant_kernel_median_s": {"culled": 0.01 * scale},
+             "speedup_median": {"culled": 1.0, "every light at every pixel": 6.0 / scale}}])
+
+    rows = {(name, figure): (a, b, change) for name, figure, unit, a, b, change in
+            report.compare_rows(run(0.5, 150 * 2 ** 20, 400e9), run(1.0, 130 * 2 ** 20, 200e9))}
+    assert rows[("pair", "R kernel")] == (0.010, 0.005, 2.0) and rows[("pair", "H kernel")] == (0.020, 0.010, 2.0)
+    assert rows[("devices", "A (fast) kernel")][2] == 2.0 and rows[("devices", "B (fast) kernel")][2] == 1.0
+    assert rows[("memory", "peak - before - output")] == (20 * 2 ** 20, 40 * 2 ** 20, 0.5)
+    assert rows[("fma", "fma_flops (median rate)")] == (200e9, 400e9, 2.0)
+    assert rows[("cull", "culled kernel")][2] == 2.0
+    assert rows[("cull", "culled's speed-up over every light at every pixel")] == (6.0, 12.0, 2.0)
+    assert not any(figure in ("median", "wall") for _, figure in rows)
+    text = report.compare_md(run(0.5, 150 * 2 ** 20, 400e9), run(1.0, 130 * 2 ** 20, 200e9))
+    assert "| memory | peak - before - output | MiB | 20.0 | 40.0 | 0.50 |" in text
+    assert "| fma | fma_flops (median rate) | GFLOP/s | 200 | 400 | 2.00 |" in text
+    assert "| pair | R kernel | ms | 10.00 | 5.00 | 2.00 |" in text
+
+
+def test_roofline_rows_of_repeated_squaring_are_per_shininess():
+    """Repeated squaring's FLOPs depend on the exponent (x^8: 3 products, x^256: 8): each shininess is
+    its own roofline row with its own count and best case (one row had taken the first case's count
+    and every case's best)."""
+    from phongcl.benchmark import flops, report
+
+    def rec(ns, pw, gflops):
+        case = Case(specular="phong", kind="point", lights=16, width=16, height=16, shininess=ns, pow=pw)
+        return {"kind": "shading", "case": case.as_dict(), "gflops": gflops,
+                "flops_per_pixel_light": flops.flops_per_pixel_light("phong", "local", "point", pw, ns)}
+
+    limits = [{"kind": "limit", "limit": "fma_flops", "rate_median": 100e9},
+              {"kind": "limit", "limit": "copy_bytes", "rate_median": 10e9}]
+    run = report.Run(machine={}, commit={}, records=limits + [rec(8.0, "squaring", 50), rec(256.0, "squaring", 10),
+                                                              rec(8.0, "exp2", 30), rec(256.0, "exp2", 20)])
+    rows = [line.split(" | ") for line in report.roofline_md(run).splitlines()[2:]]
+    assert [(r[3], r[4], r[5], r[7]) for r in rows] == [("exp2", "any", "50", "30.0% |"),
+                                                        ("squaring", "8", "50", "50.0% |"),
+                                                        ("squaring", "256", "55", "10.0% |")]
+
+
+def test_pow_table_of_a_run_without_its_cases():
+    """A -k run without the pow cases says so, not a table of n/a under a '?' size."""
+    from phongcl.benchmark import report
+
+    assert report.pow_md(report.Run(machine={}, commit={}, records=[])) == "(not measured)"
 
 
 def test_verdicts_need_the_rounds_quartiles_on_one_side():

@@ -295,6 +295,8 @@ def pow_md(run: Run) -> str:
         case = _case(rec)
         if case.shininess == 32.0 and case.kind == "point" and case.lights == 16 and engine_of(rec) == "simple":
             shading[case.pow][case.specular] = rec
+    if not micro and not shading:                 # a -k run without these cases
+        return "(not measured)"
     rows = []
     for impl in POW_IMPLS:
         m = micro.get(impl, {})
@@ -306,11 +308,11 @@ def pow_md(run: Run) -> str:
                      _fmt_ms(s["phong"]["kernel_median_s"]) if "phong" in s else "n/a",
                      _fmt_ms(s["blinn"]["kernel_median_s"]) if "blinn" in s else "n/a",
                      f"{max(img):.1e}" if img else "n/a"))
-    size = next((f"{_case(r).width}x{_case(r).height}" for d in shading.values() for r in d.values()), "?")
+    size = next((f"{_case(r).width}x{_case(r).height}, " for d in shading.values() for r in d.values()), "")
     return ("Speed alone: kernels/bench_pow.cl, x^32 of 16 bases per work-item; in the shading kernel: the "
             "readable kernel (engine simple), the one that has every implementation.\n\n" +
             _table(["pow", "ns per x^n (alone)", "max abs error of x^n, ns = 8, 32, 128, 256",
-                    f"R kernel ms ({size}, 16 point, ns 32)", "H kernel ms", "image max error / image max"], rows))
+                    f"R kernel ms ({size}16 point, ns 32)", "H kernel ms", "image max error / image max"], rows))
 
 
 def shininess_md(run: Run) -> str:
@@ -576,26 +578,38 @@ ROOFLINE_NOTE = ("A rate counts every pixel-light of the image, W x H x lights p
                  "the fast kernel's estimate-and-Newton versions execute more.")
 
 
+def _roofline_key(case: Case) -> tuple:
+    """A roofline row: the variant, and for repeated squaring the shininess too (its FLOPs are one
+    product per squaring and set bit: x^8 and x^256 are different counts)."""
+    if case.pow == "squaring":
+        ns = "mixed" if case.shininess is None else f"{case.shininess:g}"
+    else:
+        ns = "any"
+    return case.specular, case.viewer, case.kind, case.pow, ns
+
+
+def _ns_order(ns: str) -> float:
+    try:
+        return float(ns)
+    except ValueError:
+        return math.inf
+
+
 def roofline_md(run: Run) -> str:
     peak, bw = run.limit("fma_flops"), run.limit("copy_bytes")
     if not (math.isfinite(peak) and math.isfinite(bw)):
         return "(limits not measured)"
-    rows = []
     variants = {}
-    for rec in run.of("shading"):
-        case = _case(rec)
-        variants.setdefault((case.specular, case.viewer, case.kind, case.pow), rec["flops_per_pixel_light"])
-    for (spec, viewer, kind, impl), fpl in sorted(variants.items()):
-        rows.append((spec, viewer, kind, impl, fpl, f"{peak / fpl / 1e9:.2f}"))
     best = defaultdict(float)
     for rec in run.of("shading"):
         case = _case(rec)
-        if case.ranged:          # culled lights are not computed: the count of pixel-lights overstates work
-            continue
-        best[(case.specular, case.viewer, case.kind, case.pow)] = max(best[(case.specular, case.viewer, case.kind,
-                                                                            case.pow)], rec["gflops"] * 1e9)
-    rows = [row + (f"{100 * best[row[:4]] / peak:.1f}%",) for row in rows]
-    return _table(["model", "viewer", "lights", "pow", "FLOPs per pixel-light", "compute roof G pixel-lights/s",
+        key = _roofline_key(case)
+        variants.setdefault(key, rec["flops_per_pixel_light"])
+        if not case.ranged:      # culled lights are not computed: the count of pixel-lights overstates work
+            best[key] = max(best[key], rec["gflops"] * 1e9)
+    rows = [key + (fpl, f"{peak / fpl / 1e9:.2f}", f"{100 * best[key] / peak:.1f}%" if key in best else "n/a")
+            for key, fpl in sorted(variants.items(), key=lambda kv: kv[0][:4] + (_ns_order(kv[0][4]),))]
+    return _table(["model", "viewer", "lights", "pow", "ns", "FLOPs per pixel-light", "compute roof G pixel-lights/s",
                    "best case of the run, % of roof"], rows)
 
 
@@ -639,14 +653,57 @@ def summary_md(run: Run, plots: list[str], compare: "Run | None" = None, compare
 
 # --- compare ---------------------------------------------------------------------------------
 
-def key_time(rec) -> float | None:
-    """The one time that stands for a record: kernel median for shading, else its median."""
-    for k in ("kernel_median_s", "time_median_s"):
-        if isinstance(rec.get(k), (int, float)):
-            return rec[k]
-    if rec.get("kind") in ("limit", "pow"):
-        return rec.get("seconds_median")
-    return rec.get("wall_median_s")
+def _median(values):
+    values = [v for v in values or () if _num(v)]
+    return statistics.median(values) if values else None
+
+
+def compared_figures(rec) -> list[tuple[str, float | None, str, bool]]:
+    """What --compare sets beside the other run's for a record: (figure, value, unit, higher is
+    better) for each figure that stands for its kind. Each a case measures itself, never a wall time
+    that mixes several things: a pair's rounds time both models, the devices case every device, the
+    peak-memory case a whole process, and those are not what a reader compares."""
+    kind = rec.get("kind")
+    ms, mib = "ms", "MiB"          # the values themselves in seconds and bytes
+    ratios = lambda prefix, d: [(f"{prefix} {k}", v, "x", True) for k, v in (d or {}).items() if k != "rate"]  # noqa: E731
+    if kind == "shading":
+        return [("kernel", rec.get("kernel_median_s"), ms, False)]
+    if kind == "targets":           # the targets' own figures: the share of the roof and the peers' ratios
+        return [("kernel", rec.get("kernel_median_s"), ms, False)] + ratios("median", rec.get("median"))
+    if kind == "rh_pair":
+        return [("R kernel", rec.get("kernel_phong_median_s"), ms, False),
+                ("H kernel", rec.get("kernel_blinn_median_s"), ms, False)]
+    if kind in ("cull", "gonio", "output"):
+        return [(variant if "kernel" in variant else f"{variant} kernel", t, ms, False)
+                for variant, t in (rec.get("variant_kernel_median_s") or {}).items()] + \
+            ratios("culled's speed-up over", {k: v for k, v in (rec.get("speedup_median") or {}).items()
+                                               if k != "culled"})
+    if kind == "devices":
+        return [(f"{row.get('device')} ({row.get('engine')}) kernel", row.get("kernel_median_s"), ms, False)
+                for row in rec.get("rows") or ()]
+    if kind == "memory":
+        try:
+            above = rec["peak"] - rec["rss_before"] - rec["output"]
+        except (KeyError, TypeError):
+            above = None
+        return [("peak - before - output", above, mib, False)]
+    if kind == "e2e":
+        split = rec.get("split_median_s") or {}
+        return [("command wall", split.get("command wall", split.get("total")), ms, False),
+                ("kernel", split.get("kernel"), ms, False)]
+    if kind == "colour":
+        return [("kernel" if "call_median_s" in rec else "call", rec.get("time_median_s"), ms, False)] + \
+            ([("call", rec["call_median_s"], ms, False)] if "call_median_s" in rec else [])
+    if kind == "colour_vs_opencv":
+        return [(f"{impl}", _median(times), ms, False) for impl, times in (rec.get("impl_time_s") or {}).items()] + \
+            ratios("speed over OpenCV,", rec.get("speed_ratio_median"))
+    if kind == "limit":
+        return [(f"{rec.get('limit', 'limit')} (median rate)", rec.get("rate_median"), rec.get("unit") or "/s", True)]
+    if kind == "pow":
+        return [("ns per x^n", rec.get("ns_per_pow"), "ns", False)]
+    if kind == "peer":
+        return [("call", rec.get("time_median_s"), ms, False)]
+    return [("median", rec.get("time_median_s", rec.get("wall_median_s")), ms, False)]
 
 
 def _same_case_key(rec, preset) -> tuple:
@@ -662,17 +719,36 @@ def _num(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
 
 
-def compare_rows(new: Run, old: Run) -> list[tuple[str, float, float, float]]:
+def compare_rows(new: Run, old: Run) -> list[tuple[str, str, str, float, float, float]]:
+    """(case, figure, unit, old value, new value, change) for every figure both runs have of a case
+    (compared_figures); change > 1 is better now: old/new for times and memory, new/old for rates."""
     old_by = {_same_case_key(r, old.info.get("preset")): r for r in old.records}
     rows = []
     for rec in new.records:
         prev = old_by.get(_same_case_key(rec, new.info.get("preset")))
         if prev is None:
             continue
-        a, b = key_time(prev), key_time(rec)
-        if _num(a) and _num(b):
-            rows.append((rec["name"], a, b, a / b))
+        before = {figure: (value, unit, higher) for figure, value, unit, higher in compared_figures(prev)}
+        for figure, b, unit, higher in compared_figures(rec):
+            a = before.get(figure, (None,))[0]
+            if _num(a) and _num(b):
+                rows.append((rec["name"], figure, unit, a, b, b / a if higher else a / b))
     return rows
+
+
+def _fmt_value(x: float, unit: str) -> str:
+    """A compared figure in its unit: seconds as ms, bytes as MiB, a rate per second in G."""
+    if unit == "ms":
+        return _fmt_ms(x)
+    if unit == "MiB":
+        return f"{x / 2 ** 20:.1f}"
+    if unit.endswith("/s"):
+        return _fmt_g(x)                      # in units of 1e9
+    return f"{x:.3g}"
+
+
+def _unit_label(unit: str) -> str:
+    return f"G{unit}" if unit.endswith("/s") else unit
 
 
 def compare_warnings(new: Run, old: Run) -> list[str]:
@@ -701,7 +777,9 @@ def compared_run_md(old: Run, path=None, new: "Run | None" = None) -> str:
     commit = package.get("commit") or (old.commit or {}).get("id", "?")
     text = (f"Against {path or 'the compared run'}: {old.info.get('date', old.datetime) or '?'}, preset "
             f"`{old.info.get('preset', '?')}`, {old.info.get('device', '?')}, commit {str(commit)[:12]}. "
-            "Times are each case's own (kernel medians for shading, whole calls where a case times calls).")
+            "Each case's own figures: kernel medians where a case times kernels (each model of an R/H pair, "
+            "each variant, each device), call times where it times calls, the peak memory above the input and "
+            "output, the measured limits' rates; change is old/new for times and memory, new/old for rates.")
     warnings = compare_warnings(new, old) if new is not None else []
     return text + "".join(f"\n\n**Note:** {w}." for w in warnings)
 
@@ -712,8 +790,9 @@ def compare_md(new: Run, old: Run, path=None) -> str:
     if not rows:
         return head + (f"(no case in common: presets `{old.info.get('preset', '?')}` then, "
                        f"`{new.info.get('preset', '?')}` now)")
-    return head + _table(["case", "old ms", "new ms", "speed-up (old/new)"],
-                         [(n, _fmt_ms(a), _fmt_ms(b), f"{x:.2f}") for n, a, b, x in rows])
+    return head + _table(["case", "figure", "unit", "old", "new", "change (> 1: better now)"],
+                         [(n, f, _unit_label(u), _fmt_value(a, u), _fmt_value(b, u), f"{x:.2f}")
+                          for n, f, u, a, b, x in rows])
 
 
 # --- terminal --------------------------------------------------------------------------------
@@ -741,10 +820,13 @@ def terminal_summary(run: Run, compare: "Run | None" = None) -> str:
         if not rows:
             lines.append("no case in common with the compared run")
         if rows:
-            lines += ["", f"Change against the compared run ({len(rows)} cases in common): "
-                      f"median speed-up {statistics.median(r[3] for r in rows):.2f}x"]
-            for name, a, b, x in rows:
-                lines.append(f"  {name[:80]:80s} {_fmt_ms(a):>9s} -> {_fmt_ms(b):>9s} ms  {x:5.2f}x")
+            lines += ["", f"Change against the compared run ({len(rows)} figures of "
+                      f"{len({r[0] for r in rows})} cases in common; > 1: better now): "
+                      f"median {statistics.median(r[5] for r in rows):.2f}x"]
+            for name, figure, unit, a, b, x in rows:
+                label = f"{name} {figure}"
+                lines.append(f"  {label[:120]:120s} {_fmt_value(a, unit):>9s} -> {_fmt_value(b, unit):>9s} "
+                             f"{_unit_label(unit):8s} {x:5.2f}x")
     return "\n".join(lines)
 
 
