@@ -237,7 +237,8 @@ __kernel void shade(__constant ShadeParams *params,
         if (params->fog_mode == FOG_EXP)       f = exp(-fp.x * r);
         else if (params->fog_mode == FOG_EXP2) { float t = fp.x * r; f = exp(-t * t); }
         else                                   f = clamp((fp.z - r) / (fp.z - fp.y), 0.0f, 1.0f);
-        colour = f * colour + (1.0f - f) * params->fog_color.xyz;
+        /* full fog (f = 0) is the fog colour: f * colour is 0 * inf = NaN for a radiance beyond float32 */
+        colour = f > 0.0f ? f * colour + (1.0f - f) * params->fog_color.xyz : params->fog_color.xyz;
     }
     STORE_OUTPUT(colour, 1.0f, i, out);
 #ifdef WRITE_AOVS

@@ -755,9 +755,11 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
                 f = (prm->fog.w - dist) * prm->fog.z;                     /* (end - r) / (end - start) */
                 f = f < 0.0f ? 0.0f : (f > 1.0f ? 1.0f : f);
             }
-            r = f * r + (1.0f - f) * prm->fog_color.x;
-            g = f * g + (1.0f - f) * prm->fog_color.y;
-            b = f * b + (1.0f - f) * prm->fog_color.z;
+            /* full fog (f = 0) is the fog colour: f * r is 0 * inf = NaN for a radiance beyond float32 */
+            const int16 clear = f > 0.0f;
+            r = clear ? f * r + (1.0f - f) * prm->fog_color.x : prm->fog_color.x;
+            g = clear ? f * g + (1.0f - f) * prm->fog_color.y : prm->fog_color.y;
+            b = clear ? f * b + (1.0f - f) * prm->fog_color.z : prm->fog_color.z;
         }
         out_r = surface ? r : prm->background.x;
         out_g = surface ? g : prm->background.y;

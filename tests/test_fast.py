@@ -587,6 +587,18 @@ def test_fog_at_the_ends_of_its_range(device, engine):
         want = reference.shade(scene, gb)
         assert np.isfinite(want).all()
         np.testing.assert_allclose(phongcl.shade(scene, gb, device=device, engine=engine), want, rtol=1e-6, atol=1e-6)
+    # a radiance beyond float32 (inf in the kernels) under full fog is the fog colour, as in the
+    # reference (f * colour had been 0 * inf = NaN in both kernels)
+    bright = [{"type": "point", "position": [0.0, 0.0, 1.0], "intensity": 3e38, "attenuation": [1e-5, 0.0, 0.0]}]
+    for fog in ({"mode": "linear", "start": 0.0, "end": 5.0, "color": [0.0, 0.5, 1.0]},
+                {"mode": "exp", "density": 100.0, "color": [0.0, 0.5, 1.0]},
+                {"mode": "exp2", "density": 10.0, "color": [0.0, 0.5, 1.0]}):
+        scene = parse_scene({"camera": camera, "gbuffer": {"procedural": "plane"}, "fog": fog, "lights": bright})
+        want = reference.shade(scene, gb)
+        with np.errstate(over="ignore"):                    # the reference's cast to float32: inf
+            assert np.isinf(reference.shade(replace(scene, fog=replace(scene.fog, mode="none")), gb)[0, 0, :3]).all()
+        np.testing.assert_array_equal(want[..., :3], [[[0.0, 0.5, 1.0]] * 2])
+        np.testing.assert_array_equal(phongcl.shade(scene, gb, device=device, engine=engine), want)
 
 
 def test_threshold_range_closed_form():
