@@ -8,7 +8,9 @@
  *   YIQ_Rk, RGB_Qk   (k = 0, 1, 2) float3 rows of YIQ_FROM_RGB and of its float64 inverse
  *   LUMA             float3 luma weights (Rec. 601 or Rec. 709)
  *   SRGB_*           the sRGB constants; LOG_MID_GREY
- * No branches, selects only (the HSV hue sector too); no inf or NaN is formed for finite inputs, and
+ * No branches, selects only (the HSV hue sector too); no inf or NaN is formed for finite inputs whose
+ * results fit float32 (an S = C/V beyond 3.4e38, a negative channel of a tiny V, or a log code below
+ * -FLT_MAX overflow to inf as the reference's float64 values do when stored as float32), and
  * NaN propagates (colour_reference's rule): a NaN channel stays NaN through the per-channel encodings
  * (and CMY, YIQ, luma by their arithmetic), and makes the whole pixel NaN through HSV either way
  * (as an infinite channel does there).
@@ -41,7 +43,8 @@ inline float3 rgb_to_hsv(float3 c)
 {
     float v = fmax(fmax(c.x, c.y), c.z);
     float chroma = v - fmin(fmin(c.x, c.y), c.z);
-    /* greys: every hue term is 0; a chroma below FLT_MIN counts as a grey (1/chroma would overflow) */
+    /* greys: every hue term is 0; a chroma below FLT_MIN counts as a grey, H = S = 0 (1/chroma would
+     * overflow) */
     float inv_chroma = chroma >= FLT_MIN ? 1.0f / chroma : 0.0f;
     /* the hue sector of the max (R first, then G, then B on ties), as selects: all three candidates
      * are computed, which vectorises across work-items where a branch would not */
@@ -50,17 +53,20 @@ inline float3 rgb_to_hsv(float3 c)
     float h_blue = (c.x - c.y) * inv_chroma + 4.0f;
     float h = select(select(h_blue, h_green, v == c.y), h_red, v == c.x);
     h = h < 0.0f ? h + 6.0f : h;
+    h = chroma >= FLT_MIN ? h : 0.0f;               /* a grey's H is 0, not its sector's 2 or 4 */
     float hue = 60.0f * h;
     hue = hue >= 360.0f ? hue - 360.0f : hue;                  /* -tiny + 6 can round to 6 */
-    float s = v > 0.0f ? chroma / v : 0.0f;
+    float s = v > 0.0f && chroma >= FLT_MIN ? chroma / v : 0.0f;     /* a grey's S is 0 */
     return (float3)(hue, s, v);
 }
 
 /* Branchless inverse: channel n = V - V S clamp(min(k, 4 - k), 0, 1), k = (n + H/60) mod 6,
- * n = 5, 3, 1 for R, G, B. Any H wraps (negative or >= 360). */
+ * n = 5, 3, 1 for R, G, B. Any finite H wraps (negative or >= 360): fmod(H, 360) first, exact in
+ * float32, since k's own mod 6 leaves [0, 6) once the ulp of H/60 passes 6 (H ~1e9: every channel
+ * had been V, a grey). */
 inline float3 hsv_to_rgb(float3 c)
 {
-    float3 k = (float3)(5.0f, 3.0f, 1.0f) + c.x * (1.0f / 60.0f);
+    float3 k = (float3)(5.0f, 3.0f, 1.0f) + fmod(c.x, 360.0f) * (1.0f / 60.0f);
     k = k - 6.0f * floor(k * (1.0f / 6.0f));
     float3 ramp = clamp(fmin(k, (float3)(4.0f) - k), 0.0f, 1.0f);
     return c.z - c.z * c.y * ramp;

@@ -373,6 +373,39 @@ def test_denormal_inputs_give_finite_hsv(convert):
     assert ((hsv[:, 0] >= 0) & (hsv[:, 0] < 360)).all()
 
 
+def test_a_chroma_below_the_kernel_s_threshold_is_a_grey(convert):
+    """Below its chroma threshold (fast: 2^-122, readable: FLT_MIN) a pixel is a grey, H = 0 and
+    S = 0, whichever channel is the max (both kernels had added the sector's 120 or 240 to H, and
+    the fast one kept S); above it, the reference's hue."""
+    kernel = convert.keywords["kernel"]
+    below = np.array([[6.4e-37, 6.8e-37, 5.0e-37], [5.0e-37, 6.4e-37, 6.8e-37]] if kernel == "fast" else
+                     [[1e-38, 1.5e-38, 1e-38], [1e-38, 1e-38, 1.5e-38]], np.float32)
+    hsv = convert(below, "rgb", "hsv")
+    np.testing.assert_array_equal(hsv[:, :2], 0.0)
+    np.testing.assert_array_equal(hsv[:, 2], below.max(axis=1))
+    above = np.array([[1e-30, 1.3e-30, 0.5e-30], [0.5e-30, 1e-30, 1.3e-30]], np.float32)
+    assert_close(convert(above, "rgb", "hsv"), reference.convert(above, "rgb", "hsv"), "hsv")
+
+
+def test_any_finite_hue_wraps_exactly(convert):
+    """H mod 360 exactly, however large (from ~1e9 degrees every channel had come out V, a grey, in
+    both kernels: k = (n + H/60) mod 6 left [0, 6)); the reference wraps in float64."""
+    h = np.array([1e10, 3e9, -1e10, 5000.5, -4096.0, 4095.75, 2.0 ** 40 + 2.0 ** 17, 3.4e38], np.float32)
+    hsv = np.stack([h, np.full_like(h, 1.0), np.full_like(h, 0.5)], axis=-1)
+    got = convert(hsv, "hsv", "rgb")
+    want = reference.convert(hsv, "hsv", "rgb")
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    wrapped = np.stack([np.fmod(h.astype(np.float64), 360.0), hsv[:, 1], hsv[:, 2]], axis=-1).astype(np.float32)
+    np.testing.assert_allclose(got, convert(wrapped, "hsv", "rgb"), atol=1e-6)
+    assert (got.min(axis=1) == 0.0).all()                 # S = 1: a channel is 0, not a grey
+
+
+def test_log_stops_0_01_apart_in_decimal_are_accepted(convert):
+    """5 and 5.01 are 0.01 apart as the README says, though 5.01 - 5 is 0.009999999999999787 in binary."""
+    code = convert(np.array([[0.18 * 2 ** 5.005, 0.0, 1.0]], np.float32), "rgb", "log", log_stops=(5.0, 5.01))
+    assert code[0, 0] == pytest.approx(0.5, abs=1e-3)
+
+
 @pytest.mark.parametrize("stops", [(-101, 8), (-8, 101), (1, 1.005), (4, 2), (float("nan"), 8)])
 def test_log_stops_out_of_range_are_refused(stops, convert):
     """MIN and MAX within +-100 stops and at least 0.01 apart: beyond, x0 = 0.18 2^MIN or its toe
@@ -396,6 +429,8 @@ def test_log_stops_at_the_limits_stay_finite(stops, convert):
 def test_bad_input_is_refused(convert):
     with pytest.raises(ColourError, match="needs 3 channels"):
         convert(np.zeros((4, 4, 2), np.float32), "rgb", "hsv")
+    with pytest.raises(ColourError, match="holds complex64 values: expected real floats"):
+        convert(np.zeros((4, 4, 3), np.complex64), "rgb", "srgb")      # had dropped the imaginary part
     with pytest.raises(ColourError, match="unknown colour space 'lab'"):
         convert(np.zeros((4, 4, 3), np.float32), "rgb", "lab")
     with pytest.raises(ColourError, match="gamma"):

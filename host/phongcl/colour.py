@@ -220,6 +220,8 @@ def convert(image, src: str, dst: str, *, device=None, exposure: float = 0.0, ga
     if given.dtype.kind in "biu":          # 8-bit codes would be taken as values up to 255 (255 srgb -> 5e5)
         raise ColourError(f"convert: the image holds {given.dtype} values: expected floats (an 8-bit image's "
                           "codes / 255; read_space_image reads a file so)")
+    if given.dtype.kind != "f":            # complex: its imaginary part had been dropped with a warning
+        raise ColourError(f"convert: the image holds {given.dtype} values: expected real floats")
     image = np.asarray(given, dtype=np.float32)
     colour, alpha = reference.split_alpha(image, src)          # validates the channel count
     conv = _converter(src, dst, alpha is not None, get_runtime(device), float(exposure), float(gamma),

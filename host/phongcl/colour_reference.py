@@ -87,7 +87,9 @@ def check_options(gamma: float, log_stops) -> tuple[float, float, float]:
     low, high = (float(v) for v in log_stops)
     if not (GAMMA_LIMITS[0] <= gamma <= GAMMA_LIMITS[1]):
         raise ColourError(f"gamma: expected {GAMMA_LIMITS[0]:g} to {GAMMA_LIMITS[1]:g}, got {gamma:g}")
-    if not (-LOG_STOPS_LIMIT <= low and high <= LOG_STOPS_LIMIT and high - low >= LOG_MIN_SPAN):
+    # the span with a margin of 1e-12: decimal stops 0.01 apart differ by a little less in binary
+    # (5.01 - 5 = 0.009999999999999787), and the README's "at least 0.01 apart" means those too
+    if not (-LOG_STOPS_LIMIT <= low and high <= LOG_STOPS_LIMIT and high - low >= LOG_MIN_SPAN - 1e-12):
         raise ColourError(f"log stops: expected {-LOG_STOPS_LIMIT:g} <= MIN < MAX <= {LOG_STOPS_LIMIT:g}, "
                           f"at least {LOG_MIN_SPAN:g} apart, got {low:g}, {high:g}")
     return float(gamma), low, high
@@ -134,13 +136,14 @@ def rgb_to_hsv(rgb):
 
 def hsv_to_rgb(hsv):
     """The classic sector table: i = floor(H/60) mod 6, f = H/60 - floor(H/60), p = V(1-S),
-    q = V(1-fS), t = V(1-(1-f)S); (R, G, B) = (V,t,p) (q,V,p) (p,V,t) (p,q,V) (t,p,V) (V,p,q). H wraps;
+    q = V(1-fS), t = V(1-(1-f)S); (R, G, B) = (V,t,p) (q,V,p) (p,V,t) (p,q,V) (t,p,V) (V,p,q). H wraps
+    (H mod 360 first, exact in float64 for any float32 H: H/60 of a huge H had lost its sector);
     a NaN or infinite channel makes the pixel NaN (an infinite H is no angle; an infinite S or V
     meets 0 in these products)."""
     nan = ~np.isfinite(hsv).all(axis=-1)
     hsv = np.where(nan[..., None], 0.0, hsv)
     h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
-    h6 = np.asarray(h, np.float64) / 60.0
+    h6 = np.mod(np.asarray(h, np.float64), 360.0) / 60.0
     sector = np.floor(h6)
     f = h6 - sector
     i = np.mod(sector, 6).astype(int)
