@@ -69,6 +69,19 @@ def test_channels_of_unequal_size_multipart(tmp_path, capsys):
     expect_error(capsys, rc, out, "g.exr: channels of unequal size", "P: 6x4", "N: 3x2")
 
 
+def test_two_parts_of_one_name_are_refused(tmp_path, capsys):
+    """OpenEXR requires unique part names; a file whose two parts are both 'N' (here renamed in the
+    bytes, as OpenEXR will not write it) had shaded with the later one's normals, silently."""
+    P, N = passes()
+    path = write_multipart(tmp_path / "g.exr", [("N", {c: N[..., k] for k, c in enumerate("XYZ")}),
+                                                ("Q", {c: -N[..., k] for k, c in enumerate("XYZ")}),
+                                                ("P", {c: P[..., k] for k, c in enumerate("XYZ")})])
+    key = b"name\x00string\x00\x01\x00\x00\x00"
+    path.write_bytes(path.read_bytes().replace(key + b"Q", key + b"N"))
+    rc, out = run(tmp_path, scene_file(tmp_path, "g.exr"))
+    expect_error(capsys, rc, out, "g.exr: 3 parts, with the name 'N' more than once")
+
+
 def test_channels_of_unequal_size_npz(tmp_path, capsys):
     P, N = passes()
     np.savez(tmp_path / "g.npz", P=P, N=N[:2])

@@ -655,6 +655,17 @@ def test_cli_convert_reads_a_multi_part_files_beauty_and_refuses_deep_images(tmp
     out.close()
     assert main(["convert", str(tmp_path / "wide.exr"), str(tmp_path / "wide.jpg"), "--to", "srgb"]) == 2
     assert "wide.jpg: a JPEG holds at most 65500 pixels a side, the image is 70000x8" in capsys.readouterr().err
+    for missing, what in ((tmp_path / "nope.exr", "file not found"), (tmp_path, "is a folder")):
+        assert main(["convert", str(missing), str(tmp_path / "x.exr"), "--to", "rgb"]) == 2
+        assert f"{missing}: {what}: expected an image file to read" in capsys.readouterr().err
+    wide.full_width = 1_000_001                               # libpng's limit: refused first, in one line
+    out = oiio.ImageOutput.create(str(tmp_path / "wider.exr"))
+    assert out.open(str(tmp_path / "wider.exr"), wide) and out.write_image(np.zeros((4, 8, 3), np.float32))
+    out.close()
+    assert main(["convert", str(tmp_path / "wider.exr"), str(tmp_path / "wide.png"), "--to", "srgb"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == f"phongcl: error: {tmp_path / 'wide.png'}: libpng writes at most 1000000 pixels a side, the image " \
+        "is 1000001x8: write TIFF or EXR" and not (tmp_path / "wide.png").exists()
     _write(tmp_path / "yc.exr", np.full((2, 3, 3), 0.5, np.float32), ["Y", "RY", "BY"])     # full-resolution Y RY BY
     assert main(["convert", str(tmp_path / "yc.exr"), str(tmp_path / "yc_out.png"), "--to", "srgb"]) == 2
     assert "yc.exr: luminance/chroma channels (" in capsys.readouterr().err    # they had been taken as R G B
@@ -861,6 +872,62 @@ def test_convert_alpha_rule_between_exrs(tmp_path):
     back, _, _ = _read(tmp_path / "back.exr")
     original, _, _ = _read(tmp_path / "in.exr")
     np.testing.assert_allclose(back, original, atol=1e-6)
+
+
+@pytest.mark.parametrize("all_uint", [False, True], ids=["uint-alpha", "all-uint"])
+def test_convert_reads_an_exr_s_integer_channels_as_their_integers(tmp_path, all_uint):
+    """An EXR's UINT channel holds integers, as the G-buffer reader takes them: OpenImageIO's float
+    conversion had divided them by 2^32 - 1 (alpha 1 became 2.3e-10: every pixel of a PNG black and
+    transparent, V 2.1e9 through HSV), and an all-UINT file had been guessed to hold sRGB codes."""
+    import OpenImageIO as oiio
+    from gbuffer_files import write_exr
+
+    from phongcl.cli import main
+    h, w = 3, 4
+    value = 2.0 if all_uint else 0.5
+    path = str(tmp_path / "in.exr")
+    if all_uint:                                # one UINT format: the integers as they are
+        spec = oiio.ImageSpec(w, h, 4, "uint")
+        spec.channelnames = ("R", "G", "B", "A")
+        out = oiio.ImageOutput.create(path)
+        assert out.open(path, spec) and out.write_image(np.tile(np.array([2, 2, 2, 1], np.uint32), (h, w, 1)))
+        out.close()
+    else:                                       # OpenImageIO writes a float x into a UINT channel as x (2^32 - 1)
+        write_exr(path, {"R": np.full((h, w), value), "G": np.full((h, w), value), "B": np.full((h, w), value),
+                         "A": np.full((h, w), 1.0 / (2.0 ** 32 - 1))}, types={"A": "uint"})
+    inp = oiio.ImageInput.open(path)
+    stored = [str(f) for f in inp.spec().channelformats] or [str(inp.spec().format)] * 4
+    assert stored[inp.spec().channelnames.index("A")] == "uint"
+    assert inp.read_image(0, 0, 0, 4, "uint").min() == 1                # the file holds the integer 1 (and 2)
+    inp.close()
+    assert main(["convert", str(tmp_path / "in.exr"), str(tmp_path / "hsv.exr"), "--to", "hsv"]) == 0
+    data, names, _ = _read(tmp_path / "hsv.exr")
+    np.testing.assert_allclose(data[..., [names.index(c) for c in "HSVA"]], [[[0.0, 0.0, value, 1.0]] * w] * h)
+
+
+def test_an_associated_alpha_tiff_converts_as_its_png(tmp_path):
+    """OpenImageIO writes TIFFs with associated alpha (ExtraSamples = 1) by default: the stored colour
+    is premultiplied. Converted, it must give what the same image as a (straight) PNG gives; it had
+    been taken as straight, multiplied by alpha twice (half as bright at alpha 0.5)."""
+    import OpenImageIO as oiio
+
+    from phongcl.cli import main
+    premultiplied = np.zeros((4, 6, 4), np.float32)
+    premultiplied[..., :3] = (0.4, 0.2, 0.1)
+    premultiplied[..., 3] = 0.5
+    premultiplied[0, 0] = 0.0                               # uncovered: no colour either way
+    for name in ("img.png", "img.tif"):
+        spec = oiio.ImageSpec(6, 4, 4, "uint16")
+        spec.alpha_channel = 3
+        out = oiio.ImageOutput.create(str(tmp_path / name))
+        assert out.open(str(tmp_path / name), spec) and out.write_image(premultiplied)
+        out.close()
+        assert main(["convert", str(tmp_path / name), str(tmp_path / f"{name}.exr"), "--to", "rgb"]) == 0
+    from_png, _, _ = _read(tmp_path / "img.png.exr")
+    from_tif, _, _ = _read(tmp_path / "img.tif.exr")
+    np.testing.assert_allclose(from_tif, from_png, atol=2e-4)
+    np.testing.assert_allclose(from_png[1, 1], [*(0.5 * reference.srgb_decode(np.array([0.8, 0.4, 0.2]))), 0.5],
+                               atol=2e-4)
 
 
 def test_convert_takes_the_background_a_phongcl_exr_was_composited_over(tmp_path):

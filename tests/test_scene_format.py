@@ -108,8 +108,14 @@ def test_matid_beyond_materials_is_reported(tmp_path, device):
 
     sc = load_scene(write(tmp_path, GOOD + "[[materials]]\nkd = [1, 0, 0]\n"))
     gb = finalize(np.zeros((1, 2, 3)) - [0, 0, 3], np.ones((1, 2, 3)), space="world", matid=np.array([[0, 4]]))
-    with pytest.raises(GBufferError, match="matid has values 0..4"):
+    with pytest.raises(GBufferError, match=r"matid has values 0..4 on surface pixels, but .*\.toml defines 1 "
+                                           r"material\(s\) \(materials\[0..0\]\): expected \[\[materials\]\] for ids 0..4"):
         phongcl.shade(sc, gb, device=device)
+    # without [[materials]] the message says so (it had said the scene defines 1 material, the default)
+    bare = load_scene(write(tmp_path, GOOD))
+    with pytest.raises(GBufferError, match=r"\.toml has no \[\[materials\]\] \(only the default material 0\): "
+                                           r"expected \[\[materials\]\] for ids 0..4"):
+        phongcl.shade(bare, gb, device=device)
     negative = finalize(np.zeros((1, 2, 3)) - [0, 0, 3], np.ones((1, 2, 3)), space="world", matid=np.array([[-1, 0]]))
     with pytest.raises(GBufferError, match=r"matid has values -1..0"):
         phongcl.shade(sc, negative, device=device)

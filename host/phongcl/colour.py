@@ -284,6 +284,16 @@ def guess_space(names: list[str], stored: str | None, is_float: bool) -> str:
     return "rgb" if is_float else "srgb"      # a one- or two-channel file is grey only when told so
 
 
+def associated_alpha(spec, path) -> bool:
+    """Whether a TIFF's colour is premultiplied by its alpha (TIFF's ExtraSamples = 1, associated,
+    OpenImageIO's default for TIFF; 2, unassociated, gives tiff:UnassociatedAlpha, as phongcl writes
+    them). read_image asks OpenImageIO for the stored values, so such a file's colour comes back
+    premultiplied (it had been taken as straight: multiplied by alpha twice). PNG is straight by its
+    specification; an EXR's premultiplication is convert_file's (it depends on the space)."""
+    return (Path(path).suffix.lower() in (".tif", ".tiff") and spec.alpha_channel >= 0
+            and not spec.get_int_attribute("tiff:UnassociatedAlpha", 0))
+
+
 def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     """An image file as (H, W, channels of the space [+ A]) float32 and its space (given or guessed),
     and with_spec its OpenImageIO ImageSpec. Channels are picked by name where the file names them,
@@ -292,7 +302,9 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     if {"RY", "BY"} & set(names):        # OpenEXR's luminance/chroma: by position, Y RY BY had been taken as R G B
         raise ColourError(f"{path}: luminance/chroma channels ({' '.join(names)}): expected R G B (or a space's "
                           "own channel names); convert it to RGB first")
-    is_float = str(spec.format) in ("float", "half", "double")
+    # code values (display files) are 8- or 16-bit integers; floats and an EXR's 32-bit integers
+    # (images.read_image: their values) are values (an all-UINT EXR had been guessed srgb)
+    is_float = str(spec.format) not in ("uint8", "uint16", "int8", "int16")
     space = check_space(src) if src else guess_space(names, recorded(spec).get("phongcl:colour_space"), is_float)
     want = CHANNELS[space]
     n = len(want)
@@ -305,6 +317,10 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
                           f"needs {n} ({' '.join(want)}) or {n + 1} with alpha{hint}")
     elif len(names) == n + 1 and "A" in names:      # by position, but alpha by its name (EXR sorts A first)
         pixels = pixels[..., [k for k, name in enumerate(names) if name != "A"] + [names.index("A")]]
+    if pixels.shape[-1] == n + 1 and associated_alpha(spec, path):
+        alpha = pixels[..., n:]                   # premultiplied (as stored) -> straight, as PNG holds it
+        pixels = np.concatenate([np.where(alpha > 0, pixels[..., :n] / np.where(alpha > 0, alpha, 1.0), 0.0),
+                                 alpha], axis=-1).astype(np.float32)
     if space == "hsv" and not is_float:
         pixels = pixels.copy()
         pixels[..., 0] *= HUE_SCALE

@@ -161,7 +161,8 @@ def write_image_spec(path, spec, pixels, *, band_rows: int = 0) -> None:
     def write(tmp):
         out = oiio.ImageOutput.create(tmp)
         if out is None or not out.open(tmp, spec):
-            raise OutputError(f"{path}: cannot write: {oiio.geterror() or (out.geterror() if out else '')}")
+            raise OutputError(f"{path}: cannot write: "
+                              f"{last_error_line(oiio.geterror() or (out.geterror() if out else ''))}")
         try:
             if callable(pixels):
                 ok = True
@@ -175,7 +176,7 @@ def write_image_spec(path, spec, pixels, *, band_rows: int = 0) -> None:
         finally:                                     # closed before atomic_write removes the file
             out.close()
         if not ok:
-            raise OutputError(f"{path}: cannot write: {out.geterror()}")
+            raise OutputError(f"{path}: cannot write: {last_error_line(out.geterror())}")
 
     atomic_write(path, write)
 
@@ -204,13 +205,19 @@ def write_channels(path, pixels: np.ndarray, names: list[str], *, attributes: di
 
 
 JPEG_MAX_SIDE = 65500          # libjpeg's limit on either side
+PNG_MAX_SIDE = 1_000_000       # libpng's default user limit on either side (PNG_USER_WIDTH_MAX)
 
 
 def check_output_size(path, width: int, height: int) -> None:
-    """OutputError before any work where the format cannot hold an image of this size (JPEG)."""
-    if Path(path).suffix.lower() in (".jpg", ".jpeg") and max(width, height) > JPEG_MAX_SIDE:
+    """OutputError before any work where the format cannot hold an image of this size (JPEG; PNG as
+    libpng writes it: it had failed only after shading, with libpng's own lines)."""
+    suffix = Path(path).suffix.lower()
+    if suffix in (".jpg", ".jpeg") and max(width, height) > JPEG_MAX_SIDE:
         raise OutputError(f"{path}: a JPEG holds at most {JPEG_MAX_SIDE} pixels a side, the image is "
                           f"{width}x{height}: write PNG, TIFF or EXR")
+    if suffix == ".png" and max(width, height) > PNG_MAX_SIDE:
+        raise OutputError(f"{path}: libpng writes at most {PNG_MAX_SIDE} pixels a side, the image is "
+                          f"{width}x{height}: write TIFF or EXR")
 
 
 def last_error_line(text: str, default: str = "unknown error") -> str:
@@ -249,11 +256,20 @@ def _image_part(inp, path) -> int:
     return sub
 
 
+#: an EXR's 32-bit integer channel types: values, not codes (OpenImageIO's float conversion divides
+#: them by 2^32 - 1: an alpha of 1 had become 2.3e-10)
+EXR_INTEGER_TYPES = ("uint", "int", "uint32", "int32")
+
+
 def read_image(path, *, with_spec: bool = False):
     """An image file as float32 (H, W, C) plus its channel names (and its ImageSpec with_spec).
-    Alpha is read unassociated: colour values come back as stored, not divided or multiplied."""
+    Alpha is read unassociated: colour values come back as stored, not divided or multiplied. An
+    EXR's integer (UINT) channels are their integers; an integer file's codes are in [0, 1]."""
     import OpenImageIO as oiio
 
+    if not Path(path).is_file():     # not "truncated or corrupt?", OpenImageIO's open failure below
+        raise OutputError(f"{path}: {'is a folder' if Path(path).is_dir() else 'file not found'}: "
+                          "expected an image file to read")
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
     inp = oiio.ImageInput.open(str(path), config)
@@ -264,6 +280,15 @@ def read_image(path, *, with_spec: bool = False):
         spec = inp.spec()
         data = inp.read_image(sub, 0, 0, spec.nchannels, "float")
         error = inp.geterror() if data is None else ""
+        if data is not None and inp.format_name() == "openexr":
+            data = np.array(data, np.float32).reshape(spec.height, spec.width, spec.nchannels)
+            for k, stored in enumerate(spec.channelformats or (spec.format,) * spec.nchannels):
+                if str(stored) in EXR_INTEGER_TYPES:     # its integers, as the G-buffer reader takes them
+                    ints = inp.read_image(sub, 0, k, k + 1, str(stored))
+                    if ints is None:
+                        data, error = None, inp.geterror()
+                        break
+                    data[..., k] = np.asarray(ints).reshape(spec.height, spec.width)
     finally:
         inp.close()
     if data is None:

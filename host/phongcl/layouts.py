@@ -160,6 +160,11 @@ def read_image_file(path: str | Path) -> ImageFile:
             sub += 1
     finally:
         inp.close()
+    repeated = sorted({part for part in parts if part and parts.count(part) > 1})
+    if repeated:                                     # OpenEXR requires unique names; which one is meant?
+        raise GBufferError(f"{path}: {len(parts)} parts, with the name{'s' if len(repeated) > 1 else ''} "
+                           f"{', '.join(repr(p) for p in repeated)} more than once: expected one part per "
+                           "name (the later one's channels had silently replaced the first's)")
     aliases = set()
     if len(parts) > 1:                               # a named part's bare channels also as <part>.<name>
         for name, (sub, k) in list(channels.items()):

@@ -68,9 +68,17 @@ def scene_materials(scene: Scene, gbuffer: GBuffer) -> tuple:
         top = int(hit_ids.max()) if hit_ids.size else 0
         low = int(hit_ids.min()) if hit_ids.size else 0
         if low < 0 or top >= len(materials):
-            where = scene.source or "scene"
+            where = scene.source or "the scene"
+            if scene.materials:
+                table = f"{where} defines {len(materials)} material(s) (materials[0..{len(materials) - 1}])"
+            elif gbuffer.materials:
+                table = (f"{where} has no [[materials]] and the G-buffer's own table (its phongcl:materials) "
+                         f"holds {len(materials)} (0..{len(materials) - 1})")
+            else:
+                table = f"{where} has no [[materials]] (only the default material 0)"
+            need = f"[[materials]] for ids 0..{top}" if low >= 0 else "ids from 0"
             raise GBufferError(f"{gbuffer.source}: pass matid has values {low}..{top} on surface pixels, but "
-                               f"{where} defines {len(materials)} material(s) (materials[0..{len(materials) - 1}])")
+                               f"{table}: expected {need}")
     return materials
 
 
