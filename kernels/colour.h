@@ -43,7 +43,7 @@ inline float3 rgb_to_hsv(float3 c)
 {
     float v = fmax(fmax(c.x, c.y), c.z);
     float chroma = v - fmin(fmin(c.x, c.y), c.z);
-    /* greys: every hue term is 0; a chroma below FLT_MIN counts as a grey, H = S = 0 (1/chroma would
+    /* greys: every hue term is 0; a chroma below FLT_MIN gets H = 0, a grey's (1/chroma would
      * overflow) */
     float inv_chroma = chroma >= FLT_MIN ? 1.0f / chroma : 0.0f;
     /* the hue sector of the max (R first, then G, then B on ties), as selects: all three candidates
@@ -53,10 +53,10 @@ inline float3 rgb_to_hsv(float3 c)
     float h_blue = (c.x - c.y) * inv_chroma + 4.0f;
     float h = select(select(h_blue, h_green, v == c.y), h_red, v == c.x);
     h = h < 0.0f ? h + 6.0f : h;
-    h = chroma >= FLT_MIN ? h : 0.0f;               /* a grey's H is 0, not its sector's 2 or 4 */
+    h = chroma >= FLT_MIN ? h : 0.0f;               /* H = 0, not the sector's 2 or 4 alone */
     float hue = 60.0f * h;
     hue = hue >= 360.0f ? hue - 360.0f : hue;                  /* -tiny + 6 can round to 6 */
-    float s = v > 0.0f && chroma >= FLT_MIN ? chroma / v : 0.0f;     /* a grey's S is 0 */
+    float s = v > 0.0f ? chroma / v : 0.0f;
     return (float3)(hue, s, v);
 }
 

@@ -25,9 +25,9 @@
  *   hsv: 1/C and 1/V by recip16 (relative error <= 1.2e-7, so H within 1e-4 degrees and S
  *        within 2e-7 S), valid for max(R, G, B) < 2^125 (an infinite channel: a NaN pixel, either
  *        way, as colour.h and the reference); a chroma below 2^-122 (1.9e-37) counts as a grey
- *        (H = 0, S = 0); the hue sector by selects as in colour.h;
- *        hsv_to_rgb16's floor goes through a rounding trick that is exact for |H| < 2^22 degrees;
- *        hues from 4096 degrees are reduced by fmod first (exact), so any finite H wraps, as in colour.h
+ *        (H = 0; S and V as they are); the hue sector by selects as in colour.h;
+ *        hsv_to_rgb16 wraps H to about the ulp of H for |H| < 2^22 degrees (its floor's rounding
+ *        trick is exact there; colour.h wraps any finite H exactly)
  *   every other space: the same multiply-adds as colour.h (contraction into FMAs may differ by 1 ulp)
  * Requires fast_math.h (FAST_INLINE, exp2_fast) included first.
  */
@@ -132,13 +132,16 @@ FAST_INLINE void rgb_to_hsv16(float16 *c0, float16 *c1, float16 *c2)
      * 1/C (colour.h computes each sector's h and picks one; same result within rounding, and
      * 1.09x faster RGB->HSV here, 25 interleaved rounds, two runs) */
     const float16 deg_per_chroma = coloured ? 60.0f * recip16(coloured ? chroma : 1.0f) : 0.0f;
-    const int16 red = (v == r) | !coloured, green = !red & (v == g);   /* a grey: offset 0, so H = 0 */
+    const int16 red = v == r, green = !red & (v == g);
     const float16 diff = red ? g - b : (green ? b - r : r - g);
-    const float16 offset = red ? 0.0f : (green ? 120.0f : 240.0f);
-    float16 hue = diff * deg_per_chroma + offset;
+    /* the sector's offset in units of chroma, inside the product: a grey's deg_per_chroma of 0 then
+     * gives H = 0 (an offset of 120 or 240 added after it had stayed; masking the sector by
+     * `coloured` instead measured 1.15-1.2x slower in the OpenCV case, this the same speed) */
+    const float16 sector = red ? 0.0f : (green ? 2.0f : 4.0f);
+    float16 hue = (sector * chroma + diff) * deg_per_chroma;
     hue = hue < 0.0f ? hue + 360.0f : hue;
     hue = hue >= 360.0f ? hue - 360.0f : hue;
-    const int16 lit = coloured & (v >= FLT_MIN);      /* a grey's S is 0 */
+    const int16 lit = v >= FLT_MIN;
     *c0 = hue;
     *c1 = lit ? chroma * recip16(lit ? v : 1.0f) : 0.0f;
     *c2 = v;
@@ -153,17 +156,12 @@ FAST_INLINE float16 hsv_channel16(float n, float16 h60, float16 s, float16 v)
     return v - v * s * ramp;
 }
 
-/* Hues of 4096 degrees or more (in any lane) are first reduced by fmod(H, 360), exact: floor16 holds
- * below 2^22 only, and k's mod 6 leaves [0, 6) once the ulp of H/60 passes 6 (from H ~1e9 every
- * channel had been V); below 4096 the reduction's error stays within the ulp of H itself. A rare
- * branch, so fmod (a built-in) is off the usual path. */
-#define HSV_REDUCE_FROM 4096.0f
+/* H wraps through floor16 (exact for |k/6| < 2^22) and float32's H/60, so to about the ulp of H for
+ * |H| < 2^22 degrees (4.2e6; colour.h's fmod wraps any finite H exactly): a reduction by fmod for
+ * packs beyond that, behind one any16 test, measured 1.1x slower for every image. */
 FAST_INLINE void hsv_to_rgb16(float16 *c0, float16 *c1, float16 *c2)
 {
-    float16 h = *c0;
-    if (any16(C16_ABS(h) >= HSV_REDUCE_FROM))
-        h = fmod(h, 360.0f);
-    const float16 h60 = h * (1.0f / 60.0f), s = *c1, v = *c2;
+    const float16 h60 = *c0 * (1.0f / 60.0f), s = *c1, v = *c2;
     *c0 = hsv_channel16(5.0f, h60, s, v);
     *c1 = hsv_channel16(3.0f, h60, s, v);
     *c2 = hsv_channel16(1.0f, h60, s, v);
