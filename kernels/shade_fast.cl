@@ -547,12 +547,22 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
         float16 px, py, pz;
         load_xyz(P, prm->stride_P, p0, count, &px, &py, &pz);
         const float16 ex = prm->eye.x - px, ey = prm->eye.y - py, ez = prm->eye.z - pz;
-        const float16 eye_d2 = ex * ex + ey * ey + ez * ez;
+        float16 eye_d2 = ex * ex + ey * ey + ez * ez;
+        /* Points more than 1e18 from the eye (|E|^2 overflows float32 from 1.8e19: V had been NaN,
+         * and the image with it) take E 2^-64 for V and the distance, far the lanes that do; one
+         * test per pack: old/new 0.99-1.02 at 1080p, 16 point lights, 27 alternating rounds (noise) */
+        int16 far = 0;
+        float16 ux = ex, uy = ey, uz = ez;
+        if (any16(eye_d2 > 1e36f)) {
+            far = eye_d2 > 1e36f;
+            ux = far ? ex * 0x1p-64f : ex; uy = far ? ey * 0x1p-64f : ey; uz = far ? ez * 0x1p-64f : ez;
+            eye_d2 = ux * ux + uy * uy + uz * uz;
+        }
         const float16 inv_eye = rsqrt_accurate(eye_d2);
 #ifdef VIEWER_INFINITE
         const float16 vx = prm->view_dir.x, vy = prm->view_dir.y, vz = prm->view_dir.z;
 #else
-        const float16 vx = ex * inv_eye, vy = ey * inv_eye, vz = ez * inv_eye;
+        const float16 vx = ux * inv_eye, vy = uy * inv_eye, vz = uz * inv_eye;
 #endif
 #ifdef SPECULAR_PHONG
         const float16 ndotv = nx * vx + ny * vy + nz * vz;
@@ -743,14 +753,18 @@ PACKED_KERNEL void shade_fast(__constant FastParams *prm,
 
         if (prm->fog_mode != FOG_NONE) {
             const float16 planar = -(ex * prm->forward.x + ey * prm->forward.y + ez * prm->forward.z);
+            const float16 radial = eye_d2 * inv_eye;          /* |E|, or |E| 2^-64 in far lanes */
             const float16 dist = prm->fog_planar ? (planar > 0.0f ? planar : 0.0f)  /* behind the camera: 0 */
-                                                 : eye_d2 * inv_eye;
+                                                 : (far ? radial * 0x1p64f : radial);
             float16 f;
+            /* exponents clamped at -200 (f = 0): k r or (k r)^2 beyond float32 is -inf, and
+             * exp2_fast(-inf) NaN */
             if (prm->fog_mode == FOG_EXP) {
-                f = exp2_fast(-1.44269504f * prm->fog.x * dist);
+                const float16 t = -1.44269504f * prm->fog.x * dist;
+                f = exp2_fast(t > -200.0f ? t : -200.0f);
             } else if (prm->fog_mode == FOG_EXP2) {
-                const float16 t = prm->fog.x * dist;
-                f = exp2_fast(-1.44269504f * t * t);
+                const float16 t = prm->fog.x * dist, e = -1.44269504f * t * t;
+                f = exp2_fast(e > -200.0f ? e : -200.0f);
             } else {
                 f = (prm->fog.w - dist) * prm->fog.z;                     /* (end - r) / (end - start) */
                 f = f < 0.0f ? 0.0f : (f > 1.0f ? 1.0f : f);

@@ -601,6 +601,26 @@ def test_fog_at_the_ends_of_its_range(device, engine):
         np.testing.assert_array_equal(phongcl.shade(scene, gb, device=device, engine=engine), want)
 
 
+@pytest.mark.parametrize("specular", ["blinn", "phong"])
+@pytest.mark.parametrize("fog", [None, {"density": 0.05}, {"mode": "exp2", "density": 1e-19},
+                                 {"mode": "linear", "start": 0.0, "end": 3e19},
+                                 {"density": 1e-19, "distance": "planar"}], ids=["none", "exp", "exp2", "linear", "planar"])
+def test_surfaces_beyond_1e18_from_the_eye(device, specular, fog):
+    """|E|^2 overflows float32 from |E| = 1.8e19: the fast kernel's V had been NaN there (the image
+    NaN under fog, the highlight lost without it: 0.1 off here); such lanes take E 2^-64."""
+    data = {"camera": {"position": [0.0, 2e19, 0.0], "look_at": [0.0, 0.0, -2e19]}, "gbuffer": {"procedural": "plane"},
+            "shading": {"specular": specular}, "lights": [{"type": "directional", "direction": [0.0, -1.0, 0.3]}]}
+    if fog:
+        data["fog"] = fog
+    scene = parse_scene(data)
+    gb = procedural("plane", 48, 27, scene.camera)
+    hit = gb.normal.any(-1)
+    assert gb.space == "world" and np.linalg.norm((gb.position[hit] - scene.camera.position) / 1e19, axis=-1).min() > 1.8
+    want = reference.shade(scene, gb)
+    got = shade_any(scene, gb, device=device, engine="fast")
+    assert_close(got, want, atol=ATOL, rtol_above_one=RTOL)
+
+
 def test_threshold_range_closed_form():
     light = parse_scene({"lights": [{"type": "point", "intensity": 3.0, "color": [1.0, 0.5, 0.2],
                                      "attenuation": [1.0, 0.5, 0.25]}], "gbuffer": {"procedural": "plane"}}).lights[0]

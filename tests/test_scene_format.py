@@ -51,7 +51,56 @@ BAD = [
     ('type = "point"\n', 'type = "point"\nintensity = 1' + "0" * 400 + "\n", "lights[0].intensity", "float32"),
     ("width = 16", "width = 70000", "gbuffer.width", "<= 65536"),
     ("width = 16\nheight = 12", "width = 60000\nheight = 60000", "gbuffer.width", "pixels"),
+    # a denormal coefficient is 0 on the device and 1/a0 inf in the reference (it had shaded inf or black)
+    ('position = [0, 2, -3]', 'position = [0, 2, -3]\nattenuation = [1e-39, 0, 0]', "lights[0].attenuation",
+     "coefficients 0 or at least 1.18e-38"),
+    # a NUL byte in a path had raised ValueError (a traceback, exit 1)
+    ('type = "point"\nposition = [0, 2, -3]', 'type = "goniometric"\nposition = [0, 2, -3]\nies = "a\\u0000b.ies"',
+     "lights[0].ies", "an existing IES file"),
 ]
+
+
+def test_an_ies_path_that_loops_is_a_scene_error(tmp_path):
+    """A symlink loop had raised RuntimeError from Path.resolve (a traceback, exit 1)."""
+    (tmp_path / "loop.ies").symlink_to(tmp_path / "loop.ies")
+    text = GOOD.replace('type = "point"\nposition = [0, 2, -3]', 'type = "goniometric"\nposition = [0, 2, -3]\nies = "loop.ies"')
+    with pytest.raises(SceneError, match=r"lights\[0\]\.ies: expected an existing IES file"):
+        load_scene(write(tmp_path, text))
+
+
+def test_check_scene_refuses_what_no_file_holds(tmp_path):
+    """A Scene made or changed in Python: None for a field whose default is a value, and parts that
+    are not the model's classes, are refused with the scene's message (None had been read as the
+    default by the check and shaded NaN: intensity, colour, ambient, fog density, shininess; or had
+    raised TypeError / AttributeError: cutoff, fov_y, a dict for a light or its flaps, no shading).
+    NumPy integers are integers (a gbuffer width of np.int64(32) had been refused)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from phongcl.scene import Fog, check_scene
+    sc = load_scene(write(tmp_path, GOOD))
+    point, spot = sc.lights
+    refused = {
+        "lights[0].intensity: expected a finite number, got None": replace(sc, lights=(replace(point, intensity=None), spot)),
+        "lights[0].color: expected an RGB colour": replace(sc, lights=(replace(point, color=None), spot)),
+        "lights[1].cutoff: expected a finite number, got None": replace(sc, lights=(point, replace(spot, cutoff=None))),
+        "lights[0].type: expected one of": replace(sc, lights=(replace(point, type=None), spot)),
+        "shading.ambient: expected an RGB colour": replace(sc, shading=replace(sc.shading, ambient=None)),
+        "fog.density: expected a finite number, got None": replace(sc, fog=Fog(mode="exp", density=None)),
+        "materials[0].shininess: expected a finite number, got None": replace(sc, materials=(Material(shininess=None),)),
+        "camera.fov_y: expected a finite number, got None": replace(sc, camera=replace(sc.camera, fov_y=None),
+                                                                   has_camera=True),
+        "shading: expected a phongcl Shading, got NoneType": replace(sc, shading=None),
+        "lights[0]: expected a phongcl Light, got dict": replace(sc, lights=({"type": "point"},)),
+        "lights[1].flaps: expected a phongcl Flaps, got dict": replace(sc, lights=(point, replace(spot, flaps={}))),
+        "lights: expected a tuple of Light, got NoneType": replace(sc, lights=None),
+    }
+    for message, scene in refused.items():
+        with pytest.raises(SceneError, match=f"scene.toml: {message}".replace("[", r"\[").replace("]", r"\]")):
+            check_scene(scene)
+    sized = replace(sc, gbuffer=replace(sc.gbuffer, width=np.int64(32), height=np.int32(8)))
+    assert check_scene(sized) is sized
 
 
 def write(tmp_path, text, name="scene.toml"):

@@ -287,8 +287,8 @@ class Light:
     position: tuple = _field((0.0, 0.0, 0.0), "vec3", "world position (point, spot, warn, goniometric)")
     direction: tuple = _field((0.0, 0.0, -1.0), "vec3", "the way the light travels, world (L = -direction); "
                               "goniometric: the photometric axis (nadir, vertical angle 0)", nonzero=True)
-    attenuation: tuple = _field(_ATTENUATION_DEFAULT, "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2), d in world units; "
-                                "goniometric lights default to inverse square (candela already carries the intensity; "
+    attenuation: tuple = _field(_ATTENUATION_DEFAULT, "attenuation", "a0, a1, a2 of 1/(a0 + a1 d + a2 d^2), d in world units, "
+                                "each 0 or a float32 normal number (>= 1.18e-38); goniometric lights default to inverse square (candela already carries the intensity; "
                                 "in Python too, also for a Light whose type replace() changes)",
                                 per_type={"goniometric": (0.0, 0.0, 1.0)})
     range: float = _field(UNBOUNDED, "float", "no light beyond this distance, world units", gt=0.0)
@@ -438,9 +438,11 @@ class _Reader:
         if kind == "float":
             out = self.number(where, value)
         elif kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int):
+            # numbers.Integral: NumPy's integers too (a Python-made spec's np.int64 width had been
+            # refused as "expected an integer"); bool is an int to Python, not to a scene
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
                 self.fail(where, "an integer", value)
-            out = value
+            out = int(value)
         elif kind == "choice":
             if not isinstance(value, str) or value not in meta["choices"]:
                 self.fail(where, "one of " + ", ".join(repr(c) for c in meta["choices"]), value)
@@ -478,6 +480,9 @@ class _Reader:
                 self.fail(where, "non-negative coefficients [a0, a1, a2]", value)
             if not any(out):
                 self.fail(where, "at least one non-zero coefficient", value)
+            if any(0.0 < c < FLOAT32_MIN_NORMAL for c in out):   # a denormal: 0 on the device, 1/a0 inf here
+                self.fail(where, f"coefficients 0 or at least {FLOAT32_MIN_NORMAL:.3g} (float32's smallest "
+                          "normal number: the device reads smaller ones as 0)", value)
         elif kind == "floats":
             if not isinstance(value, list) or not value:
                 self.fail(where, "a non-empty list of numbers", value)
@@ -659,8 +664,12 @@ def _load_photometry(r: _Reader, where: str, light: Light, source, cache: dict):
                                              where=f"{where}.distribution")
         except ies.IESError as exc:
             raise SceneError(str(exc)) from None
-    path = (_scene_folder(source) / light.ies).resolve()
-    if not path.is_file():
+    try:                     # a NUL byte or a symlink loop: the same message, not ValueError / RuntimeError
+        path = (_scene_folder(source) / light.ies).resolve()
+        found = path.is_file()
+    except (OSError, ValueError, RuntimeError):
+        path, found = _scene_folder(source) / light.ies, False
+    if not found:
         r.fail(f"{where}.ies", "an existing IES file", str(path))
     if path not in cache:
         try:
@@ -702,7 +711,10 @@ def _document_table(obj, keys=None, keep=(), defaults=None) -> dict:
             continue
         value = getattr(obj, f.name)
         default = (defaults or {}).get(f.name, f.default)
-        if value is None or (f.name not in keep and _is_default(value, default)):
+        # None is "not given" only where that is the field's default (an optional one); elsewhere the
+        # parser refuses it, as no file holds it (skipped, a light's intensity=None had passed the
+        # check and shaded NaN)
+        if (value is None and default is None) or (f.name not in keep and _is_default(value, default)):
             continue
         out[f.name] = _document_value(value)
     return out
@@ -755,6 +767,32 @@ def scene_document(scene: Scene) -> dict:
 _CHECKED: dict = {}      # id(scene) -> (weak reference to it, its checked form or None for itself)
 
 
+def _check_members(scene: Scene) -> None:
+    """SceneError where a Scene's parts are not the model's classes (a dict for a light, None for
+    the shading, a dict for a Warn light's flaps): scene_document reads them as those classes (it
+    had raised TypeError or AttributeError)."""
+    where = scene.source or "<scene>"
+
+    def expect(value, cls, what, optional=False):
+        if not (isinstance(value, cls) or (optional and value is None)):
+            raise SceneError(f"{where}: {what}: expected a phongcl {cls.__name__}"
+                             f"{' or None' if optional else ''}, got {type(value).__name__}")
+
+    for name, cls in (("camera", Camera), ("gbuffer", GBufferSpec), ("shading", Shading), ("fog", Fog)):
+        expect(getattr(scene, name), cls, name)
+    for name, cls in (("materials", Material), ("lights", Light)):
+        table = getattr(scene, name)
+        if table is None and name == "materials":
+            continue
+        if not isinstance(table, (tuple, list)):
+            raise SceneError(f"{where}: {name}: expected a tuple of {cls.__name__}, got {type(table).__name__}")
+        for i, item in enumerate(table):
+            expect(item, cls, f"{name}[{i}]")
+    for i, light in enumerate(scene.lights):
+        expect(light.flaps, Flaps, f"lights[{i}].flaps")
+        expect(light.distribution, Distribution, f"lights[{i}].distribution", optional=True)
+
+
 def check_scene(scene: Scene) -> Scene:
     """Refuse a Scene whose values no scene file could hold, with parse_scene's message: one made in
     Python or changed with dataclasses.replace, which runs no checks (a specular 'Phong' had been
@@ -767,6 +805,7 @@ def check_scene(scene: Scene) -> Scene:
         return entry[1] or scene
     if not isinstance(scene, Scene):
         raise SceneError(f"expected a phongcl Scene (phongcl.load_scene, parse_scene), got {type(scene).__name__}")
+    _check_members(scene)
     parsed = parse_scene(scene_document(scene), scene.source or "<scene>")
     lights = tuple(replace(q, ies=o.ies, distribution=o.distribution, photometry=o.photometry)
                    if o.photometry is not None else q for o, q in zip(scene.lights, parsed.lights))
