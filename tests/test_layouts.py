@@ -397,6 +397,43 @@ def test_integer_material_ids_keep_their_values(tmp_path):
     np.testing.assert_array_equal(gb.matid[hit], ids[hit].astype(np.int32))
 
 
+@pytest.mark.parametrize("crypto_first", [False, True], ids=["crypto-last", "crypto-first"])
+def test_a_part_no_pass_reads_may_have_its_own_window(tmp_path, crypto_first):
+    """An autocropped part (a cryptomatte, an AOV) beside full-frame passes: the file had been refused
+    as 'channels of unequal size'; the passes' parts give the window (also where the cropped part is
+    part 0), and a part they read with another window is still refused."""
+    import OpenImageIO as oiio
+
+    d = synthetic()
+    h, w = d["alpha"].shape
+    full = {**vector("P", d["P"]), **vector("N", d["N"]), "A": d["alpha"]}
+    main = oiio.ImageSpec(w, h, len(full), "float")
+    main.channelnames = tuple(full)
+    main.attribute("name", "rgba")
+    crypto = oiio.ImageSpec(3, 2, 2, "float")
+    crypto.channelnames = ("crypto.R", "crypto.G")
+    crypto.attribute("name", "crypto")
+    crypto.x, crypto.y, crypto.full_width, crypto.full_height = 2, 1, w, h
+    parts = [(crypto, np.ones((2, 3, 2), np.float32)), (main, np.stack([np.asarray(v, np.float32) for v in full.values()], -1))]
+    if not crypto_first:
+        parts.reverse()
+    path = str(tmp_path / "cropped.exr")
+    out = oiio.ImageOutput.create(path)
+    assert out.open(path, tuple(spec for spec, _ in parts)), out.geterror()
+    for k, (spec, pixels) in enumerate(parts):
+        assert k == 0 or out.open(path, spec, "AppendSubimage")
+        assert out.write_image(pixels)
+    out.close()
+    gb = read_gbuffer(path, VIEW, CAM)
+    np.testing.assert_array_equal(gb.position[gb.hit], d["P"][gb.hit])
+    passes, info = read_passes(path, VIEW)
+    assert info["image"].data_window == (0, 0, w, h) and info["image"].display_window == (0, 0, w, h)
+    assert (info["image"].spec.x, info["image"].spec.width) == (0, w)        # what outputs carry
+    with pytest.raises(GBufferError, match=r"channels of unequal size .*crypto: 3x2 at \(2, 1\)"):
+        read_passes(path, GBufferSpec(path=path, space="view", channels=ChannelMap(albedo=("crypto.R", "crypto.G",
+                                                                                           "crypto.R"))))
+
+
 def test_inverse_depth_is_nukes_one_over_z(tmp_path):
     """gbuffer.depth = "inverse": a Nuke ScanlineRender depth.Z holds 1 / the planar distance and 0
     where nothing was hit; read as a distance it had put the surface 25x too near (an inverse-square

@@ -24,13 +24,14 @@ found as `<part name>.<channel>` (a part "N" holding bare R, G, B gives N.R, N.G
 name the layer by the part only). A bare channel that is one component of a vector its part holds
 whole (a "Pref" or "N" part's X Y Z) is never taken as a one-channel pass such as the depth,
 unless the part is named for that pass ("Z"); a bare Z or A beside no such vector ("zdepth"
-holding Z, "Ci" holding R G B A) is. All parts must have the same data window.
+holding Z, "Ci" holding R G B A) is. The parts the passes come from must have the same data
+window; other parts (an autocropped AOV, a cryptomatte) may have their own.
 Only the channels a pass uses are read, band by band, straight into the pass arrays.
 """
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -102,6 +103,7 @@ class ImageFile:
     spec: object = None                # OpenImageIO ImageSpec of part 0 (metadata to carry to outputs)
     format_name: str = ""
     part_specs: list = field(default_factory=list)   # ImageSpec of each part (chunking, tiles)
+    part_windows: list = field(default_factory=list)  # each part's data window (x, y, width, height)
     aliases: frozenset = frozenset()   # names in `channels` that are a part-qualified second name
 
     def stored_channels(self) -> list[str]:
@@ -175,17 +177,39 @@ def read_image_file(path: str | Path) -> ImageFile:
                 aliases.add(alias)
     if not channels:
         raise GBufferError(f"{path}: the file has no channels")
-    sizes = {w for _, w in windows}
-    if len(sizes) > 1:
-        listing = "; ".join(f"{name}: {w}x{h} at ({x}, {y})" for name, (x, y, w, h) in windows)
-        raise GBufferError(f"{path}: channels of unequal size (parts have different data windows: {listing}); "
-                     "all passes must cover the same pixels")
     spec0 = specs[0]
     return ImageFile(path=path, channels=channels, types=types, parts=parts,
                      data_window=windows[0][1],
                      display_window=(spec0.full_x, spec0.full_y, spec0.full_width, spec0.full_height),
                      pixel_aspect=float(spec0.get_float_attribute("PixelAspectRatio", 1.0)), spec=spec0,
-                     format_name=format_name, part_specs=specs, aliases=frozenset(aliases))
+                     format_name=format_name, part_specs=specs, aliases=frozenset(aliases),
+                     part_windows=[w for _, w in windows])
+
+
+def with_used_window(image: ImageFile, layout: Layout) -> ImageFile:
+    """The image as its passes see it: the data and display window of the parts the layout reads
+    (GBufferError where those differ), so that a part no pass uses, an autocropped AOV or a
+    cryptomatte of its own size, does not refuse the file (it had) nor lend its window. Where that
+    is not part 0's, `spec` (part 0's header, carried to outputs) gets the used part's windows."""
+    used = sorted({image.channels[n][0] for names in layout.passes.values() for n in names if n in image.channels})
+    if not used or len(image.part_windows) < 2:
+        return image
+    windows = {image.part_windows[k] for k in used}
+    if len(windows) > 1:
+        listing = "; ".join(f"{image.parts[k] or f'part {k}'}: {w}x{h} at ({x}, {y})"
+                            for k in used for x, y, w, h in [image.part_windows[k]])
+        raise GBufferError(f"{image.path}: channels of unequal size (the passes' parts have different data "
+                           f"windows: {listing}); all passes must cover the same pixels")
+    window, used_spec = image.part_windows[used[0]], image.part_specs[used[0]]
+    display = (used_spec.full_x, used_spec.full_y, used_spec.full_width, used_spec.full_height)
+    if window == image.data_window and display == image.display_window:
+        return image
+    import OpenImageIO as oiio
+
+    spec = oiio.ImageSpec(image.spec)
+    spec.x, spec.y, spec.width, spec.height = window
+    spec.full_x, spec.full_y, spec.full_width, spec.full_height = display
+    return replace(image, data_window=window, display_window=display, spec=spec)
 
 
 BAND_BYTES = 4 << 20   # bytes of decoded pixels per band read: cache-sized, and below NumPy's 4 MiB
@@ -471,5 +495,6 @@ def read_passes(path: str | Path, spec=None) -> tuple[dict, dict]:
     image = read_image_file(path)
     layout = _without_shared_channels(detect(image.channels, layer=layer, channels=channels, source=path,
                                              part_of=bare_channel_parts(image)), image)
+    image = with_used_window(image, layout)
     passes, types = read_passes_and_types(image, layout)
     return passes, {"layout": layout, "types": types, "image": image, "owned": True}
