@@ -939,6 +939,35 @@ def test_an_associated_alpha_tiff_converts_as_its_png(tmp_path):
                                atol=2e-4)
 
 
+def test_integer_tiffs_hold_codes_at_any_depth(tmp_path):
+    """A 32-bit integer TIFF holds display codes as a 16-bit one does (only an EXR's integers are
+    values): both are guessed srgb (the uint32 one had been read as linear rgb)."""
+    import OpenImageIO as oiio
+
+    from phongcl.cli import main
+    for depth in ("uint16", "uint"):                 # "uint": 32 bits
+        path = str(tmp_path / f"{depth}.tif")
+        out = oiio.ImageOutput.create(path)
+        assert out.open(path, oiio.ImageSpec(4, 2, 3, depth)) and out.write_image(np.full((2, 4, 3), 0.5, np.float32))
+        out.close()
+        assert main(["convert", path, str(tmp_path / f"{depth}.exr"), "--to", "rgb"]) == 0
+        data, _, _ = _read(tmp_path / f"{depth}.exr")
+        np.testing.assert_allclose(data, reference.srgb_decode(0.5), atol=1e-4)          # not 0.5
+
+
+@pytest.mark.parametrize("space, pixel", [("rgb", (0.4, 0.2, 0.1, 0.5)), ("hsv", (120.0, 0.5, 0.8, 0.5)),
+                                          ("srgb", (0.4, 0.2, 0.1, 0.25))])
+def test_write_and_read_space_image_round_trip_a_tiff_with_alpha(tmp_path, space, pixel):
+    """The library's writer and reader agree on a TIFF's alpha: straight, as every file but a linear EXR
+    (written with OpenImageIO's default, associated alpha, it had read back divided by alpha: rgb
+    doubled, an HSV's hue 240)."""
+    image = np.array([[pixel] * 3] * 2, np.float32)
+    colour.write_space_image(tmp_path / "x.tif", image, space)
+    back, got_space = colour.read_space_image(tmp_path / "x.tif")
+    assert got_space == space
+    np.testing.assert_allclose(back, image, rtol=1e-6)
+
+
 def test_convert_takes_the_background_a_phongcl_exr_was_composited_over(tmp_path):
     """A non-black [shading].background is in the beauty (alpha C + (1 - alpha) bg, phongcl.compositing);
     converting to a straight-alpha file recovers C, not C + bg (1 - alpha) / alpha."""

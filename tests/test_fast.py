@@ -621,6 +621,24 @@ def test_surfaces_beyond_1e18_from_the_eye(device, specular, fog):
     assert_close(got, want, atol=ATOL, rtol_above_one=RTOL)
 
 
+def test_a_light_beyond_1e19_from_the_surfaces_takes_the_readable_kernel(device):
+    """The fast kernel's |L|^2 is a float32 (inf from 1.8e19, the light then out of range: a point
+    light 2e19 away had been dropped, the image ambient only): engine auto shades such a scene with
+    the readable kernel, saying why, and engine fast refuses it."""
+    for y, engine in ((1e17, "fast"), (2e19, "simple"), (1e20, "simple")):
+        scene = parse_scene({"gbuffer": {"procedural": "spheres"},
+                             "lights": [{"type": "point", "position": [0.0, y, 0.0], "attenuation": [1.0, 0.0, 0.0]}]})
+        gb = procedural("spheres", 48, 27, scene.camera)
+        stats = ShadeStats()
+        got = shade_any(scene, gb, device=device, stats=stats)
+        assert stats.engine == engine and (engine == "fast") == (stats.fallback is None)
+        assert_close(got, reference.shade(scene, gb), atol=ATOL, rtol_above_one=RTOL)
+        if engine == "simple":
+            assert "more than 1e+19 units from a surface point" in stats.fallback
+            with pytest.raises(SceneError, match="engine = 'fast' cannot shade a light that may be more than 1e"):
+                shade_any(scene, gb, device=device, engine="fast")
+
+
 def test_threshold_range_closed_form():
     light = parse_scene({"lights": [{"type": "point", "intensity": 3.0, "color": [1.0, 0.5, 0.2],
                                      "attenuation": [1.0, 0.5, 0.25]}], "gbuffer": {"procedural": "plane"}}).lights[0]

@@ -284,6 +284,11 @@ def guess_space(names: list[str], stored: str | None, is_float: bool) -> str:
     return "rgb" if is_float else "srgb"      # a one- or two-channel file is grey only when told so
 
 
+#: spaces whose channels a premultiplied file can hold (colour times coverage): RGB and grey, linear or
+#: encoded; an HSV, YIQ, CMY or log "times alpha" means nothing, so such a file's values are kept
+PREMULTIPLIABLE = ("rgb", "srgb", "gamma") + GREY_SPACES
+
+
 def associated_alpha(spec, path) -> bool:
     """Whether a TIFF's colour is premultiplied by its alpha (TIFF's ExtraSamples = 1, associated,
     OpenImageIO's default for TIFF; 2, unassociated, gives tiff:UnassociatedAlpha, as phongcl writes
@@ -302,9 +307,9 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
     if {"RY", "BY"} & set(names):        # OpenEXR's luminance/chroma: by position, Y RY BY had been taken as R G B
         raise ColourError(f"{path}: luminance/chroma channels ({' '.join(names)}): expected R G B (or a space's "
                           "own channel names); convert it to RGB first")
-    # code values (display files) are 8- or 16-bit integers; floats and an EXR's 32-bit integers
-    # (images.read_image: their values) are values (an all-UINT EXR had been guessed srgb)
-    is_float = str(spec.format) not in ("uint8", "uint16", "int8", "int16")
+    # values, not code values: floats, and an EXR's integers (images.read_image reads them as such:
+    # an all-UINT EXR had been guessed srgb); other integer files hold codes in [0, 1] at any depth
+    is_float = Path(path).suffix.lower() == ".exr" or str(spec.format) in ("float", "half", "double")
     space = check_space(src) if src else guess_space(names, recorded(spec).get("phongcl:colour_space"), is_float)
     want = CHANNELS[space]
     n = len(want)
@@ -317,7 +322,7 @@ def read_space_image(path, src: str | None = None, *, with_spec: bool = False):
                           f"needs {n} ({' '.join(want)}) or {n + 1} with alpha{hint}")
     elif len(names) == n + 1 and "A" in names:      # by position, but alpha by its name (EXR sorts A first)
         pixels = pixels[..., [k for k, name in enumerate(names) if name != "A"] + [names.index("A")]]
-    if pixels.shape[-1] == n + 1 and associated_alpha(spec, path):
+    if pixels.shape[-1] == n + 1 and space in PREMULTIPLIABLE and associated_alpha(spec, path):
         alpha = pixels[..., n:]                   # premultiplied (as stored) -> straight, as PNG holds it
         pixels = np.concatenate([np.where(alpha > 0, pixels[..., :n] / np.where(alpha > 0, alpha, 1.0), 0.0),
                                  alpha], axis=-1).astype(np.float32)
@@ -456,8 +461,9 @@ def write_space_image(path, pixels: np.ndarray, space: str, *, bits: int = 8, at
             check_compression(path, compression)
             write_channels(path, pixels, names, attributes=attrs, pixel_type="half" if half else "float",
                            compression=compression, source=source)
-        else:                 # TIFF: straight alpha where the caller says so (oiio:UnassociatedAlpha)
-            write_channels(path, pixels, names, attributes=attrs)
+        else:                 # TIFF: straight alpha, as every file but a linear EXR holds it (OpenImageIO's
+            # default is associated, which read_space_image un-premultiplies: a round trip had doubled it)
+            write_channels(path, pixels, names, attributes={**attrs, "oiio:UnassociatedAlpha": 1})
         return
     code = pixels.copy() if pixels is given else pixels     # a placed frame is already a new array
     if space == "rgb":

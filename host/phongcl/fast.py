@@ -110,6 +110,36 @@ def threshold_ranges(scene: Scene) -> Scene:
     return replace(scene, lights=lights)
 
 
+#: how far a positional light may be from every surface point for the fast path: its |L|^2 is a float32,
+#: which overflows from 1.8e19 (the light was then out of range: a point light 2e19 away had been
+#: dropped, the image ambient only); the readable kernel's length() takes any distance
+FAR_LIGHT = 1e19
+
+_POSITION_BOUNDS: dict = {}      # id(position array) -> (weak reference to it, largest |coordinate| of a hit)
+
+
+def position_bound(gbuffer: GBuffer) -> float:
+    """The largest |coordinate| of the G-buffer's surface points, once per position array (a
+    whole-array minimum and maximum, ~1.7 ms at 1080p; the hit pixels alone only where that is large, since a
+    background point may hold a far sentinel). Values changed in place are not seen again."""
+    import weakref
+
+    position = gbuffer.position
+    entry = _POSITION_BOUNDS.get(id(position))
+    if entry is not None and entry[0]() is position:
+        return entry[1]
+    bound = float(max(-position.min(), position.max())) if position.size else 0.0   # no |P| temporary
+    if bound > FAR_LIGHT / 4:
+        hit = position[gbuffer.hit]
+        bound = float(np.abs(hit).max()) if hit.size else 0.0
+    key = id(position)
+    try:
+        _POSITION_BOUNDS[key] = (weakref.ref(position, lambda _, key=key: _POSITION_BOUNDS.pop(key, None)), bound)
+    except TypeError:                # not weakly referable (a subclass without slots): not cached
+        pass
+    return bound
+
+
 def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = None) -> str | None:
     """Why the fast path cannot shade this, or None when it can (AOVs included: WRITE_AOVS)."""
     kinds = sorted({l.type for l in scene.lights} - set(SUPPORTED_KINDS))
@@ -123,6 +153,15 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
                     f"most {EVEN_GRID_MAX_CELLS} cells with a step a multiple of {EVEN_GRID_UNIT} degree")
     if len(scene.lights) > MAX_LIGHTS:
         return f"{len(scene.lights)} lights (fast path: at most {MAX_LIGHTS})"
+    positional = [l for l in scene.lights if l.type != "directional"]
+    if positional:
+        # |L| <= sqrt(3) (max |light coordinate| + max |point coordinate|), in the G-buffer's space:
+        # a view-space one's lights are moved by the eye, so the eye's distance is added
+        shift = float(np.abs(scene.camera.world_from_camera()[:3, 3]).max()) if gbuffer.space == "view" else 0.0
+        reach = max(float(np.abs(l.position).max()) for l in positional) + shift
+        if math.sqrt(3.0) * (reach + position_bound(gbuffer)) > FAR_LIGHT:
+            return (f"a light that may be more than {FAR_LIGHT:.0e} units from a surface point (fast path: "
+                    "|L|^2 in float32)")
     if runtime is not None and runtime.device.max_constant_buffer_size < MAX_LIGHTS * fast_light_dtype.itemsize:
         return "device constant memory too small"
     return None

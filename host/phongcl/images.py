@@ -267,7 +267,7 @@ def read_image(path, *, with_spec: bool = False):
     EXR's integer (UINT) channels are their integers; an integer file's codes are in [0, 1]."""
     import OpenImageIO as oiio
 
-    if not Path(path).is_file():     # not "truncated or corrupt?", OpenImageIO's open failure below
+    if Path(path).is_dir() or not Path(path).exists():    # not OpenImageIO's "truncated or corrupt?" below
         raise OutputError(f"{path}: {'is a folder' if Path(path).is_dir() else 'file not found'}: "
                           "expected an image file to read")
     config = oiio.ImageSpec()
