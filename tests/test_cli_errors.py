@@ -302,6 +302,42 @@ def test_a_signal_during_the_write_leaves_no_file(scene, tmp_path, signame, stat
     only_files(tmp_path, "s.toml")
 
 
+# A child `phongcl` that signals itself SIGINT while the command's modules load (at phongcl.cli's
+# import of NumPy) or while its arguments are parsed: outside the work's own handling.
+SIGINT_EARLY = """
+import builtins, os, signal, sys
+when = sys.argv[1]
+if when == "import":
+    real_import = builtins.__import__
+    def importing(name, *args, **kwargs):
+        if name == "numpy" and "numpy" not in sys.modules:
+            os.kill(os.getpid(), signal.SIGINT)
+        return real_import(name, *args, **kwargs)
+    builtins.__import__ = importing
+    from phongcl.console import main
+else:
+    from phongcl import cli
+    real_build = cli.build_parser
+    def build():
+        os.kill(os.getpid(), signal.SIGINT)
+        return real_build()
+    cli.build_parser = build
+    main = cli.main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.parametrize("when", ["import", "parse"])
+def test_ctrl_c_before_the_work_is_130_without_a_traceback(scene, tmp_path, when):
+    """README: Ctrl-C exits with status 130. While the modules load (~0.2 s) or the arguments are
+    parsed it had given a traceback (and the signal's own exit status)."""
+    done = subprocess.run([sys.executable, "-c", SIGINT_EARLY, when, "shade", str(scene), "-o", str(tmp_path / "x.png")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 130, done.stderr
+    assert done.stderr.strip() == "phongcl: interrupted"
+    only_files(tmp_path, "s.toml")
+
+
 def test_main_puts_the_callers_sigterm_handler_back(scene, tmp_path, device):
     before = signal.getsignal(signal.SIGTERM)
     assert cli.main(["shade", str(scene), "-o", str(tmp_path / "x.exr")]) == 0

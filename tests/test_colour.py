@@ -1028,9 +1028,44 @@ def test_encoding_options_for_spaces_that_do_not_use_them_are_refused(tmp_path, 
     src, out = tmp_path / "in.exr", tmp_path / "out.exr"
     _write(src, np.full((2, 2, 3), 0.5, np.float32), ["R", "G", "B"])
     assert main(["convert", str(src), str(out), "--to", "hsv", "--gamma", "1.8"]) == 2
-    assert "gamma applies to the gamma space, not to rgb -> hsv" in capsys.readouterr().err and not out.exists()
+    assert "gamma (--gamma) applies to the gamma space, not to rgb -> hsv" in capsys.readouterr().err
+    assert not out.exists()
     assert main(["convert", str(src), str(out), "--to", "srgb", "--log-stops", "-2", "2"]) == 2
-    assert "log_stops applies to the log space" in capsys.readouterr().err and not out.exists()
+    assert "log_stops (--log-stops) applies to the log space" in capsys.readouterr().err and not out.exists()
+
+
+def test_option_errors_name_the_option(tmp_path, capsys):
+    """--gamma, --log-stops and --bits out of range name the option (they had said "gamma: ...",
+    "log stops: ...", "16-bit output: ..."), for convert and shade alike; an existing folder as the
+    output is refused before any work (it had been an unknown format without an extension, and
+    "Is a directory" only after converting, shading or ray-casting)."""
+    from phongcl.cli import main
+    src = tmp_path / "in.exr"
+    _write(src, np.full((2, 2, 3), 0.5, np.float32), ["R", "G", "B"])
+    scene = ts.SCENES / "fog.toml"
+    for argv in (["convert", str(src), str(tmp_path / "o.exr"), "--to", "gamma", "--gamma", "1000"],
+                 ["shade", str(scene), "--size", "8x8", "--space", "gamma", "--gamma", "0.001", "-o", str(tmp_path / "o.exr")]):
+        with pytest.raises(SystemExit) as exit_:
+            main(argv)
+        assert exit_.value.code == 2 and "argument --gamma: expected a number from 0.01 to 100" in capsys.readouterr().err
+    for argv in (["convert", str(src), str(tmp_path / "o.exr"), "--to", "log", "--log-stops", "0", "0.001"],
+                 ["shade", str(scene), "--size", "8x8", "--space", "log", "--log-stops", "0", "0.001", "-o",
+                  str(tmp_path / "o.exr")]):
+        with pytest.raises(SystemExit) as exit_:
+            main(argv)
+        assert exit_.value.code == 2 and "argument --log-stops: expected -100 <= MIN < MAX <= 100" in capsys.readouterr().err
+    assert main(["convert", str(src), str(tmp_path / "o.jpg"), "--to", "srgb", "--bits", "16"]) == 2
+    assert "o.jpg: --bits 16: expected 8, or 16 for .png" in capsys.readouterr().err
+    folder = tmp_path / "folder.exr"
+    (tmp_path / "plain").mkdir()
+    folder.mkdir()
+    for argv in (["convert", str(src), str(folder), "--to", "hsv"], ["convert", str(src), str(tmp_path / "plain"), "--to", "hsv"],
+                 ["shade", str(scene), "--size", "8x8", "--space", "hsv", "-o", str(folder)],
+                 ["shade", str(scene), "--size", "8x8", "-o", str(tmp_path / "plain")],
+                 ["gbuffer", "spheres", "--size", "8x8", "-o", str(folder)]):
+        assert main(argv) == 2
+        assert "cannot write: is a folder (expected a file name in it)" in capsys.readouterr().err, argv
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder.exr", "in.exr", "plain"]
 
 
 def test_straight_colour_at_alpha_zero_premultiplies_to_nothing(tmp_path):

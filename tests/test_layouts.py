@@ -401,7 +401,8 @@ def test_integer_material_ids_keep_their_values(tmp_path):
 def test_a_part_no_pass_reads_may_have_its_own_window(tmp_path, crypto_first):
     """An autocropped part (a cryptomatte, an AOV) beside full-frame passes: the file had been refused
     as 'channels of unequal size'; the passes' parts give the window (also where the cropped part is
-    part 0), and a part they read with another window is still refused."""
+    part 0, whose header then is not the one outputs carry), and a part they read with another window
+    is still refused."""
     import OpenImageIO as oiio
 
     d = synthetic()
@@ -410,7 +411,9 @@ def test_a_part_no_pass_reads_may_have_its_own_window(tmp_path, crypto_first):
     main = oiio.ImageSpec(w, h, len(full), "float")
     main.channelnames = tuple(full)
     main.attribute("name", "rgba")
+    main.attribute("custom:from", "passes")
     crypto = oiio.ImageSpec(3, 2, 2, "float")
+    crypto.attribute("custom:from", "crypto")
     crypto.channelnames = ("crypto.R", "crypto.G")
     crypto.attribute("name", "crypto")
     crypto.x, crypto.y, crypto.full_width, crypto.full_height = 2, 1, w, h
@@ -429,6 +432,7 @@ def test_a_part_no_pass_reads_may_have_its_own_window(tmp_path, crypto_first):
     passes, info = read_passes(path, VIEW)
     assert info["image"].data_window == (0, 0, w, h) and info["image"].display_window == (0, 0, w, h)
     assert (info["image"].spec.x, info["image"].spec.width) == (0, w)        # what outputs carry
+    assert info["image"].spec.getattribute("custom:from") == "passes"       # the passes' header, not crypto's
     with pytest.raises(GBufferError, match=r"channels of unequal size .*crypto: 3x2 at \(2, 1\)"):
         read_passes(path, GBufferSpec(path=path, space="view", channels=ChannelMap(albedo=("crypto.R", "crypto.G",
                                                                                            "crypto.R"))))

@@ -3,14 +3,38 @@
     scene = phongcl.load_scene("scenes/spheres.toml")
     rgba = phongcl.shade(scene)              # (H, W, 4) float32, linear, on the default device
     ref = phongcl.reference.shade(scene)     # the same in plain NumPy
+
+The names below are loaded on first use (PEP 562): `import phongcl` itself imports nothing heavy, so
+the `phongcl` command (phongcl.console) can answer Ctrl-C while NumPy, OpenImageIO and pyopencl load.
 """
-from . import colour, fast, reference, shade_file
-from .gbuffer import GBuffer, GBufferError, load_gbuffer, procedural, read_gbuffer
-from .runtime import DeviceError, KernelBuildError, get_runtime, list_devices, select_device
-from .scene import Scene, SceneError, load_scene, parse_scene
-from .shading import ShadeStats, shade
+import importlib
+
+from . import environment  # noqa: F401  (PoCL's defaults, before any device query starts it)
 
 __version__ = "0.1.0"
-__all__ = ["GBuffer", "GBufferError", "DeviceError", "KernelBuildError", "Scene", "SceneError", "ShadeStats",
-           "get_runtime", "list_devices", "load_gbuffer", "load_scene", "parse_scene", "procedural",
-           "read_gbuffer", "reference", "colour", "fast", "select_device", "shade", "shade_file"]
+
+#: public name -> the module that defines it (a module's own name: the submodule itself)
+_EXPORTS = {
+    "GBuffer": "gbuffer", "GBufferError": "gbuffer", "load_gbuffer": "gbuffer", "procedural": "gbuffer",
+    "read_gbuffer": "gbuffer",
+    "DeviceError": "runtime", "KernelBuildError": "runtime", "get_runtime": "runtime", "list_devices": "runtime",
+    "select_device": "runtime",
+    "Scene": "scene", "SceneError": "scene", "load_scene": "scene", "parse_scene": "scene",
+    "ShadeStats": "shading", "shade": "shading",
+    "colour": "colour", "fast": "fast", "reference": "reference", "shade_file": "shade_file",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'phongcl' has no attribute {name!r}")
+    loaded = importlib.import_module(f".{module}", __name__)
+    value = loaded if module == name else getattr(loaded, name)
+    globals()[name] = value                  # once: later lookups are plain attribute reads
+    return value
+
+
+def __dir__() -> list:
+    return sorted(set(globals()) | set(_EXPORTS))

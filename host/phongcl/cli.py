@@ -9,7 +9,7 @@ import threading
 from pathlib import Path
 
 from .colour import MAX_EXPOSURE_STOPS, check_exposure
-from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, ColourError
+from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, GAMMA_LIMITS, ColourError, check_options
 from .colour_reference import SPACES as COLOUR_SPACES
 from .benchmark.matrix import PRESETS
 from .benchmark.runner import DEFAULT_REPORT, DEFAULT_ROUNDS
@@ -45,6 +45,27 @@ def parse_stops(text: str) -> float:
     except (ValueError, ColourError):
         raise argparse.ArgumentTypeError(f"expected a finite number of stops from {-MAX_EXPOSURE_STOPS:g} to "
                                          f"{MAX_EXPOSURE_STOPS:g}, got {text!r}") from None
+
+
+def parse_gamma(text: str) -> float:
+    """--gamma: checked here, so that the message names the option (the library's says "gamma")."""
+    low, high = GAMMA_LIMITS
+    try:
+        value = float(text)
+        if not low <= value <= high:
+            raise ValueError
+        return value
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number from {low:g} to {high:g}, got {text!r}") from None
+
+
+def check_log_stops(parser: argparse.ArgumentParser, args) -> None:
+    """--log-stops MIN MAX as a pair (argparse types see one value at a time): parser.error naming it."""
+    if getattr(args, "log_stops", None) is not None:
+        try:
+            check_options(DEFAULT_GAMMA, args.log_stops)
+        except ColourError as exc:
+            parser.error(f"argument --log-stops: {str(exc).removeprefix('log stops: ')}")
 
 
 def parse_seed(text: str) -> int:
@@ -222,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="convert the shaded image to this colour space on the device, as the last stage; alpha is "
                         "the coverage, straight (not premultiplied); not with --aovs, --per-light, --tonemap. "
                         "rgb: the default output (linear; the same as no --space)")
-    s.add_argument("--gamma", type=float,
+    s.add_argument("--gamma", type=parse_gamma,
                    help=f"with --space gamma: the exponent of x^(1/gamma) (default {DEFAULT_GAMMA})")
     s.add_argument("--log-stops", type=float, nargs=2, metavar=("MIN", "MAX"),
                    help="with --space log: stops around mid grey 0.18 mapped to [0, 1] "
@@ -263,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--exposure", type=parse_stops, default=0.0, metavar="STOPS",
                    help=f"stops applied to linear RGB before encoding, from {-MAX_EXPOSURE_STOPS:g} to "
                         f"{MAX_EXPOSURE_STOPS:g} (default 0)")
-    c.add_argument("--gamma", type=float,
+    c.add_argument("--gamma", type=parse_gamma,
                    help="exponent of the gamma encoding, with --to or --from gamma (default: the one the input "
                         f"records, else {DEFAULT_GAMMA}; a given value is both sides')")
     c.add_argument("--log-stops", type=float, nargs=2, metavar=("MIN", "MAX"),
@@ -327,7 +348,17 @@ def _on_sigterm(signum, frame):
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        return _run(argv)
+    except KeyboardInterrupt:       # while parsing, or restoring SIGTERM's handler after the work
+        print("phongcl: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(argv: list[str] | None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_log_stops(parser, args)
     installed = threading.current_thread() is threading.main_thread()   # signal.signal works there only
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if installed else None
     try:

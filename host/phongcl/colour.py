@@ -414,7 +414,7 @@ def check_space_output(path, space: str, bits: int = 8, options=()) -> str:
         raise ColourError(f"{path}: hsv in a JPEG: its lossy chroma averages neighbouring hues across the "
                           "0/360 wrap (a red comes back blue): write .png, .exr or .tif")
     if bits not in (8, 16) or (bits == 16 and suffix != ".png"):
-        raise ColourError(f"{path}: {bits}-bit output: expected 8, or 16 for .png")
+        raise ColourError(f"{path}: --bits {bits}: expected 8, or 16 for .png")
     return space
 
 
@@ -536,7 +536,8 @@ def convert_file(input_path, output_path, dst: str, src: str | None = None, *, d
     check_output_size(output_path, *((window[4], window[5]) if out_suffix != ".exr" else pixels.shape[1::-1]))
     for name, value, space in (("gamma", gamma, "gamma"), ("log_stops", log_stops, "log")):
         if value is not None and space not in (src, dst):     # refused, not ignored
-            raise ColourError(f"{output_path}: {name} applies to the {space} space, not to {src} -> {dst}")
+            raise ColourError(f"{output_path}: {name} (--{name.replace('_', '-')}) applies to the {space} space, "
+                              f"not to {src} -> {dst}")
     stored = recorded_options(spec, src)
     gamma = stored.get("gamma", DEFAULT_GAMMA) if gamma is None else gamma
     log_stops = stored.get("log_stops", DEFAULT_LOG_STOPS) if log_stops is None else log_stops

@@ -295,6 +295,7 @@ def check_output(path, *, bits: int = 8, layers: bool = False, options=()) -> No
     format is an error (silently ignored, it would look as if it had worked)."""
     path = Path(path)
     suffix = path.suffix.lower()
+    directory = output_folder(path)
     if suffix != ".exr" and suffix not in DISPLAY_FORMATS:
         raise OutputError(f"{path}: unknown output format {suffix or '(none)'}: expected .exr, .png, .jpg or .tif")
     if layers and suffix != ".exr":
@@ -309,7 +310,6 @@ def check_output(path, *, bits: int = 8, layers: bool = False, options=()) -> No
         raise OutputError(f"{path}: --bits: expected 8 or 16, got {bits}")
     if bits == 16 and suffix in (".jpg", ".jpeg"):
         raise OutputError(f"{path}: --bits 16: JPEG is 8-bit only; use .png or .tif")
-    directory = output_folder(path)
     if not os.access(directory, os.W_OK):
         raise OutputError(f"{path}: cannot write: folder {directory} is not writable")
     if path.exists() and (path.is_dir() or not os.access(path, os.W_OK)):

@@ -627,10 +627,10 @@ def check_gbuffer_output(path: str | Path) -> Path:
     from .images import OutputError, output_folder
 
     path = Path(path)
+    output_folder(path)
     if path.suffix.lower() != ".exr":
         raise OutputError(f"{path}: -o: a G-buffer is written as OpenEXR: expected a .exr file, "
                           f"got {path.suffix or 'no extension'}")
-    output_folder(path)
     return path
 
 

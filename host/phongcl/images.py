@@ -86,8 +86,12 @@ def in_display_window(pixels: np.ndarray, window, fill=None) -> np.ndarray:
 
 
 def output_folder(path) -> Path:
-    """The folder an output file goes in, checked before any work: it must exist and be a folder."""
+    """The folder an output file goes in, checked before any work: it must exist and be a folder,
+    and `path` must not be one (it had been found only by the rename after all the work, and an
+    extensionless folder had been called an unknown format)."""
     path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"{path}: cannot write: is a folder (expected a file name in it)")
     directory = path.parent if str(path.parent) else Path(".")
     if directory.exists() and not directory.is_dir():
         raise OutputError(f"{path}: cannot write: {directory} is a file, not a folder")

@@ -189,8 +189,9 @@ def read_image_file(path: str | Path) -> ImageFile:
 def with_used_window(image: ImageFile, layout: Layout) -> ImageFile:
     """The image as its passes see it: the data and display window of the parts the layout reads
     (GBufferError where those differ), so that a part no pass uses, an autocropped AOV or a
-    cryptomatte of its own size, does not refuse the file (it had) nor lend its window. Where that
-    is not part 0's, `spec` (part 0's header, carried to outputs) gets the used part's windows."""
+    cryptomatte of its own size, does not refuse the file (it had) nor lend its window. Where part 0
+    is not among them, the first used part's header is `spec` (metadata carried to outputs, the
+    recorded material table and space), its windows and pixel aspect the image's."""
     used = sorted({image.channels[n][0] for names in layout.passes.values() for n in names if n in image.channels})
     if not used or len(image.part_windows) < 2:
         return image
@@ -200,16 +201,12 @@ def with_used_window(image: ImageFile, layout: Layout) -> ImageFile:
                             for k in used for x, y, w, h in [image.part_windows[k]])
         raise GBufferError(f"{image.path}: channels of unequal size (the passes' parts have different data "
                            f"windows: {listing}); all passes must cover the same pixels")
-    window, used_spec = image.part_windows[used[0]], image.part_specs[used[0]]
-    display = (used_spec.full_x, used_spec.full_y, used_spec.full_width, used_spec.full_height)
-    if window == image.data_window and display == image.display_window:
+    if 0 in used:                     # part 0 (the beauty, usually) gives the header, as before
         return image
-    import OpenImageIO as oiio
-
-    spec = oiio.ImageSpec(image.spec)
-    spec.x, spec.y, spec.width, spec.height = window
-    spec.full_x, spec.full_y, spec.full_width, spec.full_height = display
-    return replace(image, data_window=window, display_window=display, spec=spec)
+    spec = image.part_specs[used[0]]  # its metadata too: phongcl:materials, phongcl:space, the camera's
+    return replace(image, data_window=image.part_windows[used[0]], spec=spec,
+                   display_window=(spec.full_x, spec.full_y, spec.full_width, spec.full_height),
+                   pixel_aspect=float(spec.get_float_attribute("PixelAspectRatio", 1.0)))
 
 
 BAND_BYTES = 4 << 20   # bytes of decoded pixels per band read: cache-sized, and below NumPy's 4 MiB
