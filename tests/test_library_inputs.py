@@ -413,3 +413,30 @@ def test_an_explicit_attenuation_survives_the_scene_check():
                                      "distribution": {"vertical": [0, 90], "candela": [[1, 1]]}}]})
     assert scene_document(gonio)["lights"][0]["attenuation"] == [0.0, 0.0, 1.0]       # given: written
     assert replace(gonio.lights[0], type="point").attenuation == (0.0, 0.0, 1.0)
+
+
+def test_the_package_loads_its_names_on_first_use():
+    """`import phongcl` imports nothing heavy (so Ctrl-C while the command's modules load can be
+    answered, phongcl.console) but sets PoCL's environment defaults; every exported name and every
+    submodule (phongcl.gbuffer, phongcl.scene, ...) resolves on first use, as from the eager package."""
+    import subprocess
+    import sys
+
+    code = """
+import sys, phongcl
+assert "numpy" not in sys.modules and "pyopencl" not in sys.modules, sorted(sys.modules)
+for name in phongcl.__all__:
+    getattr(phongcl, name)
+for name in ("gbuffer", "scene", "runtime", "shading", "images", "layouts", "compositing", "benchmark"):
+    assert getattr(phongcl, name).__name__ == "phongcl." + name
+from phongcl import shade, load_scene, Scene
+assert phongcl.shade is shade and set(phongcl.__all__) <= set(dir(phongcl))
+try:
+    phongcl.no_such_name
+except AttributeError:
+    pass
+else:
+    raise SystemExit("no AttributeError")
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr

@@ -8,6 +8,7 @@ The names below are loaded on first use (PEP 562): `import phongcl` itself impor
 the `phongcl` command (phongcl.console) can answer Ctrl-C while NumPy, OpenImageIO and pyopencl load.
 """
 import importlib
+import importlib.util
 
 from . import environment  # noqa: F401  (PoCL's defaults, before any device query starts it)
 
@@ -29,7 +30,11 @@ __all__ = sorted(_EXPORTS)
 def __getattr__(name: str):
     module = _EXPORTS.get(name)
     if module is None:
-        raise AttributeError(f"module 'phongcl' has no attribute {name!r}")
+        # any other submodule, as the eager package had them: phongcl.gbuffer, phongcl.scene, ...
+        if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+            module = name
+        else:
+            raise AttributeError(f"module 'phongcl' has no attribute {name!r}")
     loaded = importlib.import_module(f".{module}", __name__)
     value = loaded if module == name else getattr(loaded, name)
     globals()[name] = value                  # once: later lookups are plain attribute reads
