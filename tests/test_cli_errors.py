@@ -307,10 +307,15 @@ def test_a_signal_during_the_write_leaves_no_file(scene, tmp_path, signame, stat
 SIGINT_EARLY = """
 import builtins, os, signal, sys
 when = sys.argv[1]
-if when == "import":
+if when in ("import", "wrapped"):
     real_import = builtins.__import__
     def importing(name, *args, **kwargs):
         if name == "numpy" and "numpy" not in sys.modules:
+            if when == "wrapped":          # a library re-raising the interrupt as its own error
+                try:
+                    raise KeyboardInterrupt
+                except KeyboardInterrupt as exc:
+                    raise ImportError("numpy failed to import") from exc
             os.kill(os.getpid(), signal.SIGINT)
         return real_import(name, *args, **kwargs)
     builtins.__import__ = importing
@@ -327,7 +332,7 @@ sys.exit(main(sys.argv[2:]))
 """
 
 
-@pytest.mark.parametrize("when", ["import", "parse"])
+@pytest.mark.parametrize("when", ["import", "wrapped", "parse"])
 def test_ctrl_c_before_the_work_is_130_without_a_traceback(scene, tmp_path, when):
     """README: Ctrl-C exits with status 130. While the modules load (~0.2 s) or the arguments are
     parsed it had given a traceback (and the signal's own exit status)."""

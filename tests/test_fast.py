@@ -639,6 +639,39 @@ def test_a_light_beyond_1e19_from_the_surfaces_takes_the_readable_kernel(device)
                 shade_any(scene, gb, device=device, engine="fast")
 
 
+def test_the_far_light_check_follows_the_coverage_and_ignores_nan(device):
+    """position_bound: background points 2e19 away that later become surface (a GBuffer of another
+    alpha over the same position array) are seen (the bound had been cached with the array alone,
+    and the fast kernel dropped the light for them: 0.6 off); a NaN background point no longer turns
+    the check off (min/max had given NaN, and NaN > limit is False)."""
+    from phongcl.gbuffer import check_gbuffer
+
+    scene = parse_scene({"gbuffer": {"procedural": "plane"},
+                         "lights": [{"type": "point", "position": [0.0, 1.0, 0.0], "attenuation": [1.0, 0.0, 0.0]}]})
+    gb = procedural("plane", 16, 8, scene.camera)
+    hit = gb.alpha > 0
+    assert hit.any() and not hit.all()
+    position = gb.position.copy()
+    position[~hit] = (0.0, -2e19, 0.0)
+    first = replace(gb, position=position)
+    stats = ShadeStats()
+    shade_any(scene, first, device=device, stats=stats)
+    assert stats.engine == "fast"                             # the far points are background
+    normal = first.normal.copy()
+    normal[~hit] = (0.0, 1.0, 0.0)
+    covered = replace(first, normal=normal, alpha=np.ones_like(first.alpha))
+    got = shade_any(scene, covered, device=device, stats=stats)
+    assert stats.engine == "simple" and "1e+19" in stats.fallback
+    assert_close(got, reference.shade(scene, covered), atol=ATOL, rtol_above_one=RTOL)
+    far = parse_scene({"gbuffer": {"procedural": "plane"},
+                       "lights": [{"type": "point", "position": [0.0, 2e19, 0.0], "attenuation": [1.0, 0.0, 0.0]}]})
+    with_nan = gb.position.copy()
+    with_nan[~hit] = np.nan
+    checked = check_gbuffer(replace(gb, position=with_nan))
+    assert np.isnan(checked.position).any()
+    assert fast.unsupported(far, checked) is not None and fast.unsupported(scene, checked) is None
+
+
 def test_threshold_range_closed_form():
     light = parse_scene({"lights": [{"type": "point", "intensity": 3.0, "color": [1.0, 0.5, 0.2],
                                      "attenuation": [1.0, 0.5, 0.25]}], "gbuffer": {"procedural": "plane"}}).lights[0]

@@ -9,6 +9,7 @@ import threading
 from pathlib import Path
 
 from .colour import MAX_EXPOSURE_STOPS, check_exposure
+from .console import interrupted
 from .colour_reference import DEFAULT_GAMMA, DEFAULT_LOG_STOPS, GAMMA_LIMITS, ColourError, check_options
 from .colour_reference import SPACES as COLOUR_SPACES
 from .benchmark.matrix import PRESETS
@@ -350,7 +351,9 @@ def _on_sigterm(signum, frame):
 def main(argv: list[str] | None = None) -> int:
     try:
         return _run(argv)
-    except KeyboardInterrupt:       # while parsing, or restoring SIGTERM's handler after the work
+    except BaseException as exc:    # while parsing, or restoring SIGTERM's handler after the work;
+        if not interrupted(exc):    # or wrapped by a library imported on first use during it
+            raise
         print("phongcl: interrupted", file=sys.stderr)
         return 130
 

@@ -4,10 +4,24 @@ exits with 130 and one line, as during the work (phongcl.cli.main), not with a t
 import sys
 
 
+def interrupted(exc: BaseException) -> bool:
+    """Whether an exception is, or was raised while handling, a KeyboardInterrupt: a library's
+    import can wrap the interrupt in another exception (`raise ImportError(...) from exc`)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def main(argv: list[str] | None = None) -> int:
     try:
         from .cli import main as command
-    except KeyboardInterrupt:
+    except BaseException as exc:                     # noqa: B036 (an interrupt, however wrapped)
+        if not interrupted(exc):
+            raise
         print("phongcl: interrupted", file=sys.stderr)
         return 130                                   # 128 + SIGINT, as shells report it
     return command(argv)

@@ -115,28 +115,34 @@ def threshold_ranges(scene: Scene) -> Scene:
 #: dropped, the image ambient only); the readable kernel's length() takes any distance
 FAR_LIGHT = 1e19
 
-_POSITION_BOUNDS: dict = {}      # id(position array) -> (weak reference to it, largest |coordinate| of a hit)
+_POSITION_BOUNDS: dict = {}      # id(position array) -> (weak reference to it, largest |value| in it)
 
 
 def position_bound(gbuffer: GBuffer) -> float:
-    """The largest |coordinate| of the G-buffer's surface points, once per position array (a
-    whole-array minimum and maximum, ~1.7 ms at 1080p; the hit pixels alone only where that is large, since a
-    background point may hold a far sentinel). Values changed in place are not seen again."""
+    """The largest |coordinate| of the G-buffer's surface points: the whole position array's (a
+    minimum and a maximum, ~1.7 ms at 1080p, once per array), or, where that is large or NaN (a
+    background point may hold a far sentinel or a NaN, which the background rule leaves), that of
+    the hit pixels alone, computed per call since it depends on the coverage too (cached with the
+    array alone, a GBuffer of another alpha over the same positions had reused it). Values changed
+    in place are not seen again."""
     import weakref
 
     position = gbuffer.position
     entry = _POSITION_BOUNDS.get(id(position))
     if entry is not None and entry[0]() is position:
-        return entry[1]
-    bound = float(max(-position.min(), position.max())) if position.size else 0.0   # no |P| temporary
-    if bound > FAR_LIGHT / 4:
+        bound = entry[1]
+    else:
+        bound = float(max(-position.min(), position.max())) if position.size else 0.0   # no |P| temporary
+        key = id(position)
+        try:
+            _POSITION_BOUNDS[key] = (weakref.ref(position, lambda _, key=key: _POSITION_BOUNDS.pop(key, None)),
+                                     bound)
+        except TypeError:            # not weakly referable (a subclass without slots): not cached
+            pass
+    if not bound <= FAR_LIGHT / 4:   # large, or NaN: the surface points' own
         hit = position[gbuffer.hit]
+        hit = hit[np.isfinite(hit).all(axis=-1)] if not np.isfinite(hit).all() else hit
         bound = float(np.abs(hit).max()) if hit.size else 0.0
-    key = id(position)
-    try:
-        _POSITION_BOUNDS[key] = (weakref.ref(position, lambda _, key=key: _POSITION_BOUNDS.pop(key, None)), bound)
-    except TypeError:                # not weakly referable (a subclass without slots): not cached
-        pass
     return bound
 
 
