@@ -26,7 +26,7 @@
  *        within 2e-7 S), valid for max(R, G, B) < 2^125 (an infinite channel: a NaN pixel, either
  *        way, as colour.h and the reference); a chroma below 2^-122 (1.9e-37) counts as a grey
  *        (H = 0; S and V as they are); the hue sector by selects as in colour.h;
- *        hsv_to_rgb16 wraps H to about the ulp of H for |H| < 2^22 degrees (its floor's rounding
+ *        hsv_to_rgb16 wraps H to within 2 ulp of H for |H| < 2^22 degrees (its floor's rounding
  *        trick is exact there; colour.h wraps any finite H exactly)
  *   every other space: the same multiply-adds as colour.h (contraction into FMAs may differ by 1 ulp)
  * Requires fast_math.h (FAST_INLINE, exp2_fast) included first.
@@ -156,7 +156,7 @@ FAST_INLINE float16 hsv_channel16(float n, float16 h60, float16 s, float16 v)
     return v - v * s * ramp;
 }
 
-/* H wraps through floor16 (exact for |k/6| < 2^22) and float32's H/60, so to about the ulp of H for
+/* H wraps through floor16 (exact for |k/6| < 2^22) and float32's H/60, so to within 2 ulp of H for
  * |H| < 2^22 degrees (4.2e6; colour.h's fmod wraps any finite H exactly): a reduction by fmod for
  * packs beyond that, behind one any16 test, measured 1.1x slower for every image. */
 FAST_INLINE void hsv_to_rgb16(float16 *c0, float16 *c1, float16 *c2)
