@@ -672,6 +672,39 @@ def test_the_far_light_check_follows_the_coverage_and_ignores_nan(device):
     assert fast.unsupported(far, checked) is not None and fast.unsupported(scene, checked) is None
 
 
+def test_fast_path_limits_send_the_scene_to_the_readable_kernel(device):
+    """A differential fuzzing review's cases: a Warn light more than 1e18 from a surface (its flaps,
+    unbounded ones too, are clamped to +-1e18: the fast kernel gave 0) and a constant-attenuation
+    Phong point light beyond 1e15 (the one-rsqrt shortcut's cut: 0 at 2e18) take the readable
+    kernel under engine auto, saying why; a light that never reaches [shading] light_threshold
+    lights nothing, in every engine, as in the reference (its range of 1e-6 had lit a surface
+    1e-7 away: 0.1 where the reference gives 0)."""
+    gb = finalize(np.zeros((1, 1, 3)), np.array([[[0.0, 0.0, 1.0]]]), space="world")
+    camera = {"position": [0.0, 0.0, 1.0], "look_at": [0.0, 0.0, 0.0]}
+    cases = {
+        "Warn light": {"shading": {"ambient": [0.0, 0.0, 0.0]}, "lights": [
+            {"type": "warn", "position": [0.0, 0.0, 1.5e18], "direction": [0.0, 0.0, -1.0], "attenuation": [1.0, 0.0, 0.0]}]},
+        "Phong point light": {"shading": {"specular": "phong", "ambient": [0.0, 0.0, 0.0]}, "lights": [
+            {"type": "point", "position": [0.0, 0.0, 2e18], "attenuation": [1.0, 0.0, 0.0]}]},
+    }
+    for why, data in cases.items():
+        scene = parse_scene({"camera": camera, "gbuffer": {"procedural": "plane"}, **data})
+        want = reference.shade(scene, gb)
+        assert want[0, 0, 0] > 0.1
+        stats = ShadeStats()
+        got = shade_any(scene, gb, device=device, stats=stats)
+        assert stats.engine == "simple" and why in stats.fallback, stats.fallback
+        assert_close(got, want, atol=ATOL, rtol_above_one=RTOL)
+    dim = parse_scene({"camera": {"position": [0.0, 0.0, 1e-6], "look_at": [0.0, 0.0, 0.0]}, "gbuffer": {"procedural": "plane"},
+                       "shading": {"ambient": [0.0, 0.0, 0.0], "light_threshold": 0.5},
+                       "materials": [{"kd": [1.0, 1.0, 1.0], "ks": [0.0, 0.0, 0.0]}],
+                       "lights": [{"type": "point", "position": [0.0, 0.0, 5e-7], "intensity": 0.1,
+                                   "attenuation": [1.0, 0.0, 0.0]}]})
+    assert reference.shade(dim, gb)[0, 0, 0] == 0.0
+    for engine in ("fast", "simple"):
+        assert shade_any(dim, gb, device=device, engine=engine)[0, 0, :3].max() == 0.0, engine
+
+
 def test_threshold_range_closed_form():
     light = parse_scene({"lights": [{"type": "point", "intensity": 3.0, "color": [1.0, 0.5, 0.2],
                                      "attenuation": [1.0, 0.5, 0.25]}], "gbuffer": {"procedural": "plane"}}).lights[0]

@@ -90,7 +90,9 @@ def threshold_range(light, threshold: float) -> float:
     a0, a1, a2 = light.attenuation
     k = light.peak_intensity / threshold
     if k <= a0:
-        return 1e-6                                   # never as bright as the threshold
+        # never as bright as the threshold: a range no distance is within in float32 (1e-6 had
+        # lit surfaces within 1e-6 units, where the reference's threshold gives no light)
+        return FLOAT32_MIN_NORMAL
     if a1 <= 0 and a2 <= 0:
         return UNBOUNDED                              # constant attenuation: no finite range
     # the root as 2c / (b + sqrt(b^2 + 4ac)): (-b + sqrt(...)) / 2a cancels to 0 where a2 << a1
@@ -164,10 +166,21 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
         # |L| <= sqrt(3) (max |light coordinate| + max |point coordinate|), in the G-buffer's space:
         # a view-space one's lights are moved by the eye, so the eye's distance is added
         shift = float(np.abs(scene.camera.world_from_camera()[:3, 3]).max()) if gbuffer.space == "view" else 0.0
-        reach = max(float(np.abs(l.position).max()) for l in positional) + shift
-        if math.sqrt(3.0) * (reach + position_bound(gbuffer)) > FAR_LIGHT:
+        bound = position_bound(gbuffer)
+        farthest = {id(l): math.sqrt(3.0) * (float(np.abs(l.position).max()) + shift + bound) for l in positional}
+        if max(farthest.values()) > FAR_LIGHT:
             return (f"a light that may be more than {FAR_LIGHT:.0e} units from a surface point (fast path: "
                     "|L|^2 in float32)")
+        # a Warn light's flaps are clamped to +-FLAP_LIMIT along its axes (unbounded ones too)
+        if any(l.type == "warn" and farthest[id(l)] > FLAP_LIMIT for l in positional):
+            return f"a Warn light that may be more than {FLAP_LIMIT:.0e} units from a surface point (its flaps)"
+        # the Phong point lights' one-rsqrt path (no linear term anywhere) assumes no surface beyond
+        # PHONG_SHORTCUT_FAR from a light whose d att_den stays small (phong_point_ranges)
+        points = [l for l in positional if l.type == "point"]
+        if (scene.shading.specular == "phong" and points and not any(l.attenuation[1] > 0 for l in points)
+                and any(farthest[id(l)] > PHONG_SHORTCUT_FAR for l in points)):
+            return (f"a Phong point light that may be more than {PHONG_SHORTCUT_FAR:.0e} units from a surface "
+                    "point (the fast path's one-rsqrt shortcut)")
     if runtime is not None and runtime.device.max_constant_buffer_size < MAX_LIGHTS * fast_light_dtype.itemsize:
         return "device constant memory too small"
     return None

@@ -194,9 +194,10 @@ class Shading:
     engine: str = _field("auto", "choice", "'fast': kernels/shade_fast.cl (tiled light culling, own inline math, "
                          "see phongcl.fast); 'simple': the readable kernels/shade.cl; 'auto': fast where it supports "
                          "the scene (not a pow other than exp2, more lights than phongcl.fast.MAX_LIGHTS, a goniometric "
-                         "table on no even grid, a light that may be more than 1e19 units from a surface point, or a "
-                         "device whose __constant memory cannot hold MAX_LIGHTS lights; see phongcl.fast.unsupported), "
-                         "else simple; 'fast' refuses such a scene",
+                         "table on no even grid, a light that may be more than 1e19 units from a surface point (a Warn "
+                         "light 1e18, a Phong point light without linear attenuation 1e15), or a device whose "
+                         "__constant memory cannot hold MAX_LIGHTS lights; see phongcl.fast.unsupported), else "
+                         "simple; 'fast' refuses such a scene",
                          choices=("auto", "fast", "simple"))
     light_threshold: float = _field(0.0, "float", "a point/spot/Warn/goniometric light ends where att * max(colour * "
                                     "intensity) (goniometric: times the table's peak candela) falls below this (its range becomes the smaller of the two); 0: each light's "
