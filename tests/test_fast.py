@@ -703,6 +703,32 @@ def test_fast_path_limits_send_the_scene_to_the_readable_kernel(device):
     assert reference.shade(dim, gb)[0, 0, 0] == 0.0
     for engine in ("fast", "simple"):
         assert shade_any(dim, gb, device=device, engine=engine)[0, 0, :3].max() == 0.0, engine
+    # ... also a subnormal distance away (a range of FLT_MIN had let the readable kernel light it)
+    touching = replace(dim, lights=(replace(dim.lights[0], position=(0.0, 0.0, 1e-39)),))
+    for engine in ("fast", "simple"):
+        assert shade_any(touching, gb, device=device, engine=engine)[0, 0, :3].max() == 0.0, engine
+    # a linear term that packs to 0 (1e-30 beside a0 = 1e30) takes the shortcut, so the far rule too
+    tiny_linear = parse_scene({"camera": camera, "gbuffer": {"procedural": "plane"},
+                               "shading": {"specular": "phong", "ambient": [0.0, 0.0, 0.0]},
+                               "lights": [{"type": "point", "position": [0.0, 0.0, 2e18], "intensity": 1e30,
+                                           "attenuation": [1e30, 1e-30, 0.0]}]})
+    stats = ShadeStats()
+    got = shade_any(tiny_linear, gb, device=device, stats=stats)
+    assert stats.engine == "simple"
+    assert_close(got, reference.shade(tiny_linear, gb), atol=ATOL, rtol_above_one=RTOL)
+    # a background point holding a far sentinel is no surface: a near scene keeps the fast kernel
+    pair = finalize(np.array([[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]]), np.array([[[0.0, 0.0, 1.0], [0.0, 0.0, 0.0]]]),
+                    space="world")
+    position = pair.position.copy()
+    position[0, 1] = 1e16
+    sentinel = replace(pair, position=position)
+    for data in cases.values():
+        near = parse_scene({"camera": camera, "gbuffer": {"procedural": "plane"},
+                            **{**data, "lights": [{**data["lights"][0], "position": [0.0, 0.0, 3.0]}]}})
+        stats = ShadeStats()
+        got = shade_any(near, sentinel, device=device, stats=stats)
+        assert stats.engine == "fast", stats.fallback
+        assert_close(got, reference.shade(near, sentinel), atol=ATOL, rtol_above_one=RTOL)
 
 
 def test_threshold_range_closed_form():

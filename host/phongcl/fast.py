@@ -90,9 +90,9 @@ def threshold_range(light, threshold: float) -> float:
     a0, a1, a2 = light.attenuation
     k = light.peak_intensity / threshold
     if k <= a0:
-        # never as bright as the threshold: a range no distance is within in float32 (1e-6 had
-        # lit surfaces within 1e-6 units, where the reference's threshold gives no light)
-        return FLOAT32_MIN_NORMAL
+        # never as bright as the threshold: range 0, which every engine's d > 0 test excludes (1e-6,
+        # then FLT_MIN, had lit surfaces within them, where the reference's threshold gives no light)
+        return 0.0
     if a1 <= 0 and a2 <= 0:
         return UNBOUNDED                              # constant attenuation: no finite range
     # the root as 2c / (b + sqrt(b^2 + 4ac)): (-b + sqrt(...)) / 2a cancels to 0 where a2 << a1
@@ -120,13 +120,14 @@ FAR_LIGHT = 1e19
 _POSITION_BOUNDS: dict = {}      # id(position array) -> (weak reference to it, largest |value| in it)
 
 
-def position_bound(gbuffer: GBuffer) -> float:
+def position_bound(gbuffer: GBuffer, *, hits_only: bool = False) -> float:
     """The largest |coordinate| of the G-buffer's surface points: the whole position array's (a
     minimum and a maximum, ~1.7 ms at 1080p, once per array), or, where that is large or NaN (a
     background point may hold a far sentinel or a NaN, which the background rule leaves), that of
     the hit pixels alone, computed per call since it depends on the coverage too (cached with the
     array alone, a GBuffer of another alpha over the same positions had reused it). Values changed
-    in place are not seen again."""
+    in place are not seen again. hits_only: the hit pixels' alone in any case (a background
+    sentinel below the usual narrowing had sent a near scene to the readable kernel)."""
     import weakref
 
     position = gbuffer.position
@@ -141,11 +142,35 @@ def position_bound(gbuffer: GBuffer) -> float:
                                      bound)
         except TypeError:            # not weakly referable (a subclass without slots): not cached
             pass
-    if not bound <= FAR_LIGHT / 4:   # large, or NaN: the surface points' own
+    if hits_only or not bound <= FAR_LIGHT / 4:   # large, or NaN: the surface points' own
         hit = position[gbuffer.hit]
         hit = hit[np.isfinite(hit).all(axis=-1)] if not np.isfinite(hit).all() else hit
         bound = float(np.abs(hit).max()) if hit.size else 0.0
     return bound
+
+
+def _far_light_reason(scene: Scene, positional: list, shift: float, bound: float) -> str | None:
+    """Why a positional light may be too far from a surface point for the fast path, given the
+    largest |coordinate| of the points (`bound`) and of the eye for a view-space G-buffer (`shift`)."""
+    farthest = {id(l): math.sqrt(3.0) * (float(np.abs(l.position).max()) + shift + bound) for l in positional}
+    if max(farthest.values()) > FAR_LIGHT:
+        return (f"a light that may be more than {FAR_LIGHT:.0e} units from a surface point (fast path: "
+                "|L|^2 in float32)")
+    # a Warn light's flaps are clamped to +-FLAP_LIMIT along its axes (unbounded ones too)
+    if any(l.type == "warn" and farthest[id(l)] > FLAP_LIMIT for l in positional):
+        return f"a Warn light that may be more than {FLAP_LIMIT:.0e} units from a surface point (its flaps)"
+    # the Phong point lights' one-rsqrt path assumes no surface beyond PHONG_SHORTCUT_FAR from a light
+    # whose d att_den stays small (phong_point_ranges); it is taken where no point light has a linear
+    # term once packed: a0, a1, a2 scaled by the largest and stored as float32, as shade decides
+    points = [l for l in positional if l.type == "point"]
+    if scene.shading.specular == "phong" and points:
+        colour = np.array([np.asarray(l.color, np.float64) * l.intensity for l in points])
+        _, scaled = scaled_attenuation(colour, np.array([l.attenuation for l in points], np.float64))
+        linear = scaled[:, 1].astype(np.float32)
+        if not linear.any() and any(farthest[id(l)] > PHONG_SHORTCUT_FAR for l in points):
+            return (f"a Phong point light that may be more than {PHONG_SHORTCUT_FAR:.0e} units from a surface "
+                    "point (the fast path's one-rsqrt shortcut)")
+    return None
 
 
 def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = None) -> str | None:
@@ -166,21 +191,11 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
         # |L| <= sqrt(3) (max |light coordinate| + max |point coordinate|), in the G-buffer's space:
         # a view-space one's lights are moved by the eye, so the eye's distance is added
         shift = float(np.abs(scene.camera.world_from_camera()[:3, 3]).max()) if gbuffer.space == "view" else 0.0
-        bound = position_bound(gbuffer)
-        farthest = {id(l): math.sqrt(3.0) * (float(np.abs(l.position).max()) + shift + bound) for l in positional}
-        if max(farthest.values()) > FAR_LIGHT:
-            return (f"a light that may be more than {FAR_LIGHT:.0e} units from a surface point (fast path: "
-                    "|L|^2 in float32)")
-        # a Warn light's flaps are clamped to +-FLAP_LIMIT along its axes (unbounded ones too)
-        if any(l.type == "warn" and farthest[id(l)] > FLAP_LIMIT for l in positional):
-            return f"a Warn light that may be more than {FLAP_LIMIT:.0e} units from a surface point (its flaps)"
-        # the Phong point lights' one-rsqrt path (no linear term anywhere) assumes no surface beyond
-        # PHONG_SHORTCUT_FAR from a light whose d att_den stays small (phong_point_ranges)
-        points = [l for l in positional if l.type == "point"]
-        if (scene.shading.specular == "phong" and points and not any(l.attenuation[1] > 0 for l in points)
-                and any(farthest[id(l)] > PHONG_SHORTCUT_FAR for l in points)):
-            return (f"a Phong point light that may be more than {PHONG_SHORTCUT_FAR:.0e} units from a surface "
-                    "point (the fast path's one-rsqrt shortcut)")
+        reason = _far_light_reason(scene, positional, shift, position_bound(gbuffer))
+        if reason is not None:       # the whole array's bound may be a background sentinel's: the hits'
+            reason = _far_light_reason(scene, positional, shift, position_bound(gbuffer, hits_only=True))
+        if reason is not None:
+            return reason
     if runtime is not None and runtime.device.max_constant_buffer_size < MAX_LIGHTS * fast_light_dtype.itemsize:
         return "device constant memory too small"
     return None
