@@ -260,8 +260,9 @@ def _image_part(inp, path) -> int:
     return sub
 
 
-#: an EXR's 32-bit integer channel types: values, not codes (OpenImageIO's float conversion divides
-#: them by 2^32 - 1: an alpha of 1 had become 2.3e-10)
+#: an EXR's 32-bit integer channel types (UINT: Arnold's ID AOVs, custom material ids, an alpha):
+#: values, not codes, read as the integers they hold by read_image and the G-buffer reader
+#: (layouts.read_pass_arrays); OpenImageIO's float conversion divides them by 2^32 - 1 (3 -> 7e-10)
 EXR_INTEGER_TYPES = ("uint", "int", "uint32", "int32")
 
 

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .gbuffer import CANONICAL, GBufferError
-from .images import last_error_line
+from .images import EXR_INTEGER_TYPES, last_error_line
 
 PASSES = ("position", "normal", "depth", "albedo", "specular", "matid", "alpha")
 VECTOR_PASSES = {"position", "normal", "albedo", "specular"}
@@ -177,13 +177,16 @@ def read_image_file(path: str | Path) -> ImageFile:
                 aliases.add(alias)
     if not channels:
         raise GBufferError(f"{path}: the file has no channels")
-    spec0 = specs[0]
-    return ImageFile(path=path, channels=channels, types=types, parts=parts,
-                     data_window=windows[0][1],
-                     display_window=(spec0.full_x, spec0.full_y, spec0.full_width, spec0.full_height),
-                     pixel_aspect=float(spec0.get_float_attribute("PixelAspectRatio", 1.0)), spec=spec0,
-                     format_name=format_name, part_specs=specs, aliases=frozenset(aliases),
+    return ImageFile(path=path, channels=channels, types=types, parts=parts, data_window=windows[0][1],
+                     **_header(specs[0]), format_name=format_name, part_specs=specs, aliases=frozenset(aliases),
                      part_windows=[w for _, w in windows])
+
+
+def _header(spec) -> dict:
+    """ImageFile's fields that a part's header gives: the header itself, its display window and
+    pixel aspect (part 0's, or the passes' part's: with_used_window)."""
+    return {"spec": spec, "display_window": (spec.full_x, spec.full_y, spec.full_width, spec.full_height),
+            "pixel_aspect": float(spec.get_float_attribute("PixelAspectRatio", 1.0))}
 
 
 def with_used_window(image: ImageFile, layout: Layout) -> ImageFile:
@@ -203,10 +206,8 @@ def with_used_window(image: ImageFile, layout: Layout) -> ImageFile:
                            f"windows: {listing}); all passes must cover the same pixels")
     if 0 in used:                     # part 0 (the beauty, usually) gives the header, as before
         return image
-    spec = image.part_specs[used[0]]  # its metadata too: phongcl:materials, phongcl:space, the camera's
-    return replace(image, data_window=image.part_windows[used[0]], spec=spec,
-                   display_window=(spec.full_x, spec.full_y, spec.full_width, spec.full_height),
-                   pixel_aspect=float(spec.get_float_attribute("PixelAspectRatio", 1.0)))
+    # its header: its metadata too (phongcl:materials, phongcl:space, the camera's)
+    return replace(image, data_window=image.part_windows[used[0]], **_header(image.part_specs[used[0]]))
 
 
 BAND_BYTES = 4 << 20   # bytes of decoded pixels per band read: cache-sized, and below NumPy's 4 MiB
@@ -219,11 +220,6 @@ def _band_rows(spec, nchannels: int) -> int:
     chunk = spec.tile_height if spec.tile_width else max(1, spec.get_int_attribute("oiio:RowsPerChunk", 1))
     per_row = max(1, spec.width * nchannels * 4)
     return max(chunk, BAND_BYTES // per_row // chunk * chunk)
-
-
-# 32-bit integer channels (EXR's UINT: Arnold's ID AOVs, custom material ids) are read as the
-# integers they hold: converted to float by OpenImageIO they would be normalised (3 -> 7e-10)
-INTEGER_CHANNEL_TYPES = ("uint", "int", "uint32", "int32")
 
 
 def read_pass_arrays(image: ImageFile, wanted: dict[str, tuple[str, ...]]) -> dict[str, np.ndarray]:
@@ -240,7 +236,7 @@ def read_pass_arrays(image: ImageFile, wanted: dict[str, tuple[str, ...]]) -> di
         for j, name in enumerate(names):
             sub, k = image.channels[name]
             stored = image.types.get(name, "float")
-            groups.setdefault((sub, stored if stored in INTEGER_CHANNEL_TYPES else "float"), []).append((what, j, k))
+            groups.setdefault((sub, stored if stored in EXR_INTEGER_TYPES else "float"), []).append((what, j, k))
     inp = oiio.ImageInput.open(str(image.path))
     if inp is None:
         raise GBufferError(f"{image.path}: cannot read as an image: {oiio.geterror().strip()}")
