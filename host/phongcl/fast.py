@@ -121,39 +121,37 @@ _POSITION_BOUNDS: dict = {}      # id(position array) -> (weak reference to it, 
 
 
 def position_bound(gbuffer: GBuffer, *, hits_only: bool = False) -> float:
-    """The largest |coordinate| of the G-buffer's surface points: the whole position array's (a
-    minimum and a maximum, ~1.7 ms at 1080p, once per array), or, where that is large or NaN (a
-    background point may hold a far sentinel or a NaN, which the background rule leaves), that of
-    the hit pixels alone, computed per call since it depends on the coverage too (cached with the
-    array alone, a GBuffer of another alpha over the same positions had reused it). Values changed
-    in place are not seen again. hits_only: the hit pixels' alone in any case (a background
-    sentinel below the usual narrowing had sent a near scene to the readable kernel)."""
+    """The largest |coordinate| in the G-buffer's position pass: the whole array's (a minimum and a
+    maximum, ~1.7 ms at 1080p, once per array; NaN where a background point holds a NaN, which the
+    background rule leaves, and a far sentinel's where one holds that), or with hits_only the hit
+    pixels' own finite points, computed per call since it depends on the coverage too (cached with
+    the array alone, a GBuffer of another alpha over the same positions had reused it). Values
+    changed in place are not seen again."""
     import weakref
 
     position = gbuffer.position
+    if hits_only:
+        hit = position[gbuffer.hit]
+        hit = hit[np.isfinite(hit).all(axis=-1)]
+        return float(np.abs(hit).max()) if hit.size else 0.0
     entry = _POSITION_BOUNDS.get(id(position))
     if entry is not None and entry[0]() is position:
-        bound = entry[1]
-    else:
-        bound = float(max(-position.min(), position.max())) if position.size else 0.0   # no |P| temporary
-        key = id(position)
-        try:
-            _POSITION_BOUNDS[key] = (weakref.ref(position, lambda _, key=key: _POSITION_BOUNDS.pop(key, None)),
-                                     bound)
-        except TypeError:            # not weakly referable (a subclass without slots): not cached
-            pass
-    if hits_only or not bound <= FAR_LIGHT / 4:   # large, or NaN: the surface points' own
-        hit = position[gbuffer.hit]
-        hit = hit[np.isfinite(hit).all(axis=-1)] if not np.isfinite(hit).all() else hit
-        bound = float(np.abs(hit).max()) if hit.size else 0.0
+        return entry[1]
+    bound = float(max(-position.min(), position.max())) if position.size else 0.0   # no |P| temporary
+    key = id(position)
+    try:
+        _POSITION_BOUNDS[key] = (weakref.ref(position, lambda _, key=key: _POSITION_BOUNDS.pop(key, None)), bound)
+    except TypeError:                # not weakly referable (a subclass without slots): not cached
+        pass
     return bound
 
 
 def _far_light_reason(scene: Scene, positional: list, shift: float, bound: float) -> str | None:
     """Why a positional light may be too far from a surface point for the fast path, given the
-    largest |coordinate| of the points (`bound`) and of the eye for a view-space G-buffer (`shift`)."""
+    largest |coordinate| of the points (`bound`; NaN counts as too far) and of the eye for a
+    view-space G-buffer (`shift`)."""
     farthest = {id(l): math.sqrt(3.0) * (float(np.abs(l.position).max()) + shift + bound) for l in positional}
-    if max(farthest.values()) > FAR_LIGHT:
+    if not max(farthest.values()) <= FAR_LIGHT:
         return (f"a light that may be more than {FAR_LIGHT:.0e} units from a surface point (fast path: "
                 "|L|^2 in float32)")
     # a Warn light's flaps are clamped to +-FLAP_LIMIT along its axes (unbounded ones too)
@@ -192,7 +190,7 @@ def unsupported(scene: Scene, gbuffer: GBuffer, *, runtime: Runtime | None = Non
         # a view-space one's lights are moved by the eye, so the eye's distance is added
         shift = float(np.abs(scene.camera.world_from_camera()[:3, 3]).max()) if gbuffer.space == "view" else 0.0
         reason = _far_light_reason(scene, positional, shift, position_bound(gbuffer))
-        if reason is not None:       # the whole array's bound may be a background sentinel's: the hits'
+        if reason is not None:       # the whole array's bound may be a background sentinel's or NaN: the hits'
             reason = _far_light_reason(scene, positional, shift, position_bound(gbuffer, hits_only=True))
         if reason is not None:
             return reason
